@@ -1,0 +1,1 @@
+"""The ``articular`` command: thin wrappers over library verbs."""

@@ -1,0 +1,381 @@
+"""Elastic-foundation (EF) contact between two posed surfaces (SPEC §5.1).
+
+For every face of a surface S a ray leaves the face centroid along the inward normal −n
+(normals point towards the opposing surface O, so an interpenetrating O lies behind the
+face). The first hit on O within ``[min_proximity_mm, max_proximity_mm]`` on a face of O
+that faces S gives the overlap depth d; the pressure law turns d and the layer
+thickness(es) into a pressure. Both surfaces are evaluated this way (each casting into the
+other), so each gets its own pressure map; the two resultants agree to discretisation
+error (Newton's third law is a test, not an assumption).
+
+Rays are cast only from faces whose centroid lies inside O's bounding box grown by
+``max_proximity_mm`` (broad phase); Embree's BVH answers the rest (narrow phase).
+
+References
+----------
+Bei Y, Fregly BJ (2004). Multibody dynamic simulation of knee contact mechanics.
+Med Eng Phys 26(9):777–789. doi:10.1016/j.medengphy.2004.07.004
+Smith CR, Won Choi K, Negrut D, Thelen DG (2018). Efficient computation of cartilage
+contact pressures within dynamic simulations of movement. Comput Methods Biomech Biomed
+Eng Imaging Vis 6(5):491–498. doi:10.1080/21681163.2016.1172346
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from articular._validate import as_array, as_poses
+from articular.contact.laws import (
+    CrushedLayerWarning,
+    Law,
+    Layering,
+    LawResult,
+    aggregate_modulus,
+    series_layers,
+    single_layer,
+)
+from articular.contact.raycast import RayCaster
+from articular.errors import InputError
+from articular.geometry.surface import Surface
+
+Side = Literal["a", "b"]
+
+
+@dataclass(frozen=True)
+class Layer:
+    """A deformable cartilage (or polyethylene) layer on a surface.
+
+    Parameters
+    ----------
+    thickness_mm : float or (m,) float, mm
+        Uniform thickness or one value per face of the surface it belongs to; > 0.
+    modulus_MPa : float
+        Young's modulus E (MPa).
+    poisson : float
+        Poisson's ratio ν in [0, 0.5).
+    """
+
+    thickness_mm: float | np.ndarray
+    modulus_MPa: float
+    poisson: float
+
+    @property
+    def aggregate_modulus_MPa(self) -> float:
+        """K = (1 − ν)E / ((1 + ν)(1 − 2ν)) (MPa)."""
+        return aggregate_modulus(self.modulus_MPa, self.poisson)
+
+    def thickness_per_face(self, n_faces: int, name: str) -> np.ndarray:
+        h = np.asarray(self.thickness_mm, dtype=float)
+        if h.ndim == 0:
+            h = np.full(n_faces, float(h))
+        if h.shape != (n_faces,):
+            raise InputError(
+                f"{name}: thickness must be a number or one value per face ({n_faces}), "
+                f"got shape {h.shape}"
+            )
+        missing = ~np.isfinite(h)
+        if np.any(missing):
+            raise InputError(
+                f"{name}: {int(missing.sum())} face(s) have no thickness (NaN); fill them "
+                "(e.g. articular.geometry.cartilage.fill_missing_thickness) or give a uniform "
+                "thickness"
+            )
+        if np.any(h <= 0):
+            raise InputError(
+                f"{name}: thickness must be > 0 mm on every face, got minimum {h.min():g} mm; "
+                "a zero thickness makes the elastic foundation infinitely stiff"
+            )
+        return h
+
+
+@dataclass(frozen=True)
+class FaceResults:
+    """Per-face EF results of one surface at one pose.
+
+    Attributes
+    ----------
+    surface : Surface
+        The surface in its body frame.
+    pose : (4, 4) float
+        Body → scene transform used.
+    depth_mm : (m,) float, mm
+        Overlap depth (0 where not in contact).
+    pressure_MPa : (m,) float, MPa
+        Contact pressure (≥ 0).
+    stiffness_MPa_per_mm : (m,) float
+        dp/dd at the current depth.
+    target_face : (m,) int
+        Face of the opposing surface hit by each ray (−1: none).
+    target_normals : (m, 3) float
+        Scene-frame normal of the opposing face hit (zeros where none).
+    thickness_mm : (m,) float, mm
+        This surface's own layer thickness (NaN for a rigid surface).
+    crushed : (m,) bool
+        Faces beyond the pressure law's range (see :mod:`articular.contact.laws`).
+    centroids_mm : (m, 3) float, mm
+        Face centroids in the scene frame.
+    normals : (m, 3) float
+        Unit face normals in the scene frame.
+    areas_mm2 : (m,) float, mm²
+    """
+
+    surface: Surface
+    pose: np.ndarray
+    depth_mm: np.ndarray
+    pressure_MPa: np.ndarray
+    stiffness_MPa_per_mm: np.ndarray
+    target_face: np.ndarray
+    target_normals: np.ndarray
+    thickness_mm: np.ndarray
+    crushed: np.ndarray
+    centroids_mm: np.ndarray
+    normals: np.ndarray
+    areas_mm2: np.ndarray
+
+    @property
+    def in_contact(self) -> np.ndarray:
+        """(m,) bool: faces carrying pressure."""
+        return self.pressure_MPa > 0
+
+    @property
+    def face_forces_N(self) -> np.ndarray:
+        """(m, 3) float, N: force on this surface per face (pressure pushes against n)."""
+        return -(self.pressure_MPa * self.areas_mm2)[:, None] * self.normals
+
+    @property
+    def force_N(self) -> np.ndarray:
+        """(3,) float, N: resultant contact force on this surface (scene frame)."""
+        return self.face_forces_N.sum(axis=0)
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """EF results of both surfaces at one pose pair."""
+
+    a: FaceResults
+    b: FaceResults
+
+    def side(self, which: Side) -> FaceResults:
+        return self.a if which == "a" else self.b
+
+
+class ElasticFoundation:
+    """Elastic-foundation contact model of two surfaces.
+
+    Parameters
+    ----------
+    surface_a, surface_b : Surface
+        Articular surfaces in their body frames (mm), normals towards the opposing surface.
+    layer_a, layer_b : Layer or None
+        Deformable layer on each surface; ``None`` makes that surface rigid (at most one).
+    law : {"linear", "log"}
+        Pressure law: ``p = K d/h`` or Blankevoort's ``p = −K ln(1 − d/h)``.
+    layering : {"series", "lumped"}
+        With two deformable layers: in series (each compressed by its own share) or lumped
+        (E and ν averaged, h = h₁ + h₂).
+    min_proximity_mm, max_proximity_mm : float, mm
+        Accepted overlap depths; the upper bound rejects false hits across curved meshes
+        (default: 10 mm, or twice the thickest layer if that is larger).
+    """
+
+    def __init__(
+        self,
+        surface_a: Surface,
+        surface_b: Surface,
+        *,
+        layer_a: Layer | None,
+        layer_b: Layer | None,
+        law: Law = "linear",
+        layering: Layering = "series",
+        min_proximity_mm: float = 0.0,
+        max_proximity_mm: float | None = None,
+    ):
+        if layer_a is None and layer_b is None:
+            raise InputError(
+                "both surfaces are rigid: give at least one of them a deformable layer "
+                "(thickness, modulus, Poisson's ratio)"
+            )
+        if law not in ("linear", "log"):
+            raise InputError(f"law: expected 'linear' or 'log', got {law!r}")
+        if layering not in ("series", "lumped"):
+            raise InputError(f"layering: expected 'series' or 'lumped', got {layering!r}")
+        self.surfaces = {"a": surface_a, "b": surface_b}
+        self.layers = {"a": layer_a, "b": layer_b}
+        self.law: Law = law
+        self.layering: Layering = layering
+        self.thickness = {
+            s: (
+                lay.thickness_per_face(self.surfaces[s].n_faces, self.surfaces[s].name)
+                if lay is not None
+                else None
+            )
+            for s, lay in self.layers.items()
+        }
+        self.K = {s: (lay.aggregate_modulus_MPa if lay else None) for s, lay in self.layers.items()}
+        hmax = max(float(h.max()) for h in self.thickness.values() if h is not None)
+        self.min_proximity_mm = float(min_proximity_mm)
+        self.max_proximity_mm = float(max_proximity_mm) if max_proximity_mm else max(10.0, 2 * hmax)
+        if not (0 <= self.min_proximity_mm < self.max_proximity_mm):
+            raise InputError(
+                f"proximity bounds: need 0 ≤ min < max, got [{self.min_proximity_mm}, "
+                f"{self.max_proximity_mm}] mm"
+            )
+        self.casters = {s: RayCaster(surf) for s, surf in self.surfaces.items()}
+
+    # --- pressure law on rays ---------------------------------------------------------------
+    def _law(self, side: Side, faces: np.ndarray, target_faces: np.ndarray, depth: np.ndarray) -> LawResult:
+        other: Side = "b" if side == "a" else "a"
+        h_s = self.thickness[side][faces] if self.thickness[side] is not None else None
+        h_o = self.thickness[other][target_faces] if self.thickness[other] is not None else None
+        if h_o is None:
+            return single_layer(depth, h_s, self.K[side], self.law)
+        if h_s is None:
+            return single_layer(depth, h_o, self.K[other], self.law)
+        if self.layering == "series":
+            return series_layers(depth, h_s, self.K[side], h_o, self.K[other], self.law)
+        la, lb = self.layers[side], self.layers[other]
+        K = aggregate_modulus(0.5 * (la.modulus_MPa + lb.modulus_MPa), 0.5 * (la.poisson + lb.poisson))
+        return single_layer(depth, h_s + h_o, K, self.law)
+
+    # --- one side, many frames ---------------------------------------------------------------
+    def _side(self, side: Side, poses_s: np.ndarray, poses_o: np.ndarray) -> list[FaceResults]:
+        other: Side = "b" if side == "a" else "a"
+        surf = self.surfaces[side]
+        caster = self.casters[other]
+        n_frames, m = len(poses_s), surf.n_faces
+        lo = caster.bounds[0] - self.max_proximity_mm
+        hi = caster.bounds[1] + self.max_proximity_mm
+        origins, dirs, frame_of, face_of = [], [], [], []
+        for k in range(n_frames):
+            rel = np.linalg.solve(poses_o[k], poses_s[k])  # S body → O body
+            c = surf.centroids @ rel[:3, :3].T + rel[:3, 3]
+            near = np.flatnonzero(np.all((c >= lo) & (c <= hi), axis=1))
+            origins.append(c[near])
+            dirs.append(-(surf.face_normals[near] @ rel[:3, :3].T))
+            frame_of.append(np.full(len(near), k))
+            face_of.append(near)
+        origins = np.concatenate(origins)
+        dirs = np.concatenate(dirs)
+        frame_of = np.concatenate(frame_of)
+        face_of = np.concatenate(face_of)
+        hit_face, dist = caster.cast(origins, dirs, self.max_proximity_mm)
+        ok = hit_face >= 0
+        ok[ok] &= np.einsum("ij,ij->i", dirs[ok], caster._normals[hit_face[ok]]) > 0.0
+        ok &= (dist >= self.min_proximity_mm) & (dist <= self.max_proximity_mm)
+        depth_all = np.zeros((n_frames, m))
+        target_all = np.full((n_frames, m), -1, np.int64)
+        depth_all[frame_of[ok], face_of[ok]] = dist[ok]
+        target_all[frame_of[ok], face_of[ok]] = hit_face[ok]
+        p_all = np.zeros((n_frames, m))
+        k_all = np.zeros((n_frames, m))
+        crushed_all = np.zeros((n_frames, m), bool)
+        if np.any(ok):
+            res = self._law(side, face_of[ok], hit_face[ok], dist[ok])
+            p_all[frame_of[ok], face_of[ok]] = res.pressure
+            k_all[frame_of[ok], face_of[ok]] = res.stiffness
+            crushed_all[frame_of[ok], face_of[ok]] = res.crushed
+        h_own = self.thickness[side] if self.thickness[side] is not None else np.full(m, np.nan)
+        n_o = caster._normals
+        out = []
+        for k in range(n_frames):
+            R, t = poses_s[k][:3, :3], poses_s[k][:3, 3]
+            tgt = target_all[k]
+            tn = np.zeros((m, 3))
+            hit = tgt >= 0
+            tn[hit] = n_o[tgt[hit]] @ poses_o[k][:3, :3].T
+            out.append(
+                FaceResults(
+                    surface=surf,
+                    pose=poses_s[k],
+                    depth_mm=depth_all[k],
+                    pressure_MPa=p_all[k],
+                    stiffness_MPa_per_mm=k_all[k],
+                    target_face=tgt,
+                    target_normals=tn,
+                    thickness_mm=h_own,
+                    crushed=crushed_all[k],
+                    centroids_mm=surf.centroids @ R.T + t,
+                    normals=surf.face_normals @ R.T,
+                    areas_mm2=surf.areas,
+                )
+            )
+        return out
+
+    # --- public evaluation ---------------------------------------------------------------------
+    def evaluate_side(self, side: Side, pose_a=None, pose_b=None) -> FaceResults:
+        """Per-face results of one surface only (what the equilibrium solver iterates on)."""
+        Ta, Tb = self._poses(pose_a, pose_b, 1)
+        other_poses = Tb if side == "a" else Ta
+        own_poses = Ta if side == "a" else Tb
+        return self._side(side, own_poses, other_poses)[0]
+
+    def evaluate(self, pose_a=None, pose_b=None, *, warn: bool = True) -> ContactState:
+        """Evaluate both surfaces at one pose pair.
+
+        Parameters
+        ----------
+        pose_a, pose_b : (4, 4) float, optional
+            Body → scene transforms of A and B (identity by default).
+        warn : bool
+            Emit a :class:`CrushedLayerWarning` when faces exceed the law's range.
+        """
+        return self.evaluate_motion(pose_a, pose_b, warn=warn)[0]
+
+    def evaluate_motion(self, poses_a=None, poses_b=None, *, warn: bool = True) -> list[ContactState]:
+        """Evaluate a whole motion with one ray query per surface.
+
+        Parameters
+        ----------
+        poses_a, poses_b : (n_frames, 4, 4) or (4, 4) float, optional
+            Poses per frame; a single pose is used for every frame.
+        """
+        n = 1
+        for P in (poses_a, poses_b):
+            if P is not None and np.ndim(P) == 3:
+                n = max(n, len(P))
+        Ta, Tb = self._poses(poses_a, poses_b, n)
+        ra = self._side("a", Ta, Tb)
+        rb = self._side("b", Tb, Ta)
+        states = [ContactState(x, y) for x, y in zip(ra, rb)]
+        if warn:
+            crushed = sum(int(s.a.crushed.sum() + s.b.crushed.sum()) for s in states)
+            if crushed:
+                warnings.warn(
+                    f"{crushed} face evaluation(s) exceeded the {self.law} law's range (depth "
+                    "near or beyond the layer thickness); pressures there are capped as "
+                    "documented in articular.contact.laws",
+                    CrushedLayerWarning,
+                    stacklevel=2,
+                )
+        return states
+
+    def _poses(self, pa, pb, n: int) -> tuple[np.ndarray, np.ndarray]:
+        out = []
+        for name, P in (("pose_a", pa), ("pose_b", pb)):
+            if P is None:
+                P = np.broadcast_to(np.eye(4), (n, 4, 4))
+            else:
+                P = as_poses(P, name=name)
+                if len(P) == 1 and n > 1:
+                    P = np.broadcast_to(P[0], (n, 4, 4))
+                elif len(P) != n:
+                    raise InputError(f"{name}: {len(P)} frames, but the other surface has {n}")
+            out.append(np.asarray(P, float))
+        return out[0], out[1]
+
+
+def check_deformable(surface: Surface, *, what: str) -> None:
+    """Reject a closed surface where an open articular surface is required."""
+    if surface.is_closed:
+        raise InputError(
+            f"{surface.name}: is a closed surface (a whole {what} volume), but an EF layer needs "
+            "its open articular surface; split it from the bone first "
+            "(articular.geometry.cartilage.split_layers, or CLI --bone-a/--bone-b)"
+        )
+
+
+__all__ = ["ContactState", "ElasticFoundation", "FaceResults", "Layer", "as_array"]

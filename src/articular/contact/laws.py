@@ -1,0 +1,166 @@
+"""Elastic-foundation pressure laws (SPEC §5.1).
+
+Every law has one call shape: ``pressure(depth_mm, ...) -> LawResult`` with the pressure
+(MPa), its derivative with respect to depth (MPa/mm, used by the Newton solves) and a mask
+of faces where the layer is crushed beyond the law's range (see *Capping*).
+
+Capping
+-------
+The Blankevoort log law ``p = −K ln(1 − d/h)`` is infinite at ``d = h``. Beyond a strain
+``d/h = MAX_LOG_STRAIN`` (0.9, p ≈ 2.3 K) every log law used here continues *linearly* with
+the slope it has at that strain, so the pressure stays finite, continuous and monotonic
+and a force-controlled solve can recover. The linear law is finite for any depth but is
+also flagged when ``d ≥ h``. Flagged faces are counted in the results and reported with a
+:class:`CrushedLayerWarning`; treat such a result as outside the model's validity.
+
+References
+----------
+Blankevoort L, Kuiper JH, Huiskes R, Grootenboer HJ (1991). Articular contact in a
+three-dimensional model of the knee. J Biomech 24(11):1019–1031.
+doi:10.1016/0021-9290(91)90019-J
+Smith CR, Won Choi K, Negrut D, Thelen DG (2018). Efficient computation of cartilage
+contact pressures within dynamic simulations of movement. Comput Methods Biomech Biomed
+Eng Imaging Vis 6(5):491–498. doi:10.1080/21681163.2016.1172346
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from articular.errors import InputError
+
+Law = Literal["linear", "log"]
+Layering = Literal["lumped", "series"]
+
+#: Strain d/h above which log laws continue linearly (see module docstring).
+MAX_LOG_STRAIN = 0.9
+
+
+class CrushedLayerWarning(UserWarning):
+    """Overlap depth reached the layer thickness (or the log law's capping strain)."""
+
+
+@dataclass(frozen=True)
+class LawResult:
+    """Pressure per face and its depth derivative.
+
+    Attributes
+    ----------
+    pressure : (k,) float, MPa
+    stiffness : (k,) float, MPa/mm
+        dp/dd.
+    crushed : (k,) bool
+        Depth beyond the law's range (capped, see module docstring).
+    """
+
+    pressure: np.ndarray
+    stiffness: np.ndarray
+    crushed: np.ndarray
+
+
+def aggregate_modulus(modulus_MPa: float, poisson: float) -> float:
+    """Confined-compression (aggregate) modulus K = (1 − ν)E / ((1 + ν)(1 − 2ν)), MPa.
+
+    Parameters
+    ----------
+    modulus_MPa : float
+        Young's modulus E (MPa), > 0.
+    poisson : float
+        Poisson's ratio ν, in [0, 0.5). ν → 0.5 makes K infinite: an incompressible layer
+        cannot be modelled by an elastic foundation.
+    """
+    if not np.isfinite(modulus_MPa) or modulus_MPa <= 0:
+        raise InputError(f"modulus: Young's modulus must be > 0 MPa, got {modulus_MPa}")
+    if not (0.0 <= poisson < 0.5):
+        raise InputError(
+            f"poisson: Poisson's ratio must lie in [0, 0.5) for an elastic foundation, got "
+            f"{poisson}; use e.g. 0.45 (cartilage) or 0.46 (UHMWPE)"
+        )
+    return (1 - poisson) * modulus_MPa / ((1 + poisson) * (1 - 2 * poisson))
+
+
+def single_layer(depth_mm: np.ndarray, thickness_mm: np.ndarray, K: np.ndarray | float, law: Law) -> LawResult:
+    """Pressure of one deformable layer (on a rigid opposing body, or lumped layers).
+
+    Parameters
+    ----------
+    depth_mm : (k,) float, mm
+        Overlap depth d ≥ 0.
+    thickness_mm : (k,) float, mm
+        Layer thickness h > 0 at each face.
+    K : float or (k,) float, MPa
+        Aggregate modulus.
+    law : {"linear", "log"}
+        ``p = K d / h`` or ``p = −K ln(1 − d/h)``.
+    """
+    d = np.asarray(depth_mm, float)
+    h = np.broadcast_to(np.asarray(thickness_mm, float), d.shape)
+    K = np.broadcast_to(np.asarray(K, float), d.shape)
+    strain = d / h
+    if law == "linear":
+        return LawResult(K * strain, K / h, strain >= 1.0)
+    if law == "log":
+        crushed = strain > MAX_LOG_STRAIN
+        s = np.minimum(strain, MAX_LOG_STRAIN)
+        p = -K * np.log1p(-s)
+        k = K / (h * (1.0 - s))
+        p = np.where(crushed, p + k * (d - MAX_LOG_STRAIN * h), p)
+        return LawResult(p, k, crushed)
+    raise InputError(f"law: expected 'linear' or 'log', got {law!r}")
+
+
+def series_layers(
+    depth_mm: np.ndarray,
+    h1: np.ndarray,
+    K1: np.ndarray | float,
+    h2: np.ndarray,
+    K2: np.ndarray | float,
+    law: Law,
+    *,
+    tol_MPa: float = 1e-10,
+    max_iter: int = 60,
+) -> LawResult:
+    """Pressure of two layers in series (each compressed by its own share of d).
+
+    linear: ``p = k₁k₂/(k₁ + k₂) · d`` with ``kᵢ = Kᵢ/hᵢ``;
+    log: solve ``h₁(1 − e^(−p/K₁)) + h₂(1 − e^(−p/K₂)) = d`` for p (vectorised Newton from
+    p = 0, monotone for this concave function). Beyond ``d/(h₁ + h₂) = MAX_LOG_STRAIN`` the
+    log response continues linearly (module docstring).
+
+    Parameters
+    ----------
+    depth_mm, h1, h2 : (k,) float, mm
+    K1, K2 : float or (k,) float, MPa
+    law : {"linear", "log"}
+    """
+    d = np.asarray(depth_mm, float)
+    h1 = np.broadcast_to(np.asarray(h1, float), d.shape)
+    h2 = np.broadcast_to(np.asarray(h2, float), d.shape)
+    K1 = np.broadcast_to(np.asarray(K1, float), d.shape)
+    K2 = np.broadcast_to(np.asarray(K2, float), d.shape)
+    H = h1 + h2
+    if law == "linear":
+        k = 1.0 / (h1 / K1 + h2 / K2)
+        return LawResult(k * d, k, d >= H)
+    if law != "log":
+        raise InputError(f"law: expected 'linear' or 'log', got {law!r}")
+    crushed = d > MAX_LOG_STRAIN * H
+    target = np.minimum(d, MAX_LOG_STRAIN * H)
+    p = np.zeros_like(d)
+    for _ in range(max_iter):
+        e1 = np.exp(-p / K1)
+        e2 = np.exp(-p / K2)
+        g = h1 * (1 - e1) + h2 * (1 - e2) - target
+        dg = h1 / K1 * e1 + h2 / K2 * e2
+        step = -g / dg
+        p = p + step
+        if np.all(np.abs(step) <= tol_MPa * (1.0 + p)):
+            break
+    e1 = np.exp(-p / K1)
+    e2 = np.exp(-p / K2)
+    k = 1.0 / (h1 / K1 * e1 + h2 / K2 * e2)
+    p = np.where(crushed, p + k * (d - target), p)
+    return LawResult(p, k, crushed)

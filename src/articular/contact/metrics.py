@@ -1,0 +1,150 @@
+"""What users read out of one EF evaluation: force, area, pressures, centre of pressure.
+
+Mean pressure comes in the two definitions in use, named so:
+
+* ``mean_pressure_MPa`` — area-weighted, Σ pᵢaᵢ / Σ aᵢ over contacting faces (the total
+  normal load divided by the contact area; the common "F/A");
+* ``mean_pressure_arithmetic_MPa`` — the plain mean of pᵢ over contacting faces (what
+  OpenSim-JAM's ``Smith2018ArticularContactForce`` reports).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from articular.contact.ef import FaceResults
+from articular.errors import InputError
+
+
+@dataclass(frozen=True)
+class ContactMetrics:
+    """Summary of the contact on one surface (or one region of it), scene frame.
+
+    Attributes
+    ----------
+    force_N : (3,) float, N
+        Resultant contact force on the surface.
+    moment_Nmm : (3,) float, N·mm
+        Resultant moment about ``about_mm``.
+    about_mm : (3,) float, mm
+    contact_area_mm2 : float, mm²
+        Area of faces with p > 0.
+    contact_area_percent : float, %
+        Of the whole surface (or region) area.
+    mean_pressure_MPa, mean_pressure_arithmetic_MPa : float, MPa
+        See module docstring (0 without contact).
+    peak_pressure_MPa : float, MPa
+    peak_location_mm : (3,) float, mm
+        Centroid of the face with the peak pressure (NaN without contact).
+    center_of_pressure_mm : (3,) float, mm
+        Pressure·area-weighted centroid of contacting faces (NaN without contact).
+    max_depth_mm : float, mm
+    contact_faces : int
+    crushed_faces : int
+        Faces beyond the law's range (see :mod:`articular.contact.laws`).
+    """
+
+    force_N: np.ndarray
+    moment_Nmm: np.ndarray
+    about_mm: np.ndarray
+    contact_area_mm2: float
+    contact_area_percent: float
+    mean_pressure_MPa: float
+    mean_pressure_arithmetic_MPa: float
+    peak_pressure_MPa: float
+    peak_location_mm: np.ndarray
+    center_of_pressure_mm: np.ndarray
+    max_depth_mm: float
+    contact_faces: int
+    crushed_faces: int
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (arrays as lists, NaN as None)."""
+        out = {}
+        for k, v in asdict(self).items():
+            v = np.asarray(v)
+            v = v.tolist() if v.ndim else v.item()
+            out[k] = _nan_to_none(v)
+        return out
+
+
+def _nan_to_none(v):
+    if isinstance(v, list):
+        return [_nan_to_none(x) for x in v]
+    if isinstance(v, float) and not np.isfinite(v):
+        return None
+    return v
+
+
+def surface_metrics(res: FaceResults, *, about_mm=None, mask: np.ndarray | None = None) -> ContactMetrics:
+    """Metrics of one surface, optionally restricted to the faces in ``mask`` ((m,) bool)."""
+    about = np.zeros(3) if about_mm is None else np.asarray(about_mm, float)
+    sel = np.ones(res.surface.n_faces, bool) if mask is None else np.asarray(mask, bool)
+    p = np.where(sel, res.pressure_MPa, 0.0)
+    a = res.areas_mm2
+    c = res.centroids_mm
+    f = -(p * a)[:, None] * res.normals
+    contact = p > 0
+    A = float(a[contact].sum())
+    total = float(a[sel].sum())
+    pa = p * a
+    load = float(pa.sum())
+    nan3 = np.full(3, np.nan)
+    if contact.any():
+        i = int(np.argmax(p))
+        peak, where = float(p[i]), c[i].copy()
+        cop = (pa[:, None] * c).sum(axis=0) / load
+        mean_w, mean_a = load / A, float(p[contact].mean())
+    else:
+        peak, where, cop, mean_w, mean_a = 0.0, nan3, nan3, 0.0, 0.0
+    return ContactMetrics(
+        force_N=f.sum(axis=0),
+        moment_Nmm=np.cross(c - about, f).sum(axis=0),
+        about_mm=about,
+        contact_area_mm2=A,
+        contact_area_percent=100.0 * A / total if total > 0 else 0.0,
+        mean_pressure_MPa=mean_w,
+        mean_pressure_arithmetic_MPa=mean_a,
+        peak_pressure_MPa=peak,
+        peak_location_mm=where,
+        center_of_pressure_mm=cop,
+        max_depth_mm=float(np.where(sel, res.depth_mm, 0.0).max()),
+        contact_faces=int(contact.sum()),
+        crushed_faces=int((res.crushed & sel).sum()),
+    )
+
+
+def plane_regions(centroids_mm: np.ndarray, point_mm, normal) -> np.ndarray:
+    """Label faces by the side of a plane: 1 where (c − point)·n ≥ 0, else 0 ((m,) int)."""
+    n = np.asarray(normal, float)
+    if n.shape != (3,) or not np.linalg.norm(n) > 0:
+        raise InputError(f"region plane normal: expected a non-zero 3-vector, got {normal!r}")
+    return ((np.asarray(centroids_mm) - np.asarray(point_mm, float)) @ n >= 0).astype(int)
+
+
+def regional_metrics(
+    res: FaceResults, labels: np.ndarray, names: dict[int, str] | None = None, *, about_mm=None
+) -> dict[str, ContactMetrics]:
+    """Metrics per region.
+
+    Parameters
+    ----------
+    res : FaceResults
+    labels : (m,) int
+        Region label of each face (e.g. from :func:`plane_regions` or a segmentation).
+    names : dict int → str, optional
+        Display names (e.g. ``{0: "lateral", 1: "medial"}``); default ``"region_<label>"``.
+    """
+    labels = np.asarray(labels)
+    if labels.shape != (res.surface.n_faces,):
+        raise InputError(
+            f"region labels: need one label per face of {res.surface.name} "
+            f"({res.surface.n_faces}), got shape {labels.shape}"
+        )
+    names = names or {}
+    return {
+        names.get(int(k), f"region_{int(k)}"): surface_metrics(res, about_mm=about_mm, mask=labels == k)
+        for k in np.unique(labels)
+    }

@@ -1,0 +1,144 @@
+"""A parametric hip: femoral-head and acetabular cartilage with varying thickness.
+
+Frame (pelvis, right hip, as OpenSim's gait models): origin at the hip joint centre,
+x anterior, y superior, z lateral. The femoral head cartilage is a spherical cap about the
+femoral neck axis; the acetabular cartilage is a horseshoe-shaped (lunate) concave cap about
+the acetabular axis, with the fossa and the inferior notch left bare.
+
+Default dimensions are typical adult values: femoral head (articular) radius 25 mm
+(Lenaerts et al. 2009: 21–27 mm, whole-head diameters 40–54 mm), radial clearance 0.1 mm,
+cartilage 1.0–2.2 mm thick and thickest in the superior, load-bearing region (Shepherd &
+Seedhom 1999, Ann Rheum Dis 58:27–34, doi:10.1136/ard.58.1.27), acetabular inclination 45°
+and anteversion 20°.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from articular.geometry.primitives import spherical_cap
+from articular.geometry.surface import Surface
+from articular.geometry.transforms import rotation_matrix
+
+
+@dataclass(frozen=True)
+class HipGeometry:
+    """Articular surfaces (pelvis frame, mm) with per-face cartilage thickness (mm).
+
+    Attributes
+    ----------
+    femoral : Surface
+        Femoral-head articular surface, normals outward (towards the acetabulum).
+    acetabular : Surface
+        Acetabular articular surface, normals towards the head centre.
+    femoral_thickness_mm, acetabular_thickness_mm : (m,) float, mm
+    center_mm : (3,) float, mm
+        Hip joint centre (the head centre).
+    """
+
+    femoral: Surface
+    acetabular: Surface
+    femoral_thickness_mm: np.ndarray
+    acetabular_thickness_mm: np.ndarray
+    center_mm: np.ndarray
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, float)
+    return v / np.linalg.norm(v)
+
+
+def _align_z_to(direction) -> np.ndarray:
+    """Rotation (4×4) taking +z onto ``direction``."""
+    d = _unit(direction)
+    z = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(z, d)
+    s = np.linalg.norm(axis)
+    if s < 1e-12:
+        return np.eye(4) if d[2] > 0 else rotation_matrix([1, 0, 0], np.pi)
+    return rotation_matrix(axis / s, np.arctan2(s, z @ d))
+
+
+def acetabular_axis(inclination_deg: float = 45.0, anteversion_deg: float = 20.0) -> np.ndarray:
+    """Unit vector from the head centre to the acetabular pole (pelvis frame, right hip).
+
+    The cup opening faces lateral, inferior and anterior; the pole (the deepest point of the
+    socket) is the opposite direction: medial, superior and posterior.
+    """
+    inc, av = np.radians(inclination_deg), np.radians(anteversion_deg)
+    opening = np.array([np.sin(av) * np.sin(inc), -np.cos(inc), np.cos(av) * np.sin(inc)])
+    return -_unit(opening)
+
+
+def parametric_hip(
+    *,
+    head_radius_mm: float = 25.0,
+    clearance_mm: float = 0.1,
+    femoral_thickness_mm: tuple[float, float] = (1.0, 2.2),
+    acetabular_thickness_mm: tuple[float, float] = (1.0, 2.0),
+    inclination_deg: float = 45.0,
+    anteversion_deg: float = 20.0,
+    neck_axis=(0.25, 0.55, -0.8),
+    n_rings: int = 50,
+    center_mm=(0.0, 0.0, 0.0),
+) -> HipGeometry:
+    """Build the parametric hip.
+
+    Parameters
+    ----------
+    head_radius_mm : float, mm
+        Radius of the femoral articular surface.
+    clearance_mm : float, mm
+        Radial gap between the articular surfaces when concentric (acetabular radius =
+        head radius + clearance).
+    femoral_thickness_mm, acetabular_thickness_mm : (min, max) floats, mm
+        Thickness at the rim and at the superior load-bearing zone; it varies smoothly
+        (cosine of the angle from the superior direction) in between.
+    inclination_deg, anteversion_deg : float, degrees
+        Acetabular orientation (radiographic definitions).
+    neck_axis : 3 floats
+        Femoral neck axis, from the neck towards the head centre: the pole of the head's
+        cartilage cap (superior, medial and a little anterior by default).
+    n_rings : int
+        Mesh density; faces ≈ 6·n_rings² per surface before the fossa is removed.
+    center_mm : 3 floats, mm
+        Hip joint centre.
+    """
+    c = np.asarray(center_mm, float)
+    up = np.array([0.0, 1.0, 0.0])
+
+    head = spherical_cap(head_radius_mm, 105.0, n_rings, name="femoral_cartilage")
+    head = head.transformed(_align_z_to(_unit(neck_axis)))
+    pole = acetabular_axis(inclination_deg, anteversion_deg)
+    cup = spherical_cap(head_radius_mm + clearance_mm, 88.0, n_rings, inward=True, name="acetabular_cartilage")
+    cup = cup.transformed(_align_z_to(pole))
+    # Lunate surface: remove the fossa (within 28° of the pole) and the inferior notch.
+    dirs = _unit_rows(cup.centroids)
+    fossa = dirs @ pole > np.cos(np.radians(28.0))
+    inferior = _unit(np.cross(np.cross(pole, -up), pole))  # towards the notch, ⟂ pole
+    tangential = dirs - (dirs @ pole)[:, None] * pole
+    tangential = _unit_rows(tangential)
+    notch = (tangential @ inferior > np.cos(np.radians(30.0))) & (dirs @ pole < np.cos(np.radians(20.0)))
+    cup = cup.submesh(~(fossa | notch), name="acetabular_cartilage")
+
+    def thickness(surf: Surface, lo_hi) -> np.ndarray:
+        lo, hi = lo_hi
+        w = np.clip(_unit_rows(surf.centroids) @ up, 0.0, 1.0)
+        return lo + (hi - lo) * w**1.5
+
+    shift = np.eye(4)
+    shift[:3, 3] = c
+    head, cup = head.transformed(shift), cup.transformed(shift)
+    return HipGeometry(
+        femoral=head,
+        acetabular=cup,
+        femoral_thickness_mm=thickness(head.transformed(np.linalg.inv(shift)), femoral_thickness_mm),
+        acetabular_thickness_mm=thickness(cup.transformed(np.linalg.inv(shift)), acetabular_thickness_mm),
+        center_mm=c,
+    )
+
+
+def _unit_rows(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v, axis=1, keepdims=True)

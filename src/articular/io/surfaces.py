@@ -1,0 +1,230 @@
+"""Triangle surfaces in millimetres.
+
+trimesh reads STL/PLY/OBJ/OFF, meshio legacy VTK/VTU, and VTK itself reads and writes
+VTP (ParaView PolyData), which meshio does not support.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from articular.errors import InputError, UnitsError
+from articular.geometry.surface import DEGENERATE_AREA_MM2, Surface, face_normals_and_areas
+
+log = logging.getLogger(__name__)
+
+Units = Literal["mm", "m"]
+_SCALE = {"mm": 1.0, "m": 1000.0}
+
+#: A joint surface in millimetres spans more than this (mm); a smaller extent means metres.
+MIN_PLAUSIBLE_EXTENT_MM = 2.0
+#: A joint surface in millimetres spans less than this (mm); a larger one means micrometres.
+MAX_PLAUSIBLE_EXTENT_MM = 2000.0
+
+_TRIMESH_SUFFIXES = {".stl", ".ply", ".obj", ".off", ".glb", ".gltf"}
+_MESHIO_SUFFIXES = {".vtk", ".vtu"}
+_VTK_XML_SUFFIXES = {".vtp"}
+
+
+def check_units(extent_mm: float, *, units: str, name: str) -> None:
+    """Raise :class:`UnitsError` when a surface's size contradicts the declared unit.
+
+    Parameters
+    ----------
+    extent_mm : float
+        Bounding-box diagonal after conversion to millimetres.
+    units : {"mm", "m"}
+        Unit the file was declared to be in.
+    name : str
+        File or surface name for the message.
+    """
+    if extent_mm < MIN_PLAUSIBLE_EXTENT_MM:
+        hint = (
+            " It looks like metres (OpenSim convention): pass units='m' (CLI: --units m)."
+            if units == "mm"
+            else ""
+        )
+        raise UnitsError(
+            f"{name}: bounding-box diagonal is {extent_mm:.4g} mm after reading it as '{units}', "
+            f"too small for a joint surface (expected {MIN_PLAUSIBLE_EXTENT_MM:g}–"
+            f"{MAX_PLAUSIBLE_EXTENT_MM:g} mm).{hint}"
+        )
+    if extent_mm > MAX_PLAUSIBLE_EXTENT_MM:
+        hint = " It looks like millimetres: pass units='mm' (CLI: --units mm)." if units == "m" else ""
+        raise UnitsError(
+            f"{name}: bounding-box diagonal is {extent_mm:.4g} mm after reading it as '{units}', "
+            f"too large for a joint surface (expected {MIN_PLAUSIBLE_EXTENT_MM:g}–"
+            f"{MAX_PLAUSIBLE_EXTENT_MM:g} mm).{hint}"
+        )
+
+
+def _load_arrays(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    suffix = path.suffix.lower()
+    if suffix in _TRIMESH_SUFFIXES:
+        import trimesh
+
+        try:
+            mesh = trimesh.load(path, force="mesh", process=False)
+        except Exception as exc:  # trimesh raises many types for malformed files
+            raise InputError(f"{path}: could not be read as a {suffix} surface ({exc})") from None
+        # STL stores every triangle with its own vertices; weld them so edges are shared.
+        mesh.merge_vertices()
+        return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
+    if suffix in _MESHIO_SUFFIXES:
+        import meshio
+
+        try:
+            m = meshio.read(path)
+        except Exception as exc:
+            raise InputError(f"{path}: could not be read as a {suffix} file ({exc})") from None
+        tris = [c.data for c in m.cells if c.type == "triangle"]
+        if not tris:
+            kinds = sorted({c.type for c in m.cells}) or ["none"]
+            raise InputError(
+                f"{path}: holds no triangle cells (found: {', '.join(kinds)}); "
+                "export the surface as triangles"
+            )
+        return np.asarray(m.points, float)[:, :3], np.concatenate(tris).astype(np.int64)
+    if suffix in _VTK_XML_SUFFIXES:
+        return _read_vtp(path)
+    raise InputError(
+        f"{path}: unknown surface format '{suffix}'; use one of "
+        + ", ".join(sorted(_TRIMESH_SUFFIXES | _MESHIO_SUFFIXES | _VTK_XML_SUFFIXES))
+    )
+
+
+def _read_vtp(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """VTK XML PolyData through VTK's own reader (meshio has no VTP support)."""
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkFiltersCore import vtkTriangleFilter
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+
+    reader = vtkXMLPolyDataReader()
+    if not reader.CanReadFile(str(path)):
+        raise InputError(f"{path}: is not a readable VTK XML PolyData (.vtp) file")
+    reader.SetFileName(str(path))
+    reader.Update()
+    tri = vtkTriangleFilter()  # polygons and strips -> triangles
+    tri.SetInputConnection(reader.GetOutputPort())
+    tri.PassVertsOff()
+    tri.PassLinesOff()
+    tri.Update()
+    poly = tri.GetOutput()
+    if poly.GetNumberOfPolys() == 0:
+        raise InputError(f"{path}: holds no polygons; export the surface as triangles")
+    points = vtk_to_numpy(poly.GetPoints().GetData()).astype(float)
+    conn = vtk_to_numpy(poly.GetPolys().GetConnectivityArray()).astype(np.int64)
+    return points, conn.reshape(-1, 3)
+
+
+def read_surface(
+    path: str | Path,
+    *,
+    units: Units = "mm",
+    repair: bool = False,
+    name: str | None = None,
+) -> Surface:
+    """Read a triangle surface and return it in millimetres.
+
+    Parameters
+    ----------
+    path : str or Path
+        STL (ASCII or binary), PLY, OBJ, OFF, VTK, VTP or VTU file.
+    units : {"mm", "m"}
+        Length unit of the coordinates in the file. Files in metres (OpenSim geometry) are
+        converted to millimetres; a size that contradicts the declared unit raises
+        :class:`~articular.errors.UnitsError`.
+    repair : bool
+        Drop degenerate (zero-area) and duplicate faces and unused vertices, logging how many,
+        instead of raising.
+    name : str, optional
+        Label for messages and outputs; defaults to the file stem.
+
+    Returns
+    -------
+    Surface
+        Vertices in mm, faces as stored (normals as the file orients them).
+    """
+    path = Path(path)
+    if units not in _SCALE:
+        raise InputError(f"units: expected 'mm' or 'm', got {units!r}")
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    vertices, faces = _load_arrays(path)
+    vertices = vertices * _SCALE[units]
+    label = name or path.stem
+    if len(faces) == 0:
+        raise InputError(f"{path}: the file holds no triangles")
+    if not np.all(np.isfinite(vertices)):
+        raise InputError(f"{path}: vertex coordinates contain NaN or infinity")
+    extent = float(np.linalg.norm(np.ptp(vertices[np.unique(faces)], axis=0)))
+    check_units(extent, units=units, name=str(path))
+    if units != "mm":
+        log.warning("%s: converted from %s to mm (×%g)", path, units, _SCALE[units])
+    if repair:
+        vertices, faces = _repaired(vertices, faces, str(path))
+    return Surface(vertices, faces, label)
+
+
+def _repaired(vertices: np.ndarray, faces: np.ndarray, label: str) -> tuple[np.ndarray, np.ndarray]:
+    _, areas = face_normals_and_areas(vertices[faces])
+    keep = areas > DEGENERATE_AREA_MM2
+    _, first = np.unique(np.sort(faces, axis=1), axis=0, return_index=True)
+    unique = np.zeros(len(faces), bool)
+    unique[first] = True
+    keep &= unique
+    dropped = int(np.count_nonzero(~keep))
+    if dropped:
+        log.warning("%s: dropped %d degenerate or duplicate face(s)", label, dropped)
+    faces = faces[keep]
+    used, inverse = np.unique(faces, return_inverse=True)
+    return vertices[used], inverse.reshape(-1, 3)
+
+
+def write_vtp(path: str | Path, surface: Surface, cell_data: dict[str, np.ndarray]) -> Path:
+    """Write a surface with per-face fields to a ParaView VTP file.
+
+    Parameters
+    ----------
+    path : str or Path
+        Output ``.vtp`` file.
+    surface : Surface
+        Geometry (mm).
+    cell_data : dict of str → (m,) or (m, 3) arrays
+        Per-face fields; put the unit in the name (``pressure_MPa``, ``depth_mm``).
+    """
+    from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
+    from vtkmodules.vtkCommonCore import vtkPoints
+    from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    poly = vtkPolyData()
+    pts = vtkPoints()
+    pts.SetData(numpy_to_vtk(np.ascontiguousarray(surface.vertices, dtype=float), deep=True))
+    poly.SetPoints(pts)
+    m = surface.n_faces
+    offsets = numpy_to_vtkIdTypeArray(np.arange(0, 3 * m + 1, 3, dtype=np.int64), deep=True)
+    conn = numpy_to_vtkIdTypeArray(np.ascontiguousarray(surface.faces.ravel(), dtype=np.int64), deep=True)
+    cells = vtkCellArray()
+    cells.SetData(offsets, conn)
+    poly.SetPolys(cells)
+    for name, values in cell_data.items():
+        arr = np.ascontiguousarray(np.asarray(values, dtype=float))
+        if arr.shape[0] != m:
+            raise InputError(f"write_vtp: field {name!r} has {arr.shape[0]} values for {m} faces")
+        vtk_arr = numpy_to_vtk(arr, deep=True)
+        vtk_arr.SetName(name)
+        poly.GetCellData().AddArray(vtk_arr)
+    writer = vtkXMLPolyDataWriter()
+    writer.SetFileName(str(path))
+    writer.SetInputData(poly)
+    writer.SetDataModeToBinary()
+    if writer.Write() != 1:
+        raise OSError(f"{path}: VTK could not write the file")
+    return path
