@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -110,17 +111,17 @@ class FaceResults:
         dp/dd at the current depth.
     target_face : (m,) int
         Face of the opposing surface hit by each ray (−1: none).
-    target_normals : (m, 3) float
-        Scene-frame normal of the opposing face hit (zeros where none).
     thickness_mm : (m,) float, mm
         This surface's own layer thickness (NaN for a rigid surface).
     crushed : (m,) bool
         Faces beyond the pressure law's range (see :mod:`articular.contact.laws`).
-    centroids_mm : (m, 3) float, mm
-        Face centroids in the scene frame.
-    normals : (m, 3) float
-        Unit face normals in the scene frame.
-    areas_mm2 : (m,) float, mm²
+    target_surface : Surface
+        The opposing surface (its body frame).
+    target_pose : (4, 4) float
+        Its body → scene transform.
+
+    Scene-frame ``centroids_mm``, ``normals``, ``target_normals`` and ``areas_mm2`` are
+    properties computed on first use.
     """
 
     surface: Surface
@@ -129,12 +130,35 @@ class FaceResults:
     pressure_MPa: np.ndarray
     stiffness_MPa_per_mm: np.ndarray
     target_face: np.ndarray
-    target_normals: np.ndarray
     thickness_mm: np.ndarray
     crushed: np.ndarray
-    centroids_mm: np.ndarray
-    normals: np.ndarray
-    areas_mm2: np.ndarray
+    target_surface: Surface
+    target_pose: np.ndarray
+
+    # Scene-frame geometry is computed on first use: the solver needs it only for the
+    # faces in contact, and most callers of a motion never look at most frames.
+    @cached_property
+    def centroids_mm(self) -> np.ndarray:
+        """(m, 3) float, mm: face centroids in the scene frame."""
+        return self.surface.centroids @ self.pose[:3, :3].T + self.pose[:3, 3]
+
+    @cached_property
+    def normals(self) -> np.ndarray:
+        """(m, 3) float: unit face normals in the scene frame."""
+        return self.surface.face_normals @ self.pose[:3, :3].T
+
+    @property
+    def areas_mm2(self) -> np.ndarray:
+        """(m,) float, mm²: face areas."""
+        return self.surface.areas
+
+    @cached_property
+    def target_normals(self) -> np.ndarray:
+        """(m, 3) float: scene-frame normal of the opposing face hit (zeros where none)."""
+        tn = np.zeros((self.surface.n_faces, 3))
+        hit = self.target_face >= 0
+        tn[hit] = self.target_surface.face_normals[self.target_face[hit]] @ self.target_pose[:3, :3].T
+        return tn
 
     @property
     def in_contact(self) -> np.ndarray:
@@ -253,7 +277,10 @@ class ElasticFoundation:
         for k in range(n_frames):
             rel = np.linalg.solve(poses_o[k], poses_s[k])  # S body → O body
             c = surf.centroids @ rel[:3, :3].T + rel[:3, 3]
-            near = np.flatnonzero(np.all((c >= lo) & (c <= hi), axis=1))
+            x, y, z = c[:, 0], c[:, 1], c[:, 2]
+            near = np.flatnonzero(
+                (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1]) & (z >= lo[2]) & (z <= hi[2])
+            )
             origins.append(c[near])
             dirs.append(-(surf.face_normals[near] @ rel[:3, :3].T))
             frame_of.append(np.full(len(near), k))
@@ -279,14 +306,9 @@ class ElasticFoundation:
             k_all[frame_of[ok], face_of[ok]] = res.stiffness
             crushed_all[frame_of[ok], face_of[ok]] = res.crushed
         h_own = self.thickness[side] if self.thickness[side] is not None else np.full(m, np.nan)
-        n_o = caster._normals
+        target_surf = self.surfaces[other]
         out = []
         for k in range(n_frames):
-            R, t = poses_s[k][:3, :3], poses_s[k][:3, 3]
-            tgt = target_all[k]
-            tn = np.zeros((m, 3))
-            hit = tgt >= 0
-            tn[hit] = n_o[tgt[hit]] @ poses_o[k][:3, :3].T
             out.append(
                 FaceResults(
                     surface=surf,
@@ -294,13 +316,11 @@ class ElasticFoundation:
                     depth_mm=depth_all[k],
                     pressure_MPa=p_all[k],
                     stiffness_MPa_per_mm=k_all[k],
-                    target_face=tgt,
-                    target_normals=tn,
+                    target_face=target_all[k],
                     thickness_mm=h_own,
                     crushed=crushed_all[k],
-                    centroids_mm=surf.centroids @ R.T + t,
-                    normals=surf.face_normals @ R.T,
-                    areas_mm2=surf.areas,
+                    target_surface=target_surf,
+                    target_pose=poses_o[k],
                 )
             )
         return out

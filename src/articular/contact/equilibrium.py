@@ -128,13 +128,14 @@ class _Problem:
         return np.concatenate(cols, axis=1)
 
     def residual_and_jacobian(self, res: FaceResults) -> tuple[np.ndarray, np.ndarray, float]:
-        on = res.pressure_MPa > 0
-        n = res.normals[on]
-        a = res.areas_mm2[on]
+        on = np.flatnonzero(res.pressure_MPa > 0)
+        surf, R, t = res.surface, res.pose[:3, :3], res.pose[:3, 3]
+        n = surf.face_normals[on] @ R.T
+        a = surf.areas[on]
         p = res.pressure_MPa[on]
         k = res.stiffness_MPa_per_mm[on]
-        r = res.centroids_mm[on] - self.about
-        m = res.target_normals[on]
+        r = surf.centroids[on] @ R.T + t - self.about
+        m = res.target_surface.face_normals[res.target_face[on]] @ res.target_pose[:3, :3].T
         if self.primary == "b":
             sign = 1.0  # force on A = +p a n_B
             g = -m / np.einsum("ij,ij->i", n, m)[:, None]
@@ -381,7 +382,11 @@ def _gap_along(model: ElasticFoundation, Ta: np.ndarray, Tb: np.ndarray, u: np.n
     for S, TS, O, TO, d in (("a", Ta, "b", Tb, u), ("b", Tb, "a", Ta, -u)):
         rel = np.linalg.solve(TO, TS)
         surf = model.surfaces[S]
-        pts = np.concatenate([surf.vertices, surf.centroids])
+        # only faces turned towards the direction of travel can touch first
+        ahead = surf.face_normals @ np.linalg.solve(TS[:3, :3], d) > 0
+        if not np.any(ahead):
+            continue
+        pts = np.concatenate([surf.vertices[np.unique(surf.faces[ahead])], surf.centroids[ahead]])
         origins = pts @ rel[:3, :3].T + rel[:3, 3]
         d_o = np.linalg.solve(TO[:3, :3], d)
         dirs = np.broadcast_to(d_o, origins.shape)
@@ -421,12 +426,15 @@ def _normal_search(prob: _Problem, q: np.ndarray, history: list) -> np.ndarray:
     lo, f_lo = 0.0, -target
     s = 0.01 * h_ref
     for _ in range(40):
-        val, _ = f(s)
+        val, dval = f(s)
         if val >= 0:
             hi, f_hi = s, val
             break
         lo, f_lo = s, val
-        s *= 2.0
+        # Newton step from the left: the force grows at least linearly with depth, so the
+        # step lands at or beyond the root (a bracket); cap it at 4× the current depth.
+        s = min(s - val / dval, 4.0 * s) if dval > 0 else 2.0 * s
+        s = max(s, 1.05 * lo)
         if s > 20.0 * h_ref + 10.0:
             raise EquilibriumError(
                 f"the contact cannot carry {target:.4g} N along the load direction: A moved "
