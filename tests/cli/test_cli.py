@@ -71,3 +71,29 @@ def test_example_json(tmp_path):
     r = json.loads(p.stdout)
     assert r["frames"] == 5 and r["peak_pressure_MPa"] > 0
     assert (tmp_path / "hip" / "pressure_peak_frame.png").is_file()
+
+
+def test_segment_real_label_map(shared_data, tmp_path):
+    nrrd = shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
+    p = run("segment", nrrd, "-l", "2", "--target-faces", "5000", "--out", tmp_path, "--json")
+    (row,) = json.loads(p.stdout)
+    assert row["faces"] == pytest.approx(5000, rel=0.05)
+    assert abs(row["volume_change_percent"]) < 2.0
+    assert (tmp_path / "label2.ply").is_file()
+    p = run("segment", nrrd, "-l", "12", "--out", tmp_path, check=False)
+    assert p.returncode == 2 and "label 12 does not occur" in p.stderr and "labels present" in p.stderr
+
+
+def test_contact_from_segmented_knee_with_bones(shared_data, tmp_path):
+    """Closed cartilage volumes + bones from the MRI: split, per-face thickness, axial solve."""
+    nrrd = shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
+    run("segment", nrrd, "-l", "1", "-l", "2", "--target-faces", "20000", "--out", tmp_path)
+    run("segment", nrrd, "-l", "5", "-l", "6", "--target-faces", "100000", "--out", tmp_path)
+    p = run("contact", tmp_path / "label1.ply", tmp_path / "label2.ply", "--bone-a", tmp_path / "label5.ply",
+            "--bone-b", tmp_path / "label6.ply", "--load-a", "0,0,-700", "--free", "z", "--json")
+    r = json.loads(p.stdout)
+    assert r["force_N"][2] == pytest.approx(-700.0, rel=2e-3)
+    a = r["surfaces"]["a"]
+    assert a["split_from_closed_volume"] and 1.5 < a["thickness_mean_mm"] < 3.0
+    assert a["faces_without_thickness"] < 0.05 * a["faces"]
+    assert 50.0 < r["contact_area_mm2"] < 1000.0 and 1.0 < r["peak_pressure_MPa"] < 20.0

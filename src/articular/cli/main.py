@@ -189,6 +189,41 @@ def contact(
         typer.echo(f"files in {out}/")
 
 
+@app.command()
+def segment(
+    label_map: Path = typer.Argument(..., help="Label map (NRRD or NIfTI) with integer labels."),
+    label: list[int] = typer.Option(..., "--label", "-l", help="Label value to extract (repeat for several)."),
+    out: Path = typer.Option(Path("surfaces"), "--out", help="Folder for the surfaces (PLY, mm; indexed, so vertices split at pinch points stay split — STL would re-weld them)."),
+    smoothing: int = typer.Option(10, help="Taubin smoothing iterations (0: raw marching cubes)."),
+    target_faces: Optional[int] = typer.Option(None, help="Decimate each surface to about this many faces."),
+    as_json: bool = typer.Option(False, "--json", help="Print what was written as JSON."),
+) -> None:
+    """Label map → closed surface per label, in physical millimetres (header affine)."""
+    from articular.errors import ArticularError
+    from articular.geometry.segmentation import extract_label
+    from articular.io.labelmap import read_label_map
+
+    rows = []
+    try:
+        lm = read_label_map(label_map)
+        out.mkdir(parents=True, exist_ok=True)
+        for lab in label:
+            r = extract_label(lm, lab, smoothing_iterations=smoothing, target_faces=target_faces)
+            path = out / f"label{lab}.ply"
+            r.surface.to_trimesh().export(path)
+            rows.append({"label": lab, "file": str(path), "faces": r.surface.n_faces,
+                         "volume_mm3": r.volume_mm3, "voxel_volume_mm3": r.voxel_volume_mm3,
+                         "volume_change_percent": 100 * r.volume_change})
+    except ArticularError as exc:
+        _fail(exc)
+    if as_json:
+        typer.echo(json.dumps(rows, indent=2))
+        return
+    for r in rows:
+        typer.echo(f"label {r['label']}: {r['faces']} faces, {r['volume_mm3'] / 1000:.2f} cm³ "
+                   f"({r['volume_change_percent']:+.2f} % vs voxels) → {r['file']}")
+
+
 def run() -> None:  # pragma: no cover - console entry point helper
     app()
 

@@ -132,8 +132,9 @@ def regional_metrics(
     Parameters
     ----------
     res : FaceResults
-    labels : (m,) int
-        Region label of each face (e.g. from :func:`plane_regions` or a segmentation).
+    labels : (m,) int or str
+        Region label of each face (e.g. from :func:`plane_regions`, a segmentation, or names
+        such as ``"medial"`` / ``"lateral"``, which are then used as the keys).
     names : dict int → str, optional
         Display names (e.g. ``{0: "lateral", 1: "medial"}``); default ``"region_<label>"``.
     """
@@ -144,7 +145,10 @@ def regional_metrics(
             f"({res.surface.n_faces}), got shape {labels.shape}"
         )
     names = names or {}
-    return {
-        names.get(int(k), f"region_{int(k)}"): surface_metrics(res, about_mm=about_mm, mask=labels == k)
-        for k in np.unique(labels)
-    }
+
+    def name(k) -> str:
+        if labels.dtype.kind in "iub":
+            return names.get(int(k), f"region_{int(k)}")
+        return str(k)
+
+    return {name(k): surface_metrics(res, about_mm=about_mm, mask=labels == k) for k in np.unique(labels)}

@@ -71,8 +71,11 @@ def _load_arrays(path: Path) -> tuple[np.ndarray, np.ndarray]:
             mesh = trimesh.load(path, force="mesh", process=False)
         except Exception as exc:  # trimesh raises many types for malformed files
             raise InputError(f"{path}: could not be read as a {suffix} surface ({exc})") from None
-        # STL stores every triangle with its own vertices; weld them so edges are shared.
-        mesh.merge_vertices()
+        # STL stores every triangle with its own vertices: weld them so edges are shared.
+        # Indexed formats (PLY, OBJ, OFF) keep their connectivity as written (a vertex
+        # deliberately split at a pinch point must stay split).
+        if suffix == ".stl":
+            mesh.merge_vertices()
         return np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
     if suffix in _MESHIO_SUFFIXES:
         import meshio

@@ -1,0 +1,309 @@
+"""Tibiofemoral contact geometry from a segmented knee MRI label map.
+
+:func:`knee_from_label_map` turns a label map with femoral and tibial cartilage and bone
+labels into what an elastic-foundation contact solve needs: the femoral and tibial articular
+surfaces (normals towards the opposing surface), per-face thickness, the medial/lateral
+compartment of every tibial face and the axial (superior) direction.
+
+Medial and lateral
+------------------
+The fibula lies on the lateral side of the knee, so the tibial-cartilage compartment whose
+centroid is nearer to the fibula (measured along the line joining the two compartment
+centroids) is lateral. This holds in any frame and for either knee. For the public knee
+MRI (``SAG_3D_DESS_RIGHT``, a right knee, LPS): the fibula centroid is at x ≈ −107 mm,
+label 3 at x ≈ −92 mm and label 2 at x ≈ −57 mm, so **label 2 is medial and label 3 lateral**
+— in agreement with LPS (+x towards the patient's left, the medial side of a right knee).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from articular.errors import InputError
+from articular.geometry.cartilage import (
+    MAX_THICKNESS_MM,
+    MIN_THICKNESS_MM,
+    CartilageLayers,
+    ThicknessResult,
+    split_layers,
+    thickness_from_surface,
+)
+from articular.geometry.segmentation import mask_bounding_box, extract_label
+from articular.geometry.surface import Surface
+
+if TYPE_CHECKING:
+    from articular.io.labelmap import LabelMap
+
+log = logging.getLogger(__name__)
+
+#: Labels of the public knee MRI (``../shared/data/knee_mri``, see its README).
+FEMORAL_CARTILAGE, TIBIAL_CARTILAGE, FEMUR, TIBIA, FIBULA = 1, (2, 3), 5, 6, 8
+#: Bone is extracted only this far (mm) around its cartilage: enough for the split.
+BONE_MARGIN_MM = 5.0
+
+
+@dataclass(frozen=True, eq=False)
+class KneeGeometry:
+    """Tibiofemoral articular surfaces with thickness, compartments and the axial direction.
+
+    All coordinates are in mm in the label map's frame (``frame``; LPS for NRRD).
+
+    Attributes
+    ----------
+    femoral : Surface
+        Femoral cartilage articular surface, normals pointing away from the femur.
+    femoral_thickness : ThicknessResult
+        Per face of ``femoral``.
+    tibial : Surface
+        Tibial cartilage articular surface (both compartments in one surface), normals
+        pointing away from the tibia (towards the femur).
+    tibial_thickness : ThicknessResult
+        Per face of ``tibial``.
+    tibial_compartment : (m,) str
+        ``"medial"`` or ``"lateral"`` per face of ``tibial``.
+    tibial_label : (m,) int
+        The label-map value each tibial face came from.
+    medial_label, lateral_label : int
+        Which tibial cartilage label is which.
+    superior : (3,) float
+        Unit vector from the tibia's centroid to the femur's centroid (voxels of the two
+        bone labels) — the axial load direction (a femur is pushed along −superior).
+    medial : (3,) float
+        Unit vector from the lateral to the medial tibial compartment centroid.
+    tibial_normal : (3,) float
+        Unit area-weighted mean normal of the tibial articular surface (the plateau normal;
+        an alternative axial direction, ≈12° from ``superior`` on the knee MRI).
+    frame : str
+        Frame of the label map ("LPS" for the NRRD knee).
+    layers : dict[int, CartilageLayers]
+        The articular/subchondral split of each cartilage label.
+    """
+
+    femoral: Surface
+    femoral_thickness: ThicknessResult
+    tibial: Surface
+    tibial_thickness: ThicknessResult
+    tibial_compartment: np.ndarray
+    tibial_label: np.ndarray
+    medial_label: int
+    lateral_label: int
+    superior: np.ndarray
+    medial: np.ndarray
+    tibial_normal: np.ndarray
+    frame: str
+    layers: dict[int, CartilageLayers] = field(repr=False)
+
+    def compartment_mask(self, name: str) -> np.ndarray:
+        """(m,) bool: the tibial faces of ``"medial"`` or ``"lateral"``."""
+        if name not in ("medial", "lateral"):
+            raise InputError(f"name: expected 'medial' or 'lateral', got {name!r}")
+        return self.tibial_compartment == name
+
+
+def knee_from_label_map(
+    path_or_map: str | Path | LabelMap,
+    *,
+    target_faces: int | None = 30_000,
+    smoothing_iterations: int = 10,
+    femoral_cartilage: int = FEMORAL_CARTILAGE,
+    tibial_cartilage: tuple[int, int] = TIBIAL_CARTILAGE,
+    femur: int = FEMUR,
+    tibia: int = TIBIA,
+    fibula: int | None = FIBULA,
+    medial_label: int | None = None,
+    min_thickness_mm: float = MIN_THICKNESS_MM,
+    max_thickness_mm: float = MAX_THICKNESS_MM,
+) -> KneeGeometry:
+    """Tibiofemoral articular surfaces, thickness and compartments from a knee label map.
+
+    Parameters
+    ----------
+    path_or_map : str, Path or LabelMap
+        NRRD/NIfTI label map, or one already read (:func:`articular.io.read_label_map`).
+    target_faces : int or None
+        Faces of the closed femoral cartilage surface after decimation (its articular side
+        keeps about half). The tibial compartments are decimated to the same mean face
+        area, so all surfaces share one resolution. ``None``: no decimation.
+    smoothing_iterations : int
+        Taubin iterations for every surface.
+    femoral_cartilage, tibial_cartilage, femur, tibia, fibula : int
+        Label values (defaults: the public knee MRI, see ``../shared/data/README.md``).
+    medial_label : int or None
+        Which of ``tibial_cartilage`` is medial; ``None`` decides with the fibula (lateral).
+    min_thickness_mm, max_thickness_mm : float, mm
+        Thickness clamp (:func:`thickness_from_surface`).
+
+    Returns
+    -------
+    KneeGeometry
+
+    Raises
+    ------
+    InputError
+        A label is missing (the message lists the labels present), or the medial side cannot
+        be decided (no fibula label and no ``medial_label``).
+
+    Notes
+    -----
+    Thickness is measured from each articular face along −n to the cartilage's own
+    subchondral surface (:func:`split_layers`); bones are extracted only within
+    ``BONE_MARGIN_MM`` of their cartilage.
+    """
+    label_map = _as_label_map(path_or_map)
+    present = set(label_map.present_labels())
+    needed = [femoral_cartilage, *tibial_cartilage, femur, tibia]
+    if medial_label is None:
+        if fibula is None:
+            raise InputError(
+                "medial_label: give the medial tibial cartilage label, or a fibula label to "
+                "decide it from"
+            )
+        needed.append(fibula)
+    elif medial_label not in tibial_cartilage:
+        raise InputError(
+            f"medial_label: must be one of tibial_cartilage={tuple(tibial_cartilage)}, got "
+            f"{medial_label}"
+        )
+    absent = [lab for lab in needed if lab not in present]
+    if absent:
+        raise InputError(
+            f"{label_map.source}: label(s) {absent} not in the label map; labels present: "
+            f"{sorted(present)} (set femoral_cartilage, tibial_cartilage, femur, tibia, fibula)"
+        )
+
+    options = dict(smoothing_iterations=smoothing_iterations)
+    fem_closed = extract_label(
+        label_map, femoral_cartilage, target_faces=target_faces, **options
+    ).surface
+    face_area = fem_closed.area / fem_closed.n_faces if target_faces is not None else None
+
+    layers: dict[int, CartilageLayers] = {}
+    layers[femoral_cartilage] = _layers(label_map, fem_closed, femoral_cartilage, femur, options)
+    tib_closed = {
+        lab: extract_label(label_map, lab, face_area_mm2=face_area, **options).surface
+        for lab in tibial_cartilage
+    }
+    tibia_bone = _bone_near(label_map, tibia, list(tibial_cartilage), options)
+    for lab in tibial_cartilage:
+        layers[lab] = split_layers(tib_closed[lab], tibia_bone)
+
+    clamp = dict(min_mm=min_thickness_mm, max_mm=max_thickness_mm)
+    fem = layers[femoral_cartilage]
+    fem_thick = thickness_from_surface(fem.articular, fem.subchondral, **clamp)
+    tib_parts = [layers[lab].articular for lab in tibial_cartilage]
+    tib_thick = [
+        thickness_from_surface(layers[lab].articular, layers[lab].subchondral, **clamp)
+        for lab in tibial_cartilage
+    ]
+    tibial = concatenate_surfaces(tib_parts, name=f"{_stem(label_map)}:tibial-articular")
+    tibial_label = np.concatenate(
+        [np.full(s.n_faces, lab) for s, lab in zip(tib_parts, tibial_cartilage)]
+    )
+
+    centroid = {
+        lab: np.average(layers[lab].articular.centroids, axis=0,
+                        weights=layers[lab].articular.areas)
+        for lab in tibial_cartilage
+    }
+    a, b = tibial_cartilage
+    if medial_label is None:
+        medial_label = _medial_by_fibula(label_map, fibula, a, b, centroid)
+    lateral_label = b if medial_label == a else a
+    medial_dir = centroid[medial_label] - centroid[lateral_label]
+    medial_dir /= np.linalg.norm(medial_dir)
+    compartment = np.where(tibial_label == medial_label, "medial", "lateral")
+
+    superior = label_centroid(label_map, femur) - label_centroid(label_map, tibia)
+    superior /= np.linalg.norm(superior)
+    plateau = np.average(tibial.face_normals, axis=0, weights=tibial.areas)
+    plateau /= np.linalg.norm(plateau)
+    return KneeGeometry(
+        femoral=fem.articular,
+        femoral_thickness=fem_thick,
+        tibial=tibial,
+        tibial_thickness=concatenate_thickness(tib_thick),
+        tibial_compartment=compartment,
+        tibial_label=tibial_label,
+        medial_label=int(medial_label),
+        lateral_label=int(lateral_label),
+        superior=superior,
+        medial=medial_dir,
+        tibial_normal=plateau,
+        frame=label_map.frame,
+        layers=layers,
+    )
+
+
+def _as_label_map(path_or_map) -> LabelMap:
+    if hasattr(path_or_map, "labels") and hasattr(path_or_map, "affine"):
+        return path_or_map
+    from articular.io.labelmap import read_label_map  # file reading stays at the edge
+
+    return read_label_map(path_or_map)
+
+
+def _stem(label_map: LabelMap) -> str:
+    return label_map.path.name.split(".")[0] if label_map.path is not None else "labelmap"
+
+
+def _bone_near(label_map: LabelMap, bone: int, cartilage: list[int], options: dict) -> Surface:
+    """Closed bone surface of the part of ``bone`` within BONE_MARGIN_MM of the cartilage."""
+    lo, hi = mask_bounding_box(np.isin(label_map.labels, cartilage))
+    margin = np.ceil(BONE_MARGIN_MM / label_map.spacing_mm).astype(int)
+    sub = label_map.cropped(lo - margin, hi + margin)
+    if not np.any(sub.labels == bone):
+        raise InputError(
+            f"{label_map.source}: label {bone} (bone) does not reach within {BONE_MARGIN_MM:g} mm "
+            f"of cartilage label(s) {cartilage}; check the bone and cartilage labels"
+        )
+    return extract_label(sub, bone, **options).surface
+
+
+def _layers(label_map, closed: Surface, cartilage: int, bone: int, options) -> CartilageLayers:
+    return split_layers(closed, _bone_near(label_map, bone, [cartilage], options))
+
+
+def _medial_by_fibula(label_map, fibula: int, a: int, b: int, centroid: dict) -> int:
+    axis = centroid[b] - centroid[a]
+    f = label_centroid(label_map, fibula)
+    # position of the fibula along a → b; nearer to b means b is lateral
+    s = float(np.dot(f - centroid[a], axis) / np.dot(axis, axis))
+    medial = a if s > 0.5 else b
+    log.info(
+        "%s: fibula at %.2f of the way from label %d to label %d → label %d is medial",
+        label_map.source, s, a, b, medial,
+    )
+    return medial
+
+
+def label_centroid(label_map: LabelMap, label: int) -> np.ndarray:
+    """(3,) float, mm: centroid of the voxels of one label, in the map's frame."""
+    idx = np.argwhere(label_map.labels == label)
+    if len(idx) == 0:
+        raise InputError(
+            f"{label_map.source}: label {label} not present; labels present: "
+            f"{label_map.present_labels()}"
+        )
+    return label_map.index_to_mm(idx.mean(axis=0)[None])[0]
+
+
+def concatenate_surfaces(surfaces: list[Surface], *, name: str) -> Surface:
+    """One surface holding several (faces in order; vertices not merged)."""
+    offsets = np.cumsum([0] + [len(s.vertices) for s in surfaces[:-1]])
+    v = np.concatenate([s.vertices for s in surfaces])
+    f = np.concatenate([s.faces + o for s, o in zip(surfaces, offsets)])
+    return Surface(v, f, name, check=False)
+
+
+def concatenate_thickness(parts: list[ThicknessResult]) -> ThicknessResult:
+    """The thickness results of several surfaces, in the order of :func:`concatenate_surfaces`."""
+    cat = lambda attr: np.concatenate([getattr(p, attr) for p in parts])  # noqa: E731
+    return ThicknessResult(
+        cat("thickness_mm"), cat("measured_mm"), cat("missing"), cat("clamped"),
+        cat("areas_mm2"), parts[0].min_mm, parts[0].max_mm, parts[0].fill,
+    )
