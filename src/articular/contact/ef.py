@@ -29,7 +29,7 @@ from typing import Literal
 
 import numpy as np
 
-from articular._validate import as_array, as_poses
+from articular._validate import as_poses
 from articular.contact.laws import (
     CrushedLayerWarning,
     Law,
@@ -398,4 +398,4 @@ def check_deformable(surface: Surface, *, what: str) -> None:
         )
 
 
-__all__ = ["ContactState", "ElasticFoundation", "FaceResults", "Layer", "as_array"]
+__all__ = ["ContactState", "ElasticFoundation", "FaceResults", "Layer", "check_deformable"]

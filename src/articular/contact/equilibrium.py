@@ -296,8 +296,6 @@ def solve_equilibrium(
                 iterations=it,
                 residual_N=fN,
             )
-        scale = np.ones(n_dof)
-        scale[prob.n_t :] = 1.0 / prob.length
         step, *_ = np.linalg.lstsq(J, -Q, rcond=1e-9)
         it += 1
         accepted = False

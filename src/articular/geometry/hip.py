@@ -128,14 +128,15 @@ def parametric_hip(
         w = np.clip(_unit_rows(surf.centroids) @ up, 0.0, 1.0)
         return lo + (hi - lo) * w**1.5
 
+    h_head = thickness(head, femoral_thickness_mm)  # about the centre, before moving it there
+    h_cup = thickness(cup, acetabular_thickness_mm)
     shift = np.eye(4)
     shift[:3, 3] = c
-    head, cup = head.transformed(shift), cup.transformed(shift)
     return HipGeometry(
-        femoral=head,
-        acetabular=cup,
-        femoral_thickness_mm=thickness(head.transformed(np.linalg.inv(shift)), femoral_thickness_mm),
-        acetabular_thickness_mm=thickness(cup.transformed(np.linalg.inv(shift)), acetabular_thickness_mm),
+        femoral=head.transformed(shift),
+        acetabular=cup.transformed(shift),
+        femoral_thickness_mm=h_head,
+        acetabular_thickness_mm=h_cup,
         center_mm=c,
     )
 

@@ -10,7 +10,7 @@ from functools import cached_property
 
 import numpy as np
 
-from articular._validate import as_array
+from articular._validate import as_array, as_pose
 from articular.errors import InputError
 
 #: Faces with an area below this (mm²) are degenerate.
@@ -167,8 +167,6 @@ class Surface:
     # --- operations returning new surfaces -------------------------------------------------
     def transformed(self, T: np.ndarray) -> "Surface":
         """The surface moved by the rigid pose ``T`` (4, 4)."""
-        from articular._validate import as_pose
-
         T = as_pose(T)
         v = self.vertices @ T[:3, :3].T + T[:3, 3]
         return Surface(v, self.faces, self.name, check=False)

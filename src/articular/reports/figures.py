@@ -36,8 +36,9 @@ def draw_surface_map(ax, surface: Surface, values: np.ndarray, *, view_dir, up=(
     picture is correct for the open, gently curved articular surfaces drawn here. Faces with
     a value of exactly 0 (no contact) are drawn in ``zero_color``.
     """
-    from matplotlib.collections import PolyCollection
     from matplotlib import colormaps, colors
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.collections import PolyCollection
 
     B = _view_basis(view_dir, up)
     tri = surface.triangles @ B.T  # (m, 3, 3) in view coordinates (u, v, towards viewer)
@@ -61,8 +62,7 @@ def draw_surface_map(ax, surface: Surface, values: np.ndarray, *, view_dir, up=(
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
-    sm = __import__("matplotlib.cm", fromlist=["ScalarMappable"]).ScalarMappable(norm=norm, cmap=cm)
-    ax.figure.colorbar(sm, ax=ax, shrink=0.8, label=label)
+    ax.figure.colorbar(ScalarMappable(norm=norm, cmap=cm), ax=ax, shrink=0.8, label=label)
     return ax
 
 
