@@ -23,6 +23,8 @@ pytestmark = pytest.mark.realdata
 
 #: Static-equilibrium tolerance of a settled state (the settling criteria are 10× tighter).
 FORCE_TOL_N, MOMENT_TOL_NMM = 0.5, 5.0
+#: Batch vs alone: round-off accumulated over the integration (see the test).
+BATCH_ANGLE_TOL_DEG, BATCH_FORCE_TOL_N = 1e-6, 1e-5
 
 
 @pytest.fixture(scope="module")
@@ -190,9 +192,14 @@ def test_batch_equals_models_run_alone(population):
     assert batch.settled.all()
     for i in range(knee.n_models):
         alone = simulate_moment_ramp(knee.take([i]), [law.take([i]) for law in laws], direction=-1)
-        np.testing.assert_allclose(alone.theta_deg[0], batch.theta_deg[i], rtol=0, atol=1e-9)
-        np.testing.assert_allclose(alone.ligament_force_N[0], batch.ligament_force_N[i], rtol=1e-9, atol=1e-7)
-        np.testing.assert_allclose(alone.contact_force_N[0], batch.contact_force_N[i], rtol=1e-9, atol=1e-7)
+        # Batch and single runs do the same arithmetic but vectorised reductions of other lengths
+        # round differently; over ~10⁴ damped steps that accumulates to 3.3e-10° / 1.2e-8 N here and
+        # 1.1e-9° on another machine. A model coupled to its neighbours would differ by the settling
+        # resolution (0.5 N·mm / ~175 N·mm per degree ≈ 3e-3°; 0.05 N): the tolerances sit ~10³
+        # above the round-off seen and ~10³ below that.
+        np.testing.assert_allclose(alone.theta_deg[0], batch.theta_deg[i], rtol=0, atol=BATCH_ANGLE_TOL_DEG)
+        np.testing.assert_allclose(alone.ligament_force_N[0], batch.ligament_force_N[i], rtol=0, atol=BATCH_FORCE_TOL_N)
+        np.testing.assert_allclose(alone.contact_force_N[0], batch.contact_force_N[i], rtol=0, atol=BATCH_FORCE_TOL_N)
         np.testing.assert_array_equal(alone.settled[0], batch.settled[i])
     for j in range(6):
         F, M = net_load(knee, laws, batch.pose[:, j], batch.moment_Nmm[0, j])

@@ -44,7 +44,10 @@ from articular.musculoskeletal.static_optimization import (
 )
 
 STANCE_R = (0.6183, 1.41)  # right heel strike to toe off (vertical GRF > 20 N)
+#: Worst muscle-force gap in % of its peak: IPOPT's 1e-4 stop gives 1.34 % / 2.22 % measured.
 PEAK_PCT_STANCE, PEAK_PCT_TRIAL = 2.0, 3.0
+#: Frames OpenSim must have solved for its reference to count (95 % of 151).
+MIN_REFERENCE_FRAMES = 144
 
 pytestmark = [pytest.mark.realdata, pytest.mark.usefixtures("nothing_written")]
 
@@ -101,25 +104,37 @@ def test_qp_solver_reports_infeasible() -> None:
 
 # --------------------------------------------------------------------------- against OpenSim
 def test_so_reproduces_opensim_static_optimization(whole_trial) -> None:
+    """Ours against OpenSim's on the frames both solved.
+
+    OpenSim's IPOPT fails a machine-dependent handful of frames ("Restoration failed"; none on
+    one machine, 0.75 s and 1.87 s on another) and still writes a row for them. What this test
+    checks is our QP, so it compares on the frames OpenSim solved and asserts how many those are:
+    at least 95 % (144 of 151) — more failures mean OpenSim's reference itself is unfit.
+    """
     ours, ref = whole_trial
-    assert ours.success.all() and not ref.failed_times_s
+    assert ours.success.all()  # our exact QP must solve every frame on any machine
     assert ours.forces.n_frames == ref.forces.n_frames == 151
+    both = ours.success & ref.success
+    assert both.sum() >= MIN_REFERENCE_FRAMES, f"OpenSim failed at {ref.failed_times_s}"
     np.testing.assert_allclose(ours.time_s, ref.time_s, atol=1e-12)
-    assert ours.max_residual < 1e-8  # measured 1.1e-10 N·m
+    assert ours.max_residual < 1e-8  # QP equality constraints to round-off × |τ|: measured 1.1e-10 N·m
     assert ours.muscle_names == ref.muscle_names and len(ours.muscle_names) == 18
     assert ours.actuator_names == ref.actuator_names  # FX, FY, MZ and the 7 reserves
-    F, F_ref = ours.muscle_forces.data, ref.muscle_forces.data
+    F, F_ref = ours.muscle_forces.data[both], ref.muscle_forces.data[both]
     whole = _peak_pct(F, F_ref)
-    stance = (ours.time_s >= STANCE_R[0]) & (ours.time_s <= STANCE_R[1])
+    t = ours.time_s[both]
+    stance = (t >= STANCE_R[0]) & (t <= STANCE_R[1])
     in_stance = _peak_pct(F[stance], F_ref[stance])
     assert in_stance.max() < PEAK_PCT_STANCE, dict(zip(ours.muscle_names, in_stance.round(2)))  # 1.34 %
     assert whole.max() < PEAK_PCT_TRIAL, dict(zip(ours.muscle_names, whole.round(2)))  # 2.22 %
-    assert np.max(np.abs(ours.activations.data - ref.controls.select(list(ref.muscle_names)).data)) < 0.01
+    # activations: IPOPT stops at its 1e-4 convergence; measured ≤ 0.005 apart
+    a_ref = ref.controls.select(list(ref.muscle_names)).data[both]
+    assert np.max(np.abs(ours.activations.data[both] - a_ref)) < 0.01
     # reserves on the muscle-driven joints stay small; lumbar (no muscle) and the pelvis residuals
     # carry what ID asks; all agree with OpenSim
     leg = [n for n in ours.actuator_names if n.endswith("_reserve") and not n.startswith("lumbar")]
     assert np.max(np.abs(ours.reserve_forces.select(leg).data)) < 0.1  # measured 0.019 N·m
-    diff = np.abs(ours.reserve_forces.data - ref.forces.select(list(ref.actuator_names)).data).max(axis=0)
+    diff = np.abs(ours.reserve_forces.data[both] - ref.forces.select(list(ref.actuator_names)).data[both]).max(axis=0)
     assert diff.max() < 0.05, dict(zip(ours.actuator_names, diff))  # measured 0.012 N (FX, FY)
     assert ours.forces.unit("soleus_r") == "N" and ours.forces.unit("MZ") == "N·m" and ours.forces.unit("FX") == "N"
 
@@ -129,7 +144,8 @@ def test_max_active_force_mirrors_opensim(whole_trial, reserves: Path, trial: di
     ours, ref = whole_trial
     a = ref.controls.select(list(ref.muscle_names)).data
     ratio = ref.muscle_forces.data / a
-    active = a > 0.02  # OpenSim writes 8 digits: small activations give a loose ratio
+    # OpenSim writes 8 digits: small activations give a loose ratio; frames IPOPT failed are left out
+    active = (a > 0.02) & ref.success[:, None]
     rel = np.abs(ours.terms.max_active_force_N - ratio)[active] / ratio[active]
     assert rel.max() < 1e-5  # measured 5e-7
     # the same frames with geometric pennation: equal for unpennated muscles, lower for soleus (25°)
