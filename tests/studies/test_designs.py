@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from articular.errors import InputError
+from articular.studies.execute import run_study
 from articular.studies import make_design, parse_study
 
 HEAD = '[study]\nevaluator = "linear"\n'
@@ -116,10 +117,11 @@ BAD = [
     ('[study]\nevaluator = "linear"\n[parameters]\nx = { uniform = [0.0, 1.0] }\n[design]\ntype = "sobol"\nn = 8\nsamples = 3\n',
      ["design.samples: unknown key"]),
     ('[study]\nevaluator = "no_such_module_xyz:f"\n[parameters]\nx = { uniform = [0.0, 1.0] }\n[design]\ntype = "sobol"\nn = 8\n',
-     ["study.evaluator: cannot import 'no_such_module_xyz:f'"]),
+     ["study.evaluator: 'no_such_module_xyz:f' is not a registered evaluator"]),
     ('[study]\nevaluator = "articular.studies.examples:nope"\n[parameters]\nx = 1.0\n[design]\ntype = "oat"\n'
      '[design.perturbations]\np = { y = 2.0 }\n',
-     ["study.evaluator: cannot import", "design.perturbations.p.y: unknown parameter 'y'"]),
+     ["study.evaluator: 'articular.studies.examples:nope' is not a registered evaluator",
+      "design.perturbations.p.y: unknown parameter 'y'"]),
     ('[study]\nevaluator = "linear"\n[parameters]\nx = { uniform = [0.0, 1.0] }\n[design]\ntype = "grid"\n'
      'levels = { x = 3, z = 2 }\n', ["design.levels.z: unknown parameter 'z'"]),
     ('[study]\nevaluator = "linear"\n[parameters]\nx = 1.0\n[design]\ntype = "oat"\nnominal = { q = 1 }\n'
@@ -152,4 +154,6 @@ def test_bad_study_files(text, expected):
 def test_evaluator_check_can_be_skipped():
     s = parse_study('[study]\nevaluator = "gone:f"\n[parameters]\nx = { uniform = [0.0, 1.0] }\n'
                     '[design]\ntype = "sobol"\nn = 4\n', check_evaluator=False)
-    assert s.evaluator_path == "gone:f" and len(make_design(s)) == 4 and not math.isnan(make_design(s).values[0, 0])
+    assert s.evaluator_path == "" and len(make_design(s)) == 4 and not math.isnan(make_design(s).values[0, 0])
+    with pytest.raises(InputError, match="not registered, so the study cannot be run"):
+        run_study(s, progress=False)

@@ -7,6 +7,8 @@ import time
 import pytest
 
 from articular.errors import InputError
+from articular.studies import registry
+from articular.studies.registry import register_evaluator
 from articular.studies import StudyStore, parse_study, run_study
 
 LINEAR = """
@@ -104,9 +106,11 @@ def test_dask_existing_client(reference, cluster, tmp_path):
     assert summary.backend == "dask" and _rows(tmp_path / "c.sqlite") == reference[1]
 
 
-def test_evaluator_missing_on_workers(cluster, tmp_path):
+def test_evaluator_missing_on_workers(cluster, tmp_path, monkeypatch):
     from distributed import Client
 
-    spec = parse_study(LINEAR.replace('"linear"', '"gone_module_abc:f"'), check_evaluator=False)
+    monkeypatch.setattr(registry, "_REGISTERED", {})
+    register_evaluator("gone_on_workers", "gone_module_abc:f")  # registered here, installed nowhere
+    spec = parse_study(LINEAR.replace('"linear"', '"gone_on_workers"'), check_evaluator=False)
     with Client(cluster) as client, pytest.raises(InputError, match="cannot be imported on the dask workers"):
         run_study(spec, tmp_path / "e.sqlite", client=client, progress=False)

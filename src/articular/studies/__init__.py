@@ -1,14 +1,16 @@
 """Variability and sensitivity studies (SPEC §8): designs, resumable runs, Sobol indices.
 
-A study TOML names an evaluator (``module:function`` taking a dict of parameters and
-returning a dict of scalar outputs), its parameters and a design; :func:`run_study` runs
+A study TOML names a registered evaluator (a function taking a dict of parameters and
+returning a dict of scalar outputs; see :mod:`articular.studies.registry` for how a package
+declares its own), its parameters and a design; :func:`run_study` runs
 it on local processes or a dask cluster into a resumable SQLite store, and
 :func:`write_report` turns the store into CSV tables and figures.
 """
 
 from articular.studies.designs import Design, make_design
 from articular.studies.execute import StudySummary, default_store_path, run_study
-from articular.studies.spec import StudySpec, load_study, parse_study, register_evaluator
+from articular.studies.registry import register_evaluator, registered_evaluators
+from articular.studies.spec import StudySpec, load_study, parse_study
 from articular.studies.store import StudyStore
 
 __all__ = [
@@ -21,6 +23,7 @@ __all__ = [
     "make_design",
     "parse_study",
     "register_evaluator",
+    "registered_evaluators",
     "run_study",
     "write_report",
 ]

@@ -4,7 +4,7 @@ A study names an evaluator, its parameters (ranges or distributions) and a desig
 
     [study]
     name = "ishigami"
-    evaluator = "articular.studies.examples:ishigami"   # module:function, or a registered name
+    evaluator = "ishigami"   # a registered name (see articular.studies.registry)
     outputs = ["y"]                                      # optional: keep only these outputs
 
     [parameters]
@@ -39,23 +39,18 @@ wrong ``n`` is refused (with the two nearest powers of 2 in the message) rather 
 
 from __future__ import annotations
 
-import importlib
 import math
 import re
 import tomllib
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from articular.errors import InputError
+from articular.studies.registry import import_evaluator, registered_evaluators, resolve_evaluator
 
-#: Registered evaluator names → ``module:function`` paths (resolvable in worker processes).
-EVALUATORS: dict[str, str] = {
-    "ishigami": "articular.studies.examples:ishigami",
-    "sleepy": "articular.studies.examples:sleepy",
-    "linear": "articular.studies.examples:linear",
-}
+#: Most rows one study may have (its design is built and stored whole).
+MAX_DESIGN_ROWS = 1_000_000
 
 DESIGN_TYPES = ("sobol", "latin_hypercube", "grid", "oat", "saltelli")
 _DESIGN_ALIASES = {"sobol_indices": "saltelli", "lhs": "latin_hypercube", "full_grid": "grid"}
@@ -69,52 +64,6 @@ _DESIGN_KEYS = {
 _PARAM_KEYS = {"uniform", "normal", "truncate", "choices", "fixed", "unit", "description"}
 _STUDY_KEYS = {"name", "evaluator", "outputs", "description"}
 _RELATIVE = re.compile(r"^\s*([+-]?\d+(?:\.\d*)?(?:[eE][+-]?\d+)?)\s*%\s*$")
-
-
-def register_evaluator(name: str, target: str | Callable[..., Any]) -> None:
-    """Register an evaluator under a short name usable as ``study.evaluator``.
-
-    Parameters
-    ----------
-    name
-        Short name (``"knee_contact"``).
-    target
-        ``"module:function"`` path, or a module-level function (stored as its path, so
-        worker processes can import it).
-    """
-    if callable(target):
-        target = f"{target.__module__}:{target.__qualname__}"
-    if ":" not in str(target):
-        raise InputError(f"register_evaluator({name!r}): expected 'module:function', got {target!r}")
-    EVALUATORS[name] = str(target)
-
-
-def resolve_evaluator(ref: str) -> str:
-    """Return the ``module:function`` path of a registered name, an entry point or a path."""
-    if ref in EVALUATORS:
-        return EVALUATORS[ref]
-    if ":" not in ref:
-        from importlib.metadata import entry_points
-
-        for ep in entry_points(group="articular.evaluators"):
-            if ep.name == ref:
-                return ep.value
-    return ref
-
-
-def import_evaluator(path: str) -> Callable[[dict[str, Any]], dict[str, Any]]:
-    """Import ``module:function`` (attribute chains allowed after the colon)."""
-    if ":" not in path:
-        raise ImportError(
-            f"{path!r} is neither a registered name ({', '.join(sorted(EVALUATORS))}) nor 'module:function'"
-        )
-    module_name, _, attr = path.partition(":")
-    obj: Any = importlib.import_module(module_name)
-    for part in attr.split("."):
-        obj = getattr(obj, part)
-    if not callable(obj):
-        raise ImportError(f"{path!r} is not callable")
-    return obj
 
 
 @dataclass(frozen=True)
@@ -213,7 +162,9 @@ def load_study(path: str | Path, *, check_evaluator: bool = True) -> StudySpec:
     path
         The study file.
     check_evaluator
-        Import the evaluator now (``False`` when only reporting stored results).
+        Resolve the evaluator through the registry and import it now (``False`` when only
+        reporting stored results: an unregistered evaluator then leaves ``evaluator_path``
+        empty and the spec cannot be run).
 
     Raises
     ------
@@ -253,16 +204,21 @@ def parse_study(text: str, *, source: str = "<string>", check_evaluator: bool = 
     evaluator = study.get("evaluator")
     evaluator_path = ""
     if not isinstance(evaluator, str) or not evaluator:
-        problems.append("study.evaluator: missing; give 'module:function' or a registered name "
-                        f"({', '.join(sorted(EVALUATORS))})")
+        problems.append("study.evaluator: missing; give a registered name "
+                        f"({', '.join(sorted(registered_evaluators()))})")
     else:
-        evaluator_path = resolve_evaluator(evaluator)
-        if check_evaluator:
+        try:
+            evaluator_path = resolve_evaluator(evaluator)  # refuses unregistered code, imports nothing
+        except InputError as exc:
+            if check_evaluator:  # reporting stored rows needs no evaluator: its path stays empty
+                problems.append(str(exc))
+        if evaluator_path and check_evaluator:
             try:
                 import_evaluator(evaluator_path)
             except Exception as exc:  # noqa: BLE001 - any import failure is the user's to fix
-                problems.append(f"study.evaluator: cannot import {evaluator!r} ({type(exc).__name__}: {exc}); "
-                                "check the module is installed and the function name")
+                problems.append(f"study.evaluator: the registered evaluator {evaluator!r} ({evaluator_path}) "
+                                f"cannot be imported ({type(exc).__name__}: {exc}); check its package is "
+                                "installed")
     outputs = study.get("outputs")
     if outputs is not None:
         if not isinstance(outputs, list) or not outputs or not all(isinstance(o, str) and o for o in outputs):
@@ -422,7 +378,36 @@ def _parse_design(table: dict, params: dict[str, Parameter], problems: list[str]
         kw["levels"] = _parse_levels(table.get("levels"), params, problems)
     if dtype == "oat":
         _parse_oat(table, params, problems, kw)
+    rows = design_rows(kw, params)
+    if rows > MAX_DESIGN_ROWS:
+        n_par = max(1, len(params))
+        problems.append(
+            f"design: {rows:,} rows ({rows * n_par * 8 / 1e9:.3g} GB of parameter values alone) exceed the "
+            f"limit of {MAX_DESIGN_ROWS:,} rows per study; lower n or the grid levels, or split the study "
+            "into several files")
     return DesignSpec(**kw)
+
+
+def design_rows(kw: dict[str, Any], params: dict[str, Parameter]) -> int:
+    """How many rows a design will have, computed before any row is made (exact integers)."""
+    dtype = kw["type"]
+    if dtype in ("sobol", "latin_hypercube"):
+        return int(kw.get("n") or 0)
+    if dtype == "saltelli":
+        d = sum(1 for p in params.values() if p.sampled)
+        return int(kw.get("n") or 0) * ((2 * d + 2) if kw.get("calc_second_order") else (d + 2))
+    if dtype == "grid":
+        total = 1
+        for name, p in params.items():
+            lv = kw.get("levels", {}).get(name)
+            if isinstance(lv, tuple):
+                total *= len(lv)
+            elif isinstance(lv, int):
+                total *= lv
+            elif p.kind == "choices":
+                total *= len(p.choices)
+        return total
+    return 1 + len(kw.get("perturbations") or {})
 
 
 def _parse_levels(levels: Any, params: dict[str, Parameter], problems: list[str]) -> dict:
