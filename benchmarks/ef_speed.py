@@ -178,7 +178,7 @@ def cpu():
     return out
 import numpy as np
 from articular.geometry.primitives import plane_grid
-from articular.contact.raycast import RayCaster
+from articular.geometry.raycast import RayCaster
 s = plane_grid(60.0, 300)                      # 180 000 faces
 rc = RayCaster(s)
 before = cpu()

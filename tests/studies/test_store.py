@@ -1,4 +1,4 @@
-"""The SQLite store: resume after SIGKILL with no lost or duplicated rows, hash check, export."""
+"""The SQLite store: resume after SIGKILL with no lost or duplicated rows and no orphaned workers."""
 
 from __future__ import annotations
 
@@ -12,6 +12,7 @@ import sys
 import time
 
 import numpy as np
+import psutil
 import pytest
 
 from articular.errors import InputError
@@ -59,8 +60,13 @@ def test_resume_after_sigkill(tmp_path):
             assert proc.poll() is None, proc.stderr.read().decode()
             assert time.monotonic() < deadline, "the study never got going"
             time.sleep(0.02)
+        children = psutil.Process(proc.pid).children(recursive=True)  # pool workers, resource tracker
+        assert len(children) >= 2
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
+        # the workers watch their parent every 0.25 s: all gone well within 10 s (CI load)
+        gone, alive = psutil.wait_procs(children, timeout=10)
+        assert not alive, f"left running after the parent was killed: {[c.pid for c in alive]}"
     finally:
         try:  # the killed run's orphaned pool workers (our own session)
             os.killpg(proc.pid, signal.SIGKILL)

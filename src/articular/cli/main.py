@@ -97,7 +97,7 @@ def example(
     except ArticularError as exc:
         _fail(exc)
     if as_json:
-        from articular.reports.export import json_ready
+        from articular.io.tables import json_ready
 
         typer.echo(json.dumps(json_ready(summary), indent=2))
         return
@@ -172,7 +172,7 @@ def contact(
         )
     except ArticularError as exc:
         _fail(exc)
-    from articular.reports.export import json_ready
+    from articular.io.tables import json_ready
 
     if as_json:
         typer.echo(json.dumps(json_ready(report), indent=2))
@@ -200,13 +200,17 @@ def segment(
 ) -> None:
     """Label map → closed surface per label, in physical millimetres (header affine)."""
     from articular.errors import ArticularError
-    from articular.geometry.segmentation import extract_label
+    from articular.geometry.segmentation import check_labels, extract_label
     from articular.io.labelmap import read_label_map
+
+    from articular.io.output import check_output_dir, prepare_output_dir
 
     rows = []
     try:
+        check_output_dir(out)
         lm = read_label_map(label_map)
-        out.mkdir(parents=True, exist_ok=True)
+        check_labels(lm, label)
+        prepare_output_dir(out)
         for lab in label:
             r = extract_label(lm, lab, smoothing_iterations=smoothing, target_faces=target_faces)
             path = out / f"label{lab}.ply"
@@ -290,7 +294,7 @@ def indent(
     written); 2: bad input (the message names the TOML key or option).
     """
     from articular.errors import ArticularError
-    from articular.reports.export import json_ready, write_csv, write_json
+    from articular.io.tables import json_ready, write_csv, write_json
 
     batch = design is not None or sobol is not None
     if design is not None and sobol is not None:
@@ -307,7 +311,10 @@ def indent(
 
     try:
         from articular.fe.spec import load_indentation_spec, result_json, run_spec
+        from articular.io.output import check_output_dir
 
+        if out is not None:
+            check_output_dir(out)
         study = load_indentation_spec(spec)
         if engine is not None:
             study = study.with_engine(engine.value)
@@ -500,7 +507,7 @@ def gait(
     """
     from articular.errors import ArticularError
     from articular.pipelines.gait import run_gait
-    from articular.reports.export import json_ready
+    from articular.io.tables import json_ready
 
     try:
         percents = tuple(float(x) for x in maps_at.split(",")) if maps_at else ()
@@ -578,7 +585,7 @@ def knee_variability(
     stage1, seeds, files. Exit code 2: bad input (message names the row / option).
     """
     from articular.errors import ArticularError
-    from articular.reports.export import json_ready
+    from articular.io.tables import json_ready
 
     if workers is not None and workers < 1:
         raise typer.BadParameter(f"--workers must be ≥ 1, got {workers}")

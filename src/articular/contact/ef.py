@@ -39,7 +39,7 @@ from articular.contact.laws import (
     series_layers,
     single_layer,
 )
-from articular.contact.raycast import RayCaster
+from articular.geometry.raycast import RayCaster
 from articular.errors import InputError
 from articular.geometry.surface import Surface
 

@@ -66,6 +66,10 @@ class EquilibriumResult:
         Surface whose pressures were balanced against the load. The other surface's
         resultant differs by discretisation error (and, on curved contacts, by the ratio of
         the two surfaces' areas: an EF property, not a solver error).
+    load_N : (3,) float, N
+        The external load on A that was balanced.
+    free_translations : (3,) bool
+        Which scene-axis translations were free; a held axis is a support.
     """
 
     pose_a: np.ndarray
@@ -76,6 +80,20 @@ class EquilibriumResult:
     residual_Nmm: float = 0.0
     primary: str = "b"
     history: list = field(default_factory=list, repr=False)
+    load_N: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    free_translations: np.ndarray = field(default_factory=lambda: np.ones(3, bool))
+
+    @property
+    def support_force_N(self) -> np.ndarray:
+        """(3,) float, N: force the supports of the held translation axes exert on A.
+
+        Zero on free axes (the contact balances the load there). On a held axis it is what
+        the contact does not carry of the load: ``−(load + contact force on A)``. A load
+        component on a held axis is *not* balanced by the contact — report it.
+        """
+        r = -(np.asarray(self.load_N, float) + self.force_on_a_N)
+        r[np.asarray(self.free_translations, bool)] = 0.0
+        return r
 
     @property
     def force_on_a_N(self) -> np.ndarray:
@@ -338,7 +356,7 @@ def solve_equilibrium(
             stacklevel=2,
         )
     fN, mN = prob.norms(Q)
-    return EquilibriumResult(pose, q, state, prob.evals, fN, mN, primary, history)
+    return EquilibriumResult(pose, q, state, prob.evals, fN, mN, primary, history, load.copy(), free.copy())
 
 
 def _approach(prob: _Problem, n_dof: int) -> np.ndarray:

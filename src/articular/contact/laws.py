@@ -61,6 +61,10 @@ class LawResult:
     crushed: np.ndarray
 
 
+#: Poisson's ratios closer than this to 0.5 are refused by the elastic foundation.
+POISSON_MARGIN = 1e-3
+
+
 def aggregate_modulus(modulus_MPa: float, poisson: float) -> float:
     """Confined-compression (aggregate) modulus K = (1 − ν)E / ((1 + ν)(1 − 2ν)), MPa.
 
@@ -69,15 +73,25 @@ def aggregate_modulus(modulus_MPa: float, poisson: float) -> float:
     modulus_MPa : float
         Young's modulus E (MPa), > 0.
     poisson : float
-        Poisson's ratio ν, in [0, 0.5). ν → 0.5 makes K infinite: an incompressible layer
-        cannot be modelled by an elastic foundation.
+        Poisson's ratio ν, in [0, 0.5 − :data:`POISSON_MARGIN`]. ν → 0.5 makes K infinite:
+        an incompressible layer cannot be modelled by an elastic foundation. ν = 0.499 would
+        give K = 167·E (at 0.45, K = 3.8·E), pressures two orders of magnitude above any
+        measured in a joint, so ν within ``POISSON_MARGIN`` of 0.5 (inclusive) is refused.
     """
     if not np.isfinite(modulus_MPa) or modulus_MPa <= 0:
         raise InputError(f"modulus: Young's modulus must be > 0 MPa, got {modulus_MPa}")
-    if not (0.0 <= poisson < 0.5):
+    if not np.isfinite(poisson) or not (0.0 <= poisson < 0.5):
         raise InputError(
             f"poisson: Poisson's ratio must lie in [0, 0.5) for an elastic foundation, got "
             f"{poisson}; use e.g. 0.45 (cartilage) or 0.46 (UHMWPE)"
+        )
+    if 0.5 - poisson <= POISSON_MARGIN * (1 + 1e-9):  # inclusive, robust to 0.5 − 0.499 round-off
+        k = (1 - poisson) / ((1 + poisson) * (1 - 2 * poisson))
+        raise InputError(
+            f"poisson: ν = {poisson} is within {POISSON_MARGIN:g} of 0.5, where the elastic foundation's "
+            f"confined-compression modulus diverges (K = {k:.4g}·E here, 3.8·E at ν = 0.45); an EF cannot "
+            "model a nearly incompressible layer. Use ν ≤ 0.475 (SPEC §5.1 range 0.42–0.475) or the "
+            "finite-element tier (neo-Hookean / Yeoh with a bulk modulus)"
         )
     return (1 - poisson) * modulus_MPa / ((1 + poisson) * (1 - 2 * poisson))
 

@@ -60,11 +60,12 @@ def run_hip_gait(
     dict
         Summary (also written as ``summary.json``); see the README for every key.
     """
-    from articular.reports.export import write_csv, write_json
+    from articular.io.tables import write_csv, write_json
     from articular.io.surfaces import write_vtp
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    from articular.io.output import prepare_output_dir
+
+    out = prepare_output_dir(out_dir)
     t0 = time.perf_counter()
     hip = parametric_hip(n_rings=n_rings)
     cycle = walking_cycle(n_frames, body_mass_kg=body_mass_kg)

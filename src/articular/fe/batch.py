@@ -43,7 +43,6 @@ guard its top level with ``if __name__ == "__main__":`` (the ``articular indent`
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import datetime as _dt
 import json
@@ -52,13 +51,15 @@ import os
 import sqlite3
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Literal, Mapping, Sequence
 
+from articular._workers import single_threaded_children, worker_pool
 from articular.errors import InputError
+from articular.io.output import prepare_output_dir
 
 __all__ = [
     "BatchResult",
@@ -91,13 +92,14 @@ DB_NAME = "batch.sqlite"
 _DONE = ("done", "not_converged")
 _CURVE_COLUMNS = ("indentation_mm", "force_N", "contact_radius_mm", "peak_pressure_MPa",
                   "von_mises_femoral_MPa", "von_mises_tibial_MPa")
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
-                "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
-
 
 # --------------------------------------------------------------------------------------------
 # designs
 # --------------------------------------------------------------------------------------------
+
+
+#: Most rows one FE batch may have.
+MAX_BATCH_ROWS = 65_536
 
 
 def sobol_design(n: int = 64, group: Literal["healthy", "oa"] = "healthy", *, seed: int = 0) -> list[dict[str, Any]]:
@@ -132,6 +134,9 @@ def sobol_design(n: int = 64, group: Literal["healthy", "oa"] = "healthy", *, se
         lo = 1 << max(0, int(n).bit_length() - 1) if isinstance(n, int) and n > 0 else 1
         raise InputError(f"n must be a power of 2 (Sobol points are balanced only in blocks of 2^m), "
                          f"got {n!r}; use {lo} or {2 * lo}")
+    if n > MAX_BATCH_ROWS:
+        raise InputError(f"--sobol {n}: {n:,} FE runs (≈ {2 * n / 3600:,.0f} core-hours at ≈ 2 s each) exceed the "
+                         f"limit of {MAX_BATCH_ROWS:,} rows per batch; use a smaller n or several seeds")
     bounds = SOBOL_BOUNDS[g]
     lo_b = [bounds[k][0] for k in SOBOL_KEYS]
     hi_b = [bounds[k][1] for k in SOBOL_KEYS]
@@ -429,22 +434,6 @@ class BatchResult:
                 "files": {k: str(v) for k, v in self.files.items()}, "wall_s": self.wall_s}
 
 
-@contextlib.contextmanager
-def single_threaded_children():
-    """Children inherit the environment at spawn: cap their BLAS/OpenMP pools at one thread."""
-    saved = {k: os.environ.get(k) for k in _THREAD_VARS}
-    try:
-        for k in _THREAD_VARS:
-            os.environ[k] = "1"
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-
-
 def _run_on_dask(client: Any, base_spec, todo: list[int], params: dict[int, dict], record) -> None:
     """Solve the rows ``todo`` on a dask cluster, handing each finished record to ``record``."""
     from distributed import as_completed as dask_completed
@@ -512,7 +501,6 @@ def run_batch(
         Bad rows (with ``check_rows``), or ``out_dir`` holds a batch of another base spec or
         different parameters for a stored row id.
     """
-    import multiprocessing
 
     from articular.fe.spec import IndentationSpec, load_indentation_spec, spec_from_dict, apply_overrides
 
@@ -533,8 +521,7 @@ def run_batch(
         if problems:
             raise InputError("\n".join([f"design: {len(problems)} problem(s) in the rows:", *problems]))
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = prepare_output_dir(out_dir)
     db = out_dir / DB_NAME
     con = _connect(db)
     result = BatchResult(out_dir=out_dir, database=db)
@@ -577,7 +564,6 @@ def run_batch(
             _run_on_dask(client, base_spec, todo, params, record)
             todo = []
         n_workers = max(1, int(workers or os.cpu_count() or 1))
-        ctx = multiprocessing.get_context(mp_context)
         pending = list(todo)
         isolate = False  # after a worker crash: one row per fresh process, to blame the right row
         with single_threaded_children():
@@ -585,7 +571,7 @@ def run_batch(
                 chunk = pending[:1] if isolate else list(pending)
                 n = 1 if isolate else min(n_workers, len(chunk))
                 broken: list[int] = []
-                ex = ProcessPoolExecutor(max_workers=n, mp_context=ctx)
+                ex = worker_pool(n, start_method=mp_context)
                 try:
                     futs = {ex.submit(_run_row, base_spec.raw, base_spec.source, i, params[i]): i for i in chunk}
                     for fut in as_completed(futs):

@@ -98,7 +98,7 @@ class MeshConvergence:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (NaN → null)."""
-        from articular.reports.export import json_ready
+        from articular.io.tables import json_ready
 
         return json_ready({
             "engine": self.engine,
@@ -166,6 +166,11 @@ def mesh_convergence(
         raise InputError(f"levels must be an integer ≥ 3 (the observed order needs three meshes), got {levels!r}")
     if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 1.0):
         raise InputError(f"ratio must be a number > 1 (element-size ratio between levels), got {ratio!r}")
+    try:  # the finest mesh first: a study too large to finish is refused before the first solve
+        spec.build_mesh(spec.mesh.refined(ratio ** (levels - 1)))
+    except InputError as exc:
+        raise InputError(f"convergence level {levels - 1} (element sizes / {ratio ** (levels - 1):g}): {exc}; "
+                         "use fewer --levels or a smaller --ratio") from None
     out: list[ConvergenceLevel] = []
     curves = []
     for k in range(levels):

@@ -181,6 +181,10 @@ class IndentationMeshSettings:
         )
 
 
+#: Most elements an axisymmetric indentation mesh may have (≈ 1.3 M unknowns with Q8).
+MAX_ELEMENTS = 160_000
+
+
 def indentation_mesh(
     *,
     sphere_radius_mm: float,
@@ -215,6 +219,15 @@ def indentation_mesh(
     # limit of 3 of SPEC §5.2 then holds in both cartilage layers out to the rim.
     layers = [h / st.cartilage_elements for h in (hf, ht) if h > 0]
     max_size = 1.9 * min(layers) if layers else np.inf
+    # Size check before any array is made: the fine zone alone has fine / radial_size columns.
+    columns = min(fine, W) / st.radial_size_mm
+    rows = 2 * (st.cartilage_elements + st.bone_elements)
+    if columns * rows > MAX_ELEMENTS:
+        raise InputError(
+            f"mesh: radial_size {st.radial_size_mm:g} mm with {st.cartilage_elements} cartilage and "
+            f"{st.bone_elements} bone elements through the layers would make at least {columns * rows:,.0f} "
+            f"elements (limit {MAX_ELEMENTS:,}; the SPEC mesh has ≈ 500, 0.1 mm elements ≈ 8,000). "
+            "Use a larger mesh.radial_size or fewer elements through the layers")
     r_plane = graded_positions(W, st.radial_size_mm, fine, st.growth, max(max_size, st.radial_size_mm))
     r_sphere_max = 0.8 * W
     if r_sphere_max >= R - hf - B:

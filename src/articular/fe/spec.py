@@ -598,7 +598,7 @@ def result_json(curve) -> dict[str, Any]:
     ``wall_s``, ``converged``, ``message``, ``depth_reached_mm``, ``max_force_N``,
     ``penalty_MPa_per_mm`` and, for the own solver, ``newton_iterations``.
     """
-    from articular.reports.export import json_ready
+    from articular.io.tables import json_ready
 
     out = curve.to_dict()
     out["indentation_mm"] = [float(f"{x:.12g}") for x in out["indentation_mm"]]  # 0.30000000000000004 → 0.3

@@ -392,7 +392,7 @@ def thickness_from_surface(
     within about 2 mm of the rim. By default (OpenSim-JAM's behaviour) these are clamped to
     ``max_mm``; ``search_mm=max_mm`` counts them as missing (and fills them) instead.
     """
-    from articular.contact.raycast import RayCaster
+    from articular.geometry.raycast import RayCaster
 
     if not 0 <= min_mm < max_mm:
         raise InputError(f"min_mm, max_mm: need 0 ≤ min_mm < max_mm, got {min_mm}, {max_mm}")

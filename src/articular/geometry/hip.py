@@ -18,6 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from articular._validate import as_array
+from articular.errors import InputError
 from articular.geometry.primitives import spherical_cap
 from articular.geometry.surface import Surface
 from articular.geometry.transforms import rotation_matrix
@@ -72,6 +74,46 @@ def acetabular_axis(inclination_deg: float = 45.0, anteversion_deg: float = 20.0
     return -_unit(opening)
 
 
+#: Largest ``n_rings`` of the parametric hip: ≈ 6·n² faces per surface, 2 M faces at 577.
+MAX_HIP_RINGS = 577
+
+
+def check_hip_dimensions(
+    *,
+    head_radius_mm: float,
+    clearance_mm: float = 0.1,
+    femoral_thickness_mm: tuple[float, float] = (1.0, 2.2),
+    acetabular_thickness_mm: tuple[float, float] = (1.0, 2.0),
+    n_rings: int = 50,
+) -> None:
+    """Refuse hip dimensions that would build a meaningless or oversized model.
+
+    Raises
+    ------
+    InputError
+        A non-positive or non-finite radius or thickness, min > max thickness, cartilage at
+        least as thick as the head radius, a negative clearance, or a mesh above
+        :data:`MAX_HIP_RINGS` rings (the message gives the face count it would have).
+    """
+    r = float(head_radius_mm)
+    if not np.isfinite(r) or r <= 0:
+        raise InputError(f"head_radius_mm (--head-radius): must be a positive length in mm, got {head_radius_mm}; "
+                         "a human femoral head is ≈ 20–28 mm in radius")
+    if not np.isfinite(clearance_mm) or clearance_mm < 0:
+        raise InputError(f"clearance_mm: must be ≥ 0 mm, got {clearance_mm}")
+    for name, pair in (("femoral_thickness_mm", femoral_thickness_mm),
+                       ("acetabular_thickness_mm", acetabular_thickness_mm)):
+        lo, hi = as_array(pair, name=name, shape=(2,), positive=True)
+        if lo > hi:
+            raise InputError(f"{name}: (rim, superior) thickness must have rim ≤ superior, got {tuple(pair)}")
+        if hi >= 0.5 * r:
+            raise InputError(f"{name}: {hi:g} mm of cartilage on a {r:g} mm head radius is not a joint "
+                             "surface layer; check the units (mm) of both")
+    if int(n_rings) != n_rings or not 4 <= n_rings <= MAX_HIP_RINGS:
+        raise InputError(f"n_rings: expected a whole number in 4–{MAX_HIP_RINGS}, got {n_rings} "
+                         f"(≈ {6 * float(n_rings) ** 2:.3g} faces per surface); 50 gives ≈ 15,000")
+
+
 def parametric_hip(
     *,
     head_radius_mm: float = 25.0,
@@ -106,7 +148,10 @@ def parametric_hip(
     center_mm : 3 floats, mm
         Hip joint centre.
     """
-    c = np.asarray(center_mm, float)
+    check_hip_dimensions(head_radius_mm=head_radius_mm, clearance_mm=clearance_mm,
+                         femoral_thickness_mm=femoral_thickness_mm,
+                         acetabular_thickness_mm=acetabular_thickness_mm, n_rings=n_rings)
+    c = as_array(center_mm, name="center_mm", shape=(3,))
     up = np.array([0.0, 1.0, 0.0])
 
     head = spherical_cap(head_radius_mm, 105.0, n_rings, name="femoral_cartilage")

@@ -156,6 +156,26 @@ def label_surface(
     ).surface
 
 
+def check_labels(label_map: LabelMap, labels: list[int] | tuple[int, ...]) -> None:
+    """Refuse, before any surface is extracted, a background label or one that is absent.
+
+    Raises
+    ------
+    InputError
+        Naming every bad label and the labels present.
+    """
+    present = label_map.present_labels()
+    bad = [("label 0 is the background" if lab == 0 else f"label {lab} does not occur")
+           for lab in labels if lab == 0 or lab not in present]
+    if bad:
+        raise InputError(f"{label_map.source}: " + "; ".join(bad) + f"; labels present: {present}")
+
+
+def _holds_every_corner(mask: np.ndarray) -> bool:
+    """Whether ``mask`` holds all eight corner voxels of its 3-D grid (as a background does)."""
+    return bool(mask[np.ix_(*[(0, n - 1) for n in mask.shape])].all())
+
+
 def extract_label(
     label_map: LabelMap,
     label: int,
@@ -183,12 +203,23 @@ def extract_label(
     stem = label_map.path.name.split(".")[0] if label_map.path is not None else "labelmap"
     name = name or f"{stem}:label{label}"
 
+    if label == 0:
+        raise InputError(
+            f"{source}: label 0 is the background of a label map (NRRD / NIfTI segmentations); "
+            f"extract a structure's label instead: labels present {label_map.present_labels()}"
+        )
     mask = np.asarray(label_map.labels) == label
     n_all = int(np.count_nonzero(mask))
     if n_all == 0:
         raise InputError(
             f"{source}: label {label} does not occur in the label map; labels present: "
             f"{label_map.present_labels()}"
+        )
+    if _holds_every_corner(mask) and n_all > 0.5 * mask.size:
+        raise InputError(
+            f"{source}: label {label} fills {100 * n_all / mask.size:.0f} % of the volume and all eight corners "
+            "of the grid: that is background, not a structure; extract a structure's label (labels present "
+            f"{label_map.present_labels()})"
         )
     mask, n_dropped = _select_components(mask, keep)
     n_voxels = int(np.count_nonzero(mask))

@@ -62,8 +62,53 @@ def check_units(extent_mm: float, *, units: str, name: str) -> None:
         )
 
 
+#: Most triangles one surface file may hold (a whole-bone CT surface has ≈ 1–2 M).
+MAX_SURFACE_FACES = 5_000_000
+
+
+def _check_stl(path: Path) -> None:
+    """Refuse empty, truncated or oversized STL files before a parser sees them.
+
+    A binary STL is an 80-byte header, a uint32 triangle count and 50 bytes per triangle;
+    an ASCII one starts with ``solid`` and is text. The count of a binary file is checked
+    against its size, so a cut-off download is named as such.
+    """
+    size = path.stat().st_size
+    if size == 0:
+        raise InputError(f"{path}: the file is empty (0 bytes); re-export the surface")
+    with path.open("rb") as fh:
+        head = fh.read(84)
+    n = int(np.frombuffer(head[80:84], "<u4")[0]) if len(head) == 84 else -1
+    if n >= 0 and size == 84 + 50 * n:  # a consistent binary STL (whatever its header text says)
+        if n > MAX_SURFACE_FACES:
+            raise InputError(f"{path}: {n:,} triangles exceed the limit of {MAX_SURFACE_FACES:,} per surface; "
+                             "decimate it first (e.g. `articular segment --target-faces`)")
+        return
+    if head[:5].lower() == b"solid":
+        with path.open("rb") as fh:
+            sample = fh.read(4096)
+        if b"\0" not in sample:  # ASCII STL: text; trimesh reports its own syntax errors
+            if size > 300 * MAX_SURFACE_FACES:
+                raise InputError(f"{path}: {size / 1e9:.3g} GB of ASCII STL is more than "
+                                 f"{MAX_SURFACE_FACES:,} triangles; decimate it first")
+            with path.open("rb") as fh:
+                fh.seek(max(0, size - 512))
+                tail = fh.read().strip().lower()
+            last_line = tail.splitlines()[-1] if tail else b""
+            if not last_line.startswith(b"endsolid"):
+                raise InputError(f"{path}: truncated ASCII STL: it does not end with an 'endsolid' line; "
+                                 "re-export or copy it again")
+            return
+    if n >= 0:
+        raise InputError(f"{path}: truncated or corrupt binary STL: its header counts {n:,} triangles "
+                         f"({84 + 50 * n:,} bytes) but the file has {size:,} bytes; re-export or copy it again")
+    raise InputError(f"{path}: too short ({size} bytes) to be an STL surface; re-export it")
+
+
 def _load_arrays(path: Path) -> tuple[np.ndarray, np.ndarray]:
     suffix = path.suffix.lower()
+    if suffix == ".stl":
+        _check_stl(path)
     if suffix in _TRIMESH_SUFFIXES:
         import trimesh
 

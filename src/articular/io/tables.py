@@ -1,4 +1,8 @@
-"""Tables and summaries: CSV with units in the column names, JSON with NaN as null."""
+"""Tables and summaries: CSV with units in the column names, JSON with NaN as null.
+
+Plain writers (numpy and the standard library), below every numerical layer so that a study
+store or an FE spec can write its records without importing plotting or reports.
+"""
 
 from __future__ import annotations
 

@@ -32,6 +32,7 @@ import numpy as np
 
 from articular.errors import ArticularError, InputError
 from articular.io.motion import TimeSeries, read_sto
+from articular.io.output import prepare_output_dir
 
 #: Logger level while OpenSim runs (``"Off"``, ``"Critical"``, ``"Error"``, ``"Warn"``, ``"Info"``…).
 #: Info keeps the per-frame lines that explain a failure; the console does not see them.
@@ -373,16 +374,8 @@ def read_setup_tool(path: str | Path, tool: str, kind: str) -> tuple[Path, ET.El
 
 
 def prepare_out_dir(out_dir: str | Path) -> Path:
-    """``out_dir`` as an absolute path, created if needed."""
-    p = Path(out_dir).expanduser().resolve()
-    try:
-        p.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"out_dir {p}: cannot create it ({exc.strerror}); choose a writable folder") from None
-    if not os.access(p, os.W_OK):
-        raise InputError(f"out_dir {p}: not writable; choose a writable folder (input data folders "
-                         f"are often read-only)")
-    return p
+    """``out_dir`` as an absolute path, created if needed and proven writable."""
+    return prepare_output_dir(out_dir, what="out_dir")
 
 
 __all__ = [

@@ -9,6 +9,7 @@ from typing import Sequence
 
 import numpy as np
 
+from articular.io.output import check_output_dir
 from articular.contact.ef import ElasticFoundation, Layer, check_deformable
 from articular.contact.equilibrium import solve_equilibrium
 from articular.contact.laws import Law, Layering
@@ -109,6 +110,8 @@ def analyse_contact(
     """
     from articular.io.surfaces import read_surface
 
+    if out_dir is not None:  # before reading or computing anything
+        check_output_dir(out_dir)
     t0 = time.perf_counter()
     if rigid_a and rigid_b:
         raise InputError("--rigid-a and --rigid-b together: at least one surface needs a deformable layer")
@@ -133,10 +136,21 @@ def analyse_contact(
     info["a"]["faces"], info["b"]["faces"] = sa.n_faces, sb.n_faces
     model = ElasticFoundation(sa, sb, layer_a=layer_a, layer_b=layer_b, law=law, layering=layering, max_proximity_mm=max_proximity_mm)
     report: dict = {}
+    warnings_out: list[str] = []
     if load_a_N is not None:
         res = solve_equilibrium(model, load_a_N, free_translations=free_translations)
         state, pose = res.state, res.pose_a
-        report.update(pose=pose, translation_mm=pose[:3, 3], iterations=res.iterations, residual_N=res.residual_N)
+        report.update(pose=pose, translation_mm=pose[:3, 3], iterations=res.iterations, residual_N=res.residual_N,
+                      support_force_N=res.support_force_N)
+        held = [ax for ax, f in zip("xyz", free_translations) if not f]
+        load = np.asarray(load_a_N, float)
+        on_held = [ax for ax in held if abs(load["xyz".index(ax)]) > 1e-9 * np.linalg.norm(load)]
+        if on_held:
+            comps = ", ".join(f"{ax} {load['xyz'.index(ax)]:.6g} N" for ax in on_held)
+            warnings_out.append(
+                f"--load-a has component(s) on held axes ({comps}); the contact does not balance them, "
+                f"the support does (support_force_N = {np.round(res.support_force_N, 3).tolist()} N). "
+                f"Free {''.join(on_held)} (--free) if the contact should carry the whole load")
     else:
         pose = translation(translate_a_mm if translate_a_mm is not None else [0.0, 0.0, 0.0])
         state = model.evaluate(pose)
@@ -160,6 +174,9 @@ def analyse_contact(
         labels = plane_regions(state.b.centroids_mm, region_plane[0], region_plane[1])
         regions = regional_metrics(state.b, labels, {0: "negative_side", 1: "positive_side"})
         report["regions"] = {k: v.to_dict() for k, v in regions.items()}
+    report["warnings"] = warnings_out
+    for w in warnings_out:
+        log.warning(w)
     if out_dir is not None:
         report["files"] = write_contact_outputs(Path(out_dir), state, report)
     report["wall_s"] = time.perf_counter() - t0
@@ -169,7 +186,7 @@ def analyse_contact(
 def write_contact_outputs(out: Path, state, report: dict) -> dict:
     """VTP per surface, metrics CSV, JSON and PNG pressure/thickness maps."""
     from articular.io.surfaces import write_vtp
-    from articular.reports.export import write_csv, write_json
+    from articular.io.tables import write_csv, write_json
     from articular.reports.figures import surface_maps_png
 
     out.mkdir(parents=True, exist_ok=True)

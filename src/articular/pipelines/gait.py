@@ -27,7 +27,10 @@ from typing import Callable, Literal
 
 import numpy as np
 
+from articular.io.output import check_output_dir, prepare_output_dir
 from articular.errors import InputError
+from articular.contact.laws import aggregate_modulus
+from articular.geometry.hip import check_hip_dimensions
 from articular.io.motion import TimeSeries, force_plates_from_mot, read_external_loads, write_sto
 from articular.musculoskeletal.body_poses import joint_motion
 from articular.musculoskeletal.events import stance_from_force
@@ -55,6 +58,31 @@ def stance_of_foot(grf_mot: Path, grf_xml: Path, foot_body: str) -> tuple[float,
         raise InputError(f"{grf_mot}: no complete stance of {foot_body} (heel strike and toe off inside the trial)")
     s = complete[0]
     return float(s.heel_strike_s), float(s.toe_off_s), float(s.mid_stance_s)
+
+
+#: Plausible peak of the summed vertical GRF in body weights: quiet standing to a jump landing.
+GRF_PEAK_BW = (0.3, 15.0)
+
+
+def check_grf_scale(grf_mot: Path, body_weight_N: float, model_path: Path) -> float:
+    """Peak summed vertical GRF in body weights; refuse a scale that no human motion has.
+
+    Walking peaks at ≈ 1.1–1.3 BW, running ≈ 2.5–3, a drop landing up to ≈ 10: outside
+    :data:`GRF_PEAK_BW` the force unit or the model's mass is wrong, and every later stage
+    (SO, JR, contact) would fail with a misleading message.
+    """
+    plates = force_plates_from_mot(grf_mot)
+    total = np.nansum([plates.vertical_force(i) for i in range(len(plates.names))], axis=0)
+    peak = float(np.nanmax(np.abs(total))) if total.size else 0.0
+    ratio = peak / body_weight_N
+    lo, hi = GRF_PEAK_BW
+    if not lo <= ratio <= hi:
+        raise InputError(
+            f"{grf_mot}: the vertical ground reaction force peaks at {peak:.4g} N = {ratio:.3g} body weights of "
+            f"{model_path.name} ({body_weight_N / 9.80665:.1f} kg); human motion stays within {lo:g}–{hi:g} BW. "
+            "Check the force unit of the .mot (N expected; kN or mN data would look like this) and the model's "
+            "scaled mass")
+    return ratio
 
 
 LANDMARK_COLUMNS = ("surface", "name", "mesh_x", "mesh_y", "mesh_z", "body_x", "body_y", "body_z")
@@ -203,9 +231,22 @@ def run_gait(
 
     if not joint.startswith("hip_"):
         raise InputError(f"--joint {joint!r}: the contact stage has the parametric hip only (hip_r or hip_l)")
+    # every option of the contact stage is checked before any OpenSim work starts
+    if surfaces is None:
+        check_hip_dimensions(head_radius_mm=head_radius_mm, femoral_thickness_mm=femoral_thickness_mm,
+                             acetabular_thickness_mm=acetabular_thickness_mm)
+    aggregate_modulus(modulus_MPa, poisson)
+    if int(n_frames) != n_frames or n_frames < 2:
+        raise InputError(f"--frames: expected a whole number ≥ 2 of points over stance, got {n_frames}")
+    if int(iterations) != iterations or iterations < 0:
+        raise InputError(f"--iterate: expected a whole number ≥ 0, got {iterations}")
+    if int(series_every) != series_every or series_every < 0:
+        raise InputError(f"--series-every: expected a whole number ≥ 0 (0: no series), got {series_every}")
+    for pc in maps_at_percent:
+        if not 0.0 <= pc <= 100.0:
+            raise InputError(f"--maps-at: {pc} is not a percentage of stance (0–100)")
     say = progress or (lambda _msg: None)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = check_output_dir(out_dir)  # created once every input is checked
     tools = out / "opensim"
     model_path, trc_path, grf_mot, grf_setup = (Path(p) for p in (model_path, trc_path, grf_mot, grf_setup))
     named = {"model": model_path, "trial (TRC)": trc_path, "GRF (.mot)": grf_mot, "--grf-setup": grf_setup,
@@ -215,7 +256,11 @@ def run_gait(
         raise InputError("gait inputs not found:\n" + "\n".join(missing))
     wall: dict[str, float] = {}
     t_all = time.perf_counter()
+    model = load_model(model_path)
+    bw = body_weight_N(model)
+    check_grf_scale(grf_mot, bw, model_path)  # before IK: a wrong force unit fails here, by name
 
+    prepare_output_dir(out)
     t0 = time.perf_counter()
     say("inverse kinematics")
     ik = run_inverse_kinematics(model_path, trc_path, out_dir=tools / "ik", setup_xml=ik_setup)
@@ -223,8 +268,6 @@ def run_gait(
 
     t0 = time.perf_counter()
     hs, to, mid = stance_of_foot(grf_mot, grf_setup, _foot_body(joint))
-    model = load_model(model_path)
-    bw = body_weight_N(model)
     if reserves is None:
         cs = model.getCoordinateSet()
         reserves = {cs.get(i).getName(): 1.0 for i in range(cs.getSize())}
@@ -289,9 +332,6 @@ def run_gait(
         for h, h0 in zip(history[1:], history[:-1]):
             h["change_peak_jrf_percent"] = 100.0 * (h["peak_jrf_BW"] / h0["peak_jrf_BW"] - 1.0)
             h["change_peak_pressure_percent"] = 100.0 * (h["peak_pressure_MPa"] / h0["peak_pressure_MPa"] - 1.0)
-    for pc in maps_at_percent:
-        if not 0.0 <= pc <= 100.0:
-            raise InputError(f"--maps-at: {pc} is not a percentage of stance (0–100)")
     files = _write_outputs(out, contact, t_stance, hs, to, figures, maps_at_percent, series_every)
     wall["total"] = time.perf_counter() - t_all
     summary = _summary(out, contact, jr, bw, (hs, to, mid), wall, files, cost, history if iterations else None)
@@ -330,7 +370,7 @@ def _shifted_model(model_path: Path, joint: str, shift_mm: np.ndarray, out_path:
 def _write_outputs(out: Path, contact: GaitContactResult, t: np.ndarray, hs: float, to: float, figures: bool,
                    maps_at_percent=(), series_every: int = 5) -> dict:
     from articular.io.surfaces import write_vtp, write_vtp_series
-    from articular.reports.export import write_csv
+    from articular.io.tables import write_csv
 
     cols = dict(contact.columns)
     cols = {"percent_stance": 100.0 * (t - hs) / (to - hs), **cols}
@@ -414,7 +454,7 @@ def _figures(out: Path, contact: GaitContactResult, cols: dict, k: int) -> dict:
 
 def _summary(out: Path, contact: GaitContactResult, jr, bw: float, stance, wall: dict, files: dict, cost: str,
              history: list | None = None) -> dict:
-    from articular.reports.export import write_json
+    from articular.io.tables import write_json
 
     c = contact.columns
     k = int(np.argmax(c["acetabular_peak_pressure_MPa"]))

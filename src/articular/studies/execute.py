@@ -9,20 +9,21 @@ the study goes on. ``workers=1`` (with no scheduler) evaluates in this process.
 from __future__ import annotations
 
 import math
-import multiprocessing
 import os
 import socket
 import sys
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from articular._workers import single_threaded_children, worker_pool
 from articular.errors import InputError
 from articular.studies.designs import make_design
-from articular.studies.spec import StudySpec, import_evaluator, load_study
+from articular.studies.registry import import_evaluator
+from articular.studies.spec import StudySpec, load_study
 from articular.studies.store import RowResult, StudyStore, now_iso
 
 Rows = list[tuple[int, dict[str, Any]]]
@@ -59,13 +60,15 @@ def default_store_path(spec: StudySpec) -> Path:
 
 
 def _scalar(name: str, v: Any) -> float:
-    if isinstance(v, (int, float)):
-        return float(v)
+    """A finite float, or raise: a NaN output is a failed row, never a stored result."""
     shape = getattr(v, "shape", None)
-    if shape == () and hasattr(v, "item"):
-        return float(v.item())
-    raise TypeError(f"output {name!r} is not a scalar (got {type(v).__name__}"
-                    f"{f' of shape {shape}' if shape is not None else ''})")
+    if not (isinstance(v, (int, float)) or (shape == () and hasattr(v, "item"))):
+        raise TypeError(f"output {name!r} is not a scalar (got {type(v).__name__}"
+                        f"{f' of shape {shape}' if shape is not None else ''})")
+    x = float(v.item() if shape == () and hasattr(v, "item") else v)
+    if not math.isfinite(x):
+        raise ValueError(f"output {name!r} is {x} (not finite); the row is recorded as failed")
+    return x
 
 
 def _select(raw: Any, outputs: Sequence[str] | None) -> dict[str, float]:
@@ -210,6 +213,9 @@ def run_study(
     StudySummary
     """
     spec = study if isinstance(study, StudySpec) else load_study(study)
+    if not spec.evaluator_path:
+        raise InputError(f"{spec.source}: study.evaluator {spec.evaluator!r} is not registered, so the study "
+                         "cannot be run (it was read for reporting only)")
     if scheduler is not None and client is not None:
         raise InputError("run_study: give scheduler= or client=, not both")
     if workers is not None and workers < 1:
@@ -271,18 +277,18 @@ def _run(spec: StudySpec, store_path: Path, workers: int | None, client: Any, ch
 
 def _run_pool(spec: StudySpec, pending: Rows, size: int, n_workers: int,
               write: Callable[[list[RowResult]], None]) -> None:
-    ctx = multiprocessing.get_context("spawn")  # no fork of a parent holding threads and sqlite
-    ex = ProcessPoolExecutor(max_workers=n_workers, mp_context=ctx)
-    try:
-        futures = {ex.submit(evaluate_rows, spec.evaluator_path, spec.outputs, chunk): chunk
-                   for chunk in _chunks(pending, size)}
-        for fut in as_completed(futures):
-            try:
-                write(fut.result())
-            except Exception as exc:  # noqa: BLE001 - a worker died (segfault, OOM)
-                write(_crashed(futures[fut], exc))
-    finally:
-        ex.shutdown(wait=True, cancel_futures=True)
+    with single_threaded_children():  # workers spawn lazily, at submit: keep the caps until the end
+        ex = worker_pool(n_workers)  # spawn; workers die with this process
+        try:
+            futures = {ex.submit(evaluate_rows, spec.evaluator_path, spec.outputs, chunk): chunk
+                       for chunk in _chunks(pending, size)}
+            for fut in as_completed(futures):
+                try:
+                    write(fut.result())
+                except Exception as exc:  # noqa: BLE001 - a worker died (segfault, OOM)
+                    write(_crashed(futures[fut], exc))
+        finally:
+            ex.shutdown(wait=True, cancel_futures=True)
 
 
 def _run_dask(spec: StudySpec, pending: Rows, size: int, client: Any,

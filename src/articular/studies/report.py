@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from articular.io.output import check_output_dir
 from articular.errors import InputError
 from articular.studies.designs import Design, make_design
 from articular.studies.execute import default_store_path
@@ -36,7 +37,7 @@ from articular.studies.sensitivity import (
     sobol_indices,
     sobol_table,
 )
-from articular.reports.export import write_records
+from articular.io.tables import write_records
 from articular.studies.spec import StudySpec, load_study, parse_study
 from articular.studies.store import StudyStore
 
@@ -91,8 +92,8 @@ def write_report(source: str | Path, out: str | Path, *, store: str | Path | Non
     dict
         ``files`` (name → path), ``counts`` and ``notes``.
     """
+    out = check_output_dir(out)
     spec, st = open_results(source, store)
-    out = Path(out)
     try:
         design = make_design(spec)
         outputs = list(spec.outputs) if spec.outputs is not None else st.output_names()

@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from articular.errors import InputError
-from articular.reports.export import write_records
+from articular.io.output import prepare_output_dir
+from articular.io.tables import write_records
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS study (
@@ -92,7 +93,9 @@ class StudyStore:
                 raise InputError(f"{self.path}: no study store here; run `articular study run` first")
             self._db = sqlite3.connect(f"file:{self.path}?mode=ro", uri=True, timeout=30)
         else:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
+            if self.path.is_dir():
+                raise InputError(f"{self.path}: is a folder; the study store is a file (study.sqlite)")
+            prepare_output_dir(self.path.parent, what="study store folder")
             self._db = sqlite3.connect(self.path, timeout=30, isolation_level=None)
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=NORMAL")  # WAL + NORMAL: safe against process kill

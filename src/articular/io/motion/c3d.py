@@ -9,7 +9,14 @@ from typing import Any
 import numpy as np
 
 from articular.errors import InputError
-from articular.io.motion.series import COP_MIN_FORCE_N, LENGTH_TO_MM, ForcePlates, MarkerSet, _existing
+from articular.io.motion.series import (
+    COP_MIN_FORCE_N,
+    LENGTH_TO_MM,
+    ForcePlates,
+    MarkerSet,
+    _existing,
+    check_marker_units,
+)
 
 #: Moment units of force-plate channels and their factor to N·mm.
 _MOMENT_TO_NMM = {"nmm": 1.0, "n.mm": 1.0, "n·mm": 1.0, "n mm": 1.0, "n*mm": 1.0,
@@ -102,6 +109,7 @@ def read_c3d(
     residuals = np.asarray(c3d["data"]["meta_points"]["residuals"], dtype=float)
     if residuals.size == n_markers * n_frames:
         pos[residuals.reshape(n_markers, n_frames).T < 0] = np.nan
+    check_marker_units(pos, point_units, f"{p}: POINT:UNITS={point_units!r}")
     t0 = first / rate
     markers = MarkerSet(time_s=t0 + np.arange(n_frames) / rate, positions=pos, names=tuple(names),
                         units=point_units, rate_hz=rate, source=str(p))

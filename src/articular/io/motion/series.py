@@ -394,3 +394,37 @@ class ForcePlates:
     def vertical_force(self, plate: str | int) -> np.ndarray:
         """Vertical ground reaction force of one plate (N, positive up), shape (n,)."""
         return self.force_N[:, self.index(plate), self.vertical_axis]
+
+
+#: Plausible per-frame span of a marker set (mm): a finger segment to a horse.
+MARKER_SPAN_MM = (20.0, 5000.0)
+
+
+def check_marker_units(positions: np.ndarray, units: str, where: str) -> None:
+    """Refuse marker data whose size contradicts the declared length unit.
+
+    The span of a frame (diagonal of the box around its markers), taken as the median over
+    frames with at least two markers, must lie within :data:`MARKER_SPAN_MM` once converted:
+    a hand marker set spans ≈ 0.1–0.3 m, a person ≈ 1–2 m, a horse ≈ 2–3 m.
+
+    Raises
+    ------
+    InputError
+        Naming the span, the unit the data look like, and the header field to fix.
+    """
+    pts = np.asarray(positions, float)
+    counts = np.sum(np.all(np.isfinite(pts), axis=2), axis=1)
+    frames = pts[counts >= 2]
+    if frames.size == 0:
+        return
+    with np.errstate(invalid="ignore"):
+        span = np.linalg.norm(np.nanmax(frames, axis=1) - np.nanmin(frames, axis=1), axis=1)
+    span_mm = float(np.nanmedian(span)) * LENGTH_TO_MM[units]
+    lo, hi = MARKER_SPAN_MM
+    if lo <= span_mm <= hi or span_mm == 0.0:
+        return
+    fits = [u for u, f in LENGTH_TO_MM.items() if lo <= span_mm / LENGTH_TO_MM[units] * f <= hi]
+    hint = f"the numbers look like {' or '.join(fits)}: fix the unit" if fits else "check the file's scale"
+    raise InputError(
+        f"{where}: with that unit the markers span {span_mm / 1000:.4g} m per frame (median), outside the "
+        f"{lo / 1000:g}–{hi / 1000:g} m of any body marker set; {hint}")

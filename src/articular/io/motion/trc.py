@@ -9,7 +9,15 @@ from typing import Any
 import numpy as np
 
 from articular.errors import InputError
-from articular.io.motion.series import LENGTH_TO_MM, RATE_TOLERANCE, MarkerSet, _as_time, _duplicates, _lines
+from articular.io.motion.series import (
+    LENGTH_TO_MM,
+    RATE_TOLERANCE,
+    MarkerSet,
+    _as_time,
+    _duplicates,
+    _lines,
+    check_marker_units,
+)
 
 
 def read_trc(path: str | Path) -> MarkerSet:
@@ -110,5 +118,7 @@ def read_trc(path: str | Path) -> MarkerSet:
     if dev > RATE_TOLERANCE / rate:
         raise InputError(f"{p}: the Time column departs by up to {dev * 1e3:.4g} ms from DataRate={rate:g} Hz "
                          f"(frames dropped?); fix DataRate or fill the missing frames")
-    return MarkerSet(time_s=time, positions=data[:, 2:].reshape(len(rows), len(names), 3),
-                     names=tuple(names), units=units, rate_hz=rate, source=str(p))
+    positions = data[:, 2:].reshape(len(rows), len(names), 3)
+    check_marker_units(positions, units, f"{p}: header Units={header['Units']!r} (line 3)")
+    return MarkerSet(time_s=time, positions=positions, names=tuple(names), units=units, rate_hz=rate, source=str(p))
+

@@ -73,9 +73,17 @@ def ligament_bounds(shift_mm: float = SHIFT_RANGE_MM, stiffness: float = STIFFNE
                     + [(1 - stiffness, 1 + stiffness)] * len(STIFFNESS_NAMES), float)
 
 
+#: Largest sample count of any one design of the study (2^16).
+MAX_SAMPLES = 65_536
+
+
 def check_power_of_two(n: int, what: str) -> int:
+    """``n`` as an int if it is a power of 2 up to :data:`MAX_SAMPLES`, else :class:`InputError`."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1 or int(n) & (int(n) - 1):
         raise InputError(f"{what} must be a power of 2 (Sobol points are balanced in blocks of 2^m), got {n!r}")
+    if n > MAX_SAMPLES:
+        raise InputError(f"{what}: {int(n):,} samples exceed the limit of {MAX_SAMPLES:,} for one design "
+                         "(the models multiply with the other stage's samples); use a smaller power of 2")
     return int(n)
 
 

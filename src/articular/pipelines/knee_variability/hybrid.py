@@ -146,14 +146,11 @@ def run_hybrid(osim: str | Path, ligament_params: np.ndarray, force_N: np.ndarra
             if progress is not None:
                 progress(done, n)
     else:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
+        from concurrent.futures import as_completed
 
-        from articular.fe.batch import single_threaded_children
+        from articular._workers import single_threaded_children, worker_pool
 
-        with single_threaded_children(), ProcessPoolExecutor(
-                max_workers=min(workers, len(bounds), os.cpu_count() or 1),
-                mp_context=multiprocessing.get_context("spawn")) as ex:
+        with single_threaded_children(), worker_pool(min(workers, len(bounds), os.cpu_count() or 1)) as ex:
             futs = {ex.submit(_run_chunk, str(osim), p[a:b], f[a:b], ramp): k for k, (a, b) in enumerate(bounds)}
             for fut in as_completed(futs):
                 k = futs[fut]

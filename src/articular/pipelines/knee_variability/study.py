@@ -12,13 +12,14 @@ from urllib.parse import urlparse
 
 import numpy as np
 
+from articular.io.output import check_output_dir
 from articular.errors import InputError
 from articular.pipelines.knee_variability import curves as cv
 from articular.pipelines.knee_variability import design as ds
 from articular.pipelines.knee_variability import figures as fg
 from articular.pipelines.knee_variability import stats as st
 from articular.pipelines.knee_variability.hybrid import OUTPUT_NAMES, check_models, model_outputs, run_hybrid
-from articular.reports.export import write_json, write_records
+from articular.io.tables import write_json, write_records
 
 #: Where ``lenhart2015.osim`` is looked for when no path is given (first hit wins).
 OSIM_ENV = "ARTICULAR_LENHART_OSIM"
@@ -68,6 +69,10 @@ def _py(v):
     if isinstance(v, np.generic):
         return v.item()
     return v
+
+
+#: Most hybrid knees of one study (4096 in the SPEC study).
+MAX_HYBRID_MODELS = 1_048_576
 
 
 def run_knee_variability(
@@ -127,7 +132,7 @@ def run_knee_variability(
     """
     t_all = time.perf_counter()
     say = progress or (lambda msg: None)
-    out = Path(out_dir)
+    out = check_output_dir(out_dir)  # before anything is read or computed; created once all is checked
     wall: dict[str, float] = {}
     # ---- every check before any compute
     client = connect_scheduler(scheduler) if scheduler else None
@@ -142,9 +147,24 @@ def run_knee_variability(
             if sobol_bounds not in ("group", "union"):
                 raise InputError(f"--sobol-bounds must be 'group' or 'union', got {sobol_bounds!r}")
         s1 = cv.read_curves_csv(curves) if curves is not None else None
+        if s1 is not None:
+            counts_in = s1.counts()
+            empty = [g for g in ds.GROUPS if counts_in[g] == 0]
+            if empty:
+                raise InputError(
+                    f"{s1.source}: no {' or '.join(empty)} curves ({', '.join(f'{g} {n}' for g, n in counts_in.items())}); "
+                    "the study compares the healthy and OA groups and pools them as 'combined' (SPEC §8), so "
+                    "one group alone would report its own statistics as the combined ones. Add the missing "
+                    "group's curves (group column 'healthy' / 'oa'), or use --curves packaged")
         if s1 is None:
             ds.check_power_of_two(stage1_samples, "--stage1-samples (FE Sobol samples per group)")
         n_curves = s1.n if s1 is not None else 2 * stage1_samples
+        n_models = lig.shape[0] * n_curves
+        if n_models > MAX_HYBRID_MODELS:
+            raise InputError(
+                f"{lig.shape[0]} ligament variants × {n_curves} curves = {n_models:,} hybrid knees exceed the limit "
+                f"of {MAX_HYBRID_MODELS:,} (≈ 2 ms each: {n_models * 2e-3 / 3600:.1f} h); lower --ligament-variants "
+                "or the number of curves")
         if sobol_base and n_curves < 8:
             raise InputError(f"the sensitivity study's surrogate needs ≥ 8 stage-1 curves, there are {n_curves}; "
                              "give more curves or --sobol-base 0")
