@@ -62,11 +62,7 @@ def prepare_output_dir(path: str | Path, *, what: str = "--out") -> Path:
     InputError
         ``path`` is an existing file, cannot be created, or cannot be written to.
     """
-    p = Path(path).expanduser()
-    p = p.resolve() if p.exists() or p.parent.exists() else p.absolute()
-    if p.exists() and not p.is_dir():
-        raise InputError(f"{what} {p}: is a file, not a folder; give a folder for the results "
-                         f"(it is created if missing)")
+    p = check_output_dir(path, what=what)
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
