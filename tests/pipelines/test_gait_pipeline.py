@@ -84,3 +84,28 @@ def test_muscle_and_pose_iteration_converges(shared_data, tmp_path):
     assert abs(it[1]["change_peak_jrf_percent"]) < 1.0
     assert abs(it[2]["change_peak_jrf_percent"]) < abs(it[1]["change_peak_jrf_percent"])  # converging
     assert np.linalg.norm(it[2]["mean_translation_mm"]) < 0.01  # consistent: no mean offset left
+
+
+def test_marker_determinacy_is_reported(gait_run):
+    summary, _ = gait_run
+    assert summary["warnings"] == []  # the lab's setup: 3 markers on pelvis and femur, all coordinates < 1°
+    assert "IKTaskSet" in summary["ik"]["marker_weights_source"]
+    assert summary["ik"]["determinacy"]["under_determined"] == {}
+
+
+def test_pelvis_without_its_markers_is_warned_about(shared_data, tmp_path):
+    d = shared_data / "opensim_gait10dof18musc"
+    setup = (d / "walk_Setup_IK.xml").read_text()
+    for m in ("R.ASIS", "L.ASIS", "V.Sacral"):  # switch the pelvis markers' tasks off
+        head, _, tail = setup.partition(f'<IKMarkerTask name="{m}">')
+        tail = tail.replace("<apply>true</apply>", "<apply>false</apply>", 1)
+        setup = head + f'<IKMarkerTask name="{m}">' + tail
+    (tmp_path / "setup_ik.xml").write_text(setup)  # model and TRC are given on the command line
+    cmd = [sys.executable, "-m", "articular.cli.main", "gait", str(d / "subject01.osim"), str(d / "subject01_walk.trc"),
+           str(d / "subject01_walk_grf.mot"), "--grf-setup", str(d / "subject01_walk_grf.xml"),
+           "--ik-setup", str(tmp_path / "setup_ik.xml"), "--series-every", "0", "--out", str(tmp_path / "out"), "--json"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads(proc.stdout)
+    assert any("pelvis: 0" in w for w in summary["warnings"]), summary["warnings"]
+    assert "pelvis" not in summary["ik"]["determinacy"]["markers_per_body"]

@@ -190,6 +190,39 @@ def _weights(
     return weights
 
 
+#: Where the IK marker weights came from when neither weights nor a setup are given.
+DEFAULT_WEIGHTS_NOTE = "no IK setup given: weight 1 on every model marker present in the TRC"
+
+
+def ik_marker_weights(
+    model_path: str | Path,
+    trc_path: str | Path,
+    *,
+    setup_xml: str | Path | None = None,
+    marker_weights: Mapping[str, float] | None = None,
+) -> tuple[dict[str, float], str]:
+    """The markers :func:`run_inverse_kinematics` tracks with these inputs, and where from.
+
+    Returns
+    -------
+    weights : dict
+        ``{marker: weight > 0}``, checked against the model and the TRC exactly as IK does.
+    source : str
+        ``"marker_weights"``, the setup file's IKTaskSet, or :data:`DEFAULT_WEIGHTS_NOTE`.
+    """
+    setup = read_ik_setup(setup_xml) if setup_xml is not None else None
+    trc = read_trc(trc_path)
+    model = load_model(model_path)
+    weights = _weights(marker_weights, setup, marker_names(model), trc.names, Path(model_path), Path(trc_path))
+    if marker_weights is not None:
+        source = "marker_weights"
+    elif setup is not None and setup.marker_weights:
+        source = f"{setup.path} (IKTaskSet)"
+    else:
+        source = DEFAULT_WEIGHTS_NOTE
+    return weights, source
+
+
 def run_inverse_kinematics(
     model_path: str | Path | None = None,
     trc_path: str | Path | None = None,
@@ -313,5 +346,5 @@ def _check_visible(positions: np.ndarray, names: Sequence[str], weights: Mapping
                          f"{MIN_MARKERS} weighted markers; fill the gaps or shorten time_range")
 
 
-__all__ = ["DEFAULT_ACCURACY", "DEFAULT_CONSTRAINT_WEIGHT", "IKSetup", "read_ik_setup",
-           "run_inverse_kinematics"]
+__all__ = ["DEFAULT_ACCURACY", "DEFAULT_CONSTRAINT_WEIGHT", "DEFAULT_WEIGHTS_NOTE", "IKSetup",
+           "ik_marker_weights", "read_ik_setup", "run_inverse_kinematics"]

@@ -268,6 +268,9 @@ def run_gait(
 
     t0 = time.perf_counter()
     hs, to, mid = stance_of_foot(grf_mot, grf_setup, _foot_body(joint))
+    ik_info = _ik_determinacy(model, model_path, trc_path, ik_setup, ik, joint, mid)
+    for w in ik_info["warnings"]:
+        say(f"warning: {w}")
     if reserves is None:
         cs = model.getCoordinateSet()
         reserves = {cs.get(i).getName(): 1.0 for i in range(cs.getSize())}
@@ -334,8 +337,44 @@ def run_gait(
             h["change_peak_pressure_percent"] = 100.0 * (h["peak_pressure_MPa"] / h0["peak_pressure_MPa"] - 1.0)
     files = _write_outputs(out, contact, t_stance, hs, to, figures, maps_at_percent, series_every)
     wall["total"] = time.perf_counter() - t_all
-    summary = _summary(out, contact, jr, bw, (hs, to, mid), wall, files, cost, history if iterations else None)
+    summary = _summary(out, contact, jr, bw, (hs, to, mid), wall, files, cost, history if iterations else None,
+                       ik_info)
     return summary
+
+
+#: A rigid body's pose needs three non-collinear markers of its own.
+MIN_MARKERS_PER_BODY = 3
+
+
+def _ik_determinacy(model, model_path: Path, trc_path: Path, ik_setup, ik: TimeSeries, joint: str,
+                    at_s: float) -> dict:
+    """Which markers IK tracked, how well they determine each coordinate, and the warnings."""
+    from articular.musculoskeletal.marker_determinacy import coordinate_determinacy
+    from articular.musculoskeletal.opensim_ik import ik_marker_weights
+
+    weights, source = ik_marker_weights(model_path, trc_path, setup_xml=ik_setup)
+    k = int(np.argmin(np.abs(ik.time_s - at_s)))
+    pose = {}
+    for name in ik.labels:
+        v = float(ik.column(name)[k])
+        pose[name] = np.radians(v) if ik.unit(name) == "deg" else v
+    det = coordinate_determinacy(model, pose, weights, time_s=float(ik.time_s[k]))
+    warnings = []
+    if (w := det.warning(str(trc_path))) is not None:
+        warnings.append(w)
+    j = model.getJointSet().get(joint)
+    bodies = [j.getParentFrame().findBaseFrame().getName(), j.getChildFrame().findBaseFrame().getName()]
+    thin = {b: det.markers_per_body.get(b, 0) for b in bodies if det.markers_per_body.get(b, 0) < MIN_MARKERS_PER_BODY}
+    if thin:
+        warnings.append(
+            f"{trc_path}: the bodies of {joint} carry fewer than {MIN_MARKERS_PER_BODY} weighted markers of their own "
+            f"({', '.join(f'{b}: {n}' for b, n in thin.items())}); their poses are inferred through neighbouring "
+            "segments, and the joint's contact results depend on that inference. Track the segment's own markers "
+            "if the trial has them")
+    if source.startswith("no IK setup"):
+        warnings.append(f"{source}; pass --ik-setup to use the lab's marker weights")
+    return {"marker_weights_source": source, "marker_weights": weights, "determinacy": det.to_dict(),
+            "warnings": warnings}
 
 
 def _shifted_model(model_path: Path, joint: str, shift_mm: np.ndarray, out_path: Path) -> Path:
@@ -453,7 +492,7 @@ def _figures(out: Path, contact: GaitContactResult, cols: dict, k: int) -> dict:
 
 
 def _summary(out: Path, contact: GaitContactResult, jr, bw: float, stance, wall: dict, files: dict, cost: str,
-             history: list | None = None) -> dict:
+             history: list | None = None, ik_info: dict | None = None) -> dict:
     from articular.io.tables import write_json
 
     c = contact.columns
@@ -483,6 +522,9 @@ def _summary(out: Path, contact: GaitContactResult, jr, bw: float, stance, wall:
     }
     if history is not None:
         summary["iterations"] = history
+    if ik_info is not None:
+        summary["ik"] = {k: v for k, v in ik_info.items() if k != "warnings"}
+        summary["warnings"] = list(ik_info["warnings"])
     write_json(out / "summary.json", summary)
     summary["files"]["summary_json"] = str(out / "summary.json")
     return summary
