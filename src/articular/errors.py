@@ -14,6 +14,10 @@ class InputError(ArticularError, ValueError):
     """Input that cannot be used as given (shape, value, file content)."""
 
 
+class MissingDependencyError(ArticularError, ImportError):
+    """An optional dependency a command needs is not installed; the message names the extra."""
+
+
 class UnitsError(InputError):
     """Geometry whose size disagrees with the declared length unit."""
 

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from articular.errors import ArticularError, InputError
+from articular.errors import ArticularError, InputError, MissingDependencyError
 from articular.io.motion import TimeSeries, read_sto
 from articular.io.output import prepare_output_dir
 
@@ -59,16 +59,18 @@ def opensim_module() -> ModuleType:
 
     Raises
     ------
-    ImportError
-        OpenSim is not installed (the message says how to install it).
+    MissingDependencyError
+        OpenSim is not installed (the message names the extra that installs it).
     """
     global _OSIM
     if _OSIM is None:
         try:
             import opensim
         except ImportError as exc:
-            raise ImportError(f"the OpenSim tools need the opensim package: pip install 'opensim>=4.5' "
-                              f"({exc})") from None
+            raise MissingDependencyError(
+                "motion capture to pressure ('articular gait', articular.musculoskeletal) runs OpenSim, which is "
+                "not installed: pip install \"articular[opensim]\" (OpenSim's wheels cover fewer platforms than "
+                f"the rest of articular, so it is an extra; {exc})") from None
         opensim.Logger.removeFileSink()
         _OSIM = opensim
     return _OSIM
