@@ -88,12 +88,7 @@ increment; the neutral search starts from the conservative bound of
 equilibria and do not depend on the mass or the damping; with Hertz E* = 10 MPa the real
 mass is used throughout (ω_max·dt ≈ 0.3–0.5).
 
-Performance (2-core machine shared with other jobs, numpy; one time loop for the whole
-batch), FE-like tabulated curves with ±1 mm / ±10 % variations: neutral pose / flexion ramp /
-extension ramp take 0.10 / 0.21 / 0.28 s for 1 model, 0.23 / 0.27 / 0.39 s for 64 and
-2.2 / 2.8 / 3.9 s for 4096 (0.7–0.95 s per 1000 models per ramp). The kernel itself costs
-≈ 140–200 ns per model and step at n ≥ 1000 (≈ 50 µs per step for small batches), so a run
-that never settled would need ≈ 2.2–3.2 s per 1000 models for 16 000 steps.
+Timings of the vectorised batch are in ``docs/planar_knee.md`` (Performance).
 """
 
 from __future__ import annotations

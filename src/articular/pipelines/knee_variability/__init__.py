@@ -39,19 +39,7 @@ Sensitivity (:mod:`.surrogate`, :mod:`.sensitivity`)
 Seeds: stage 1 = 0, ligaments = 1, Saltelli = 2 (all parameters of
 :func:`run_knee_variability`).
 
-Results with the packaged curves (``articular knee-variability --curves packaged``)
-    Stage 1: all 64 + 64 FE runs reach 1.00 mm (OA 9 and 19 needed the solver's
-    loose-increment fallback; see the provenance JSON): 4096 models. Force at 1.00 mm:
-    healthy 2795 ± 576 N (CV 20.6 %), OA 1873 ± 470 N (CV 25.1 %), combined 2334 ± 699 N
-    (CV 29.9 %), range 997–3857 N. Angle range θ(−3.5) − θ(+3.5): healthy 52.67°, OA 53.37°;
-    RDiff within a batch of 64: healthy 2.95 %, OA 4.17 % (combined 4.95 %); CV of the angle
-    range 0.71 / 1.02 %; CV of the peak cable forces ≤ 0.8 % — the contact curves move the
-    knee little; the ligament parameters dominate (Sobol: the angle range is driven by the
-    PCL tibial y, ACL femoral y and PCL femoral x attachments, ST ≈ 0.21 each; the summed ST
-    of the four Yeoh constants is 0.006 (healthy) / 0.011 (OA) for the range and 0.06 / 0.09
-    for the peak contact force). All 4096 models settled. Stage 2 takes ≈ 8 s on this 2-core
-    machine (the source: 36 min on 15 threads); the whole command ≈ 41 s, 27 s of it the
-    2 × 6656-model Sobol study.
+Results with the packaged curves: ``docs/knee_variability_results.md``.
 
 Files written to ``out_dir``
     ``results.csv`` (one line per model: model, group, curve, variant, the 24 inputs,
