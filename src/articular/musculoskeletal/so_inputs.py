@@ -1,0 +1,420 @@
+"""OpenSim side of static optimisation: the working model, its inputs and per-frame terms.
+
+The model with reserves (:func:`working_model`), the coordinates and external loads written for
+OpenSim's tools (:func:`prepare_inputs`), the filtered states OpenSim's own SO would use
+(:func:`filtered_states`), and per frame the moment arms, forces at full activation and
+passive forces (:func:`frame_terms`) that the QP of :mod:`articular.musculoskeletal.so_qp`
+balances against inverse dynamics. The formulation is described in
+:mod:`articular.musculoskeletal.static_optimization`.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from articular.errors import InputError
+from articular.io.motion import TimeSeries, read_mot, write_mot
+from articular.musculoskeletal.opensim_id import (
+    model_coordinates,
+    read_external_loads_xml,
+)
+from articular.musculoskeletal.opensim_session import (
+    OpenSimToolError,
+    _opensim_message,
+    check_time_range,
+    frames_in_range,
+    load_model,
+    log_tail,
+    opensim_log,
+    opensim_module,
+)
+
+
+#: Specific tension (Pa) turning F_max·L_opt into a volume estimate (only ratios matter).
+SPECIFIC_TENSION_PA = 0.6e6
+
+ReserveSpec = str | Path | Mapping[str, float] | None
+
+@dataclass(frozen=True)
+class PreparedInputs:
+    """Private copies OpenSim tools read: exact-time coordinates, loads XML, reserve ForceSet.
+
+    Attributes
+    ----------
+    coordinates : TimeSeries
+        Model coordinates (labels = coordinate names) on their exact uniform time.
+    coordinates_file : Path
+        Their ``.mot``.
+    loads_file : Path
+        ExternalLoads XML whose ``<datafile>`` is the absolute GRF path.
+    grf_file : Path
+        The GRF ``.mot``.
+    reserves_file : Path or None
+        ForceSet XML of the reserve actuators (``None``: none).
+    """
+
+    coordinates: TimeSeries
+    coordinates_file: Path
+    loads_file: Path
+    grf_file: Path
+    reserves_file: Path | None
+
+def read_coordinates(coordinates: TimeSeries | str | Path, names: Sequence[str]) -> TimeSeries:
+    """Model coordinates ``names`` from an IK result, on exact uniform times.
+
+    Labels may be plain coordinate names or ``/jointset/…/<name>/value``. The same reader as
+    inverse dynamics (:func:`articular.musculoskeletal.opensim_id.model_coordinates`), with a
+    uniform time required (OpenSim's filter needs it).
+
+    Raises
+    ------
+    InputError
+        Unknown ``inDegrees``, missing coordinates, non-finite values, non-uniform time.
+    """
+    return model_coordinates(coordinates, names, require_uniform=True)
+
+def _reserve_force_set(reserves: ReserveSpec, model: Any) -> Any | None:
+    """The reserve actuators as an ``opensim.ForceSet`` (``None`` if there are none)."""
+    osim = opensim_module()
+    if reserves is None:
+        return None
+    coords = model.getCoordinateSet()
+    if isinstance(reserves, Mapping):
+        fs = osim.ForceSet()
+        for coord, opt in reserves.items():
+            if not coords.contains(str(coord)):
+                raise InputError(f"reserves: {coord!r} is not a coordinate of the model")
+            if not (math.isfinite(float(opt)) and float(opt) > 0):
+                raise InputError(f"reserves: optimal force of {coord!r} must be > 0, got {opt!r}")
+            act = osim.CoordinateActuator(str(coord))
+            act.setName(f"{coord}_reserve")
+            act.setOptimalForce(float(opt))
+            act.setMinControl(-math.inf)
+            act.setMaxControl(math.inf)
+            fs.cloneAndAppend(act)
+        return fs
+    p = Path(reserves).expanduser().resolve()
+    if not p.is_file():
+        raise InputError(f"{p}: no such reserve-actuator ForceSet file; check reserves (cwd is {Path.cwd()})")
+    with opensim_log() as sink:
+        try:
+            fs = osim.ForceSet(str(p))
+        except RuntimeError as exc:
+            raise InputError(f"{p}: OpenSim cannot read this ForceSet: {_opensim_message(exc)}"
+                             f"{log_tail(sink)}") from None
+    for i in range(fs.getSize()):
+        f = fs.get(i)
+        if osim.ScalarActuator.safeDownCast(f) is None or osim.Muscle.safeDownCast(f) is not None:
+            raise InputError(f"{p}: {f.getName()!r} ({f.getConcreteClassName()}) is not a non-muscle "
+                             f"scalar actuator; reserves must be Coordinate/Point/Torque actuators")
+    return fs
+
+def working_model(model_path: str | Path, reserves: ReserveSpec = None, *, rigid_tendon: bool = True) -> Any:
+    """The model with the reserve actuators appended, muscles with rigid tendons, initialised.
+
+    Raises
+    ------
+    InputError
+        Unreadable model or reserves, a reserve name clashing with a model force, constrained
+        or locked coordinates (not supported).
+    """
+    model = load_model(model_path)
+    fs = _reserve_force_set(reserves, model)
+    names = {model.getForceSet().get(i).getName() for i in range(model.getForceSet().getSize())}
+    if fs is not None:
+        for i in range(fs.getSize()):
+            f = fs.get(i)
+            if f.getName() in names:
+                raise InputError(f"reserves: actuator {f.getName()!r} already exists in the model")
+            model.addForce(f.clone())
+    if rigid_tendon:
+        muscles = model.updMuscles()
+        for i in range(muscles.getSize()):
+            if muscles.get(i).hasProperty("ignore_tendon_compliance"):
+                muscles.get(i).set_ignore_tendon_compliance(True)
+    with opensim_log() as sink:
+        try:
+            state = model.initSystem()
+        except RuntimeError as exc:
+            raise InputError(f"{model_path}: OpenSim cannot initialise the model with these reserves: "
+                             f"{_opensim_message(exc)}{log_tail(sink)}") from None
+    coords = model.getCoordinateSet()
+    bad = [coords.get(i).getName() for i in range(coords.getSize())
+           if coords.get(i).isConstrained(state) or coords.get(i).getLocked(state)]
+    if bad:
+        raise InputError(f"{model_path}: coordinate(s) {bad} are constrained or locked; static "
+                         f"optimisation here needs independent coordinates (unlock them)")
+    return model
+
+def prepare_inputs(model: Any, coordinates: TimeSeries | str | Path, grf_mot_path: str | Path | None,
+                   grf_xml_path: str | Path, reserves: ReserveSpec, out: Path, trial: str) -> PreparedInputs:
+    """Write the private inputs OpenSim's AnalyzeTool reads (see :class:`PreparedInputs`)."""
+    coords = model.getCoordinateSet()
+    names = [coords.get(i).getName() for i in range(coords.getSize())]
+    kin = read_coordinates(coordinates, names)
+    coord_file = write_mot(kin, out / f"{trial}_coordinates.mot", name="Coordinates")
+    tree, _forces, datafile = read_external_loads_xml(grf_xml_path)
+    xml_path = Path(grf_xml_path).expanduser().resolve()
+    if grf_mot_path is not None:
+        grf_file = Path(grf_mot_path).expanduser().resolve()
+    elif datafile is not None:
+        grf_file = datafile
+    else:
+        raise InputError(f"{xml_path}: <datafile> is unassigned; set it or pass grf_mot_path")
+    if not grf_file.is_file():
+        raise InputError(f"{grf_file}: no such GRF file; check grf_mot_path or the XML's <datafile>")
+    root = tree.getroot()
+    loads = root if root.tag == "ExternalLoads" else root.find("ExternalLoads")
+    node = loads.find("datafile")
+    if node is None:
+        node = ET.SubElement(loads, "datafile")
+    node.text = str(grf_file)
+    loads_file = out / f"{trial}_external_loads.xml"
+    tree.write(loads_file, encoding="UTF-8", xml_declaration=True)
+    reserves_file = None
+    if reserves is not None:
+        fs = _reserve_force_set(reserves, model)
+        reserves_file = out / f"{trial}_reserves.xml"
+        fs.printToXML(str(reserves_file))
+    return PreparedInputs(kin, coord_file, loads_file, grf_file, reserves_file)
+
+def filtered_states(model: Any, coordinates_file: Path, in_degrees: bool, lowpass_hz: float | None,
+                    times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """q (rad, m) and u (rad/s, m/s) at ``times`` exactly as OpenSim's AnalyzeTool makes them.
+
+    ``AnalyzeTool.setStatesFromMotion``: pad by half the length, IIR low-pass, quintic GCV
+    splines, speeds from their derivative — the states OpenSim's StaticOptimization and
+    JointReaction see. Columns in the model's coordinate order.
+    """
+    osim = opensim_module()
+    state = model.initSystem()
+    tool = osim.AnalyzeTool()
+    tool.setToolOwnsModel(False)
+    tool.setModel(model)
+    tool.setLowpassCutoffFrequency(-1.0 if lowpass_hz is None else float(lowpass_hz))
+    with opensim_log() as sink:
+        try:
+            tool.setStatesFromMotion(state, osim.Storage(str(coordinates_file)), bool(in_degrees))
+        except RuntimeError as exc:
+            raise OpenSimToolError(f"{coordinates_file}: OpenSim could not form states: "
+                                   f"{_opensim_message(exc)}{log_tail(sink)}") from None
+    store = tool.getStatesStorage()
+    arr = osim.ArrayDouble()
+    store.getTimeColumn(arr)
+    t_store = np.array([arr.get(i) for i in range(arr.getSize())])
+    idx = np.searchsorted(t_store, times).clip(1, t_store.size - 1)
+    idx = np.where(np.abs(t_store[idx - 1] - times) < np.abs(t_store[idx] - times), idx - 1, idx)
+    if np.max(np.abs(t_store[idx] - times), initial=0.0) > 1e-6:
+        raise OpenSimToolError(f"{coordinates_file}: OpenSim's states do not hold the frames asked for")
+    coords = model.getCoordinateSet()
+    # rows by state index: Storage.getDataColumn starts at t = 0 by default, the padded states before it
+    cols = {kind: [store.getStateIndex(f"{coords.get(i).getAbsolutePathString()}/{kind}")
+                   for i in range(coords.getSize())] for kind in ("value", "speed")}
+    if min(min(c) for c in cols.values()) < 0:
+        raise OpenSimToolError(f"{coordinates_file}: OpenSim's states lack coordinate values or speeds")
+    q = np.empty((len(times), coords.getSize()))
+    u = np.empty_like(q)
+    for k, row in enumerate(idx):
+        data = store.getStateVector(int(row)).getData()
+        q[k] = [data.get(j) for j in cols["value"]]
+        u[k] = [data.get(j) for j in cols["speed"]]
+    return q, u
+
+@dataclass(frozen=True)
+class FrameTerms:
+    """Muscle and actuator terms of the SO equality at each frame.
+
+    Attributes
+    ----------
+    max_active_force_N : (n_frames, n_muscles) float
+        F̄ (N): force at full activation.
+    passive_force_N : (n_frames, n_muscles) float
+        Pᵢ (N) (zeros unless ``include_passive``).
+    moment_arms : (n_frames, n_muscles, n_coords) float
+        Rᵢq (m for rotations, m/m for translations).
+    actuator_gen_forces : (n_frames, n_actuators, n_coords) float
+        Fⱼ·Gⱼq: generalised force at unit control (N·m or N).
+    """
+
+    max_active_force_N: np.ndarray
+    passive_force_N: np.ndarray
+    moment_arms: np.ndarray
+    actuator_gen_forces: np.ndarray
+
+def _speed_indices(model: Any, state: Any) -> list[int]:
+    """Index in the state's u of each coordinate's speed (model coordinate order)."""
+    coords = model.getCoordinateSet()
+    nu = state.getNU()
+    saved = state.getU().to_numpy().copy()
+    out = []
+    for i in range(coords.getSize()):
+        state.setU(opensim_module().Vector(nu, 0.0))
+        coords.get(i).setSpeedValue(state, 1.0)
+        out.append(int(np.argmax(np.abs(state.getU().to_numpy()))))
+    state.setU(opensim_module().Vector.createFromMat(saved))
+    return out
+
+def frame_terms(model: Any, times: np.ndarray, q: np.ndarray, u: np.ndarray, *,
+                force_model: Literal["opensim", "rigid_tendon"] = "opensim",
+                include_passive: bool = False) -> FrameTerms:
+    """Evaluate F̄, P, moment arms and actuator generalised forces at each frame.
+
+    ``model`` comes from :func:`working_model`; ``q``, ``u`` from :func:`filtered_states`.
+    Non-muscle actuators: a ``CoordinateActuator`` acts on its coordinate with its optimal force;
+    any other (Point/Torque actuators) is evaluated as ``M·Δu̇`` for a unit control, every other
+    actuation overridden to 0.
+    """
+    osim = opensim_module()
+    state = model.initSystem()
+    coords = model.getCoordinateSet()
+    coord_list = [coords.get(i) for i in range(coords.getSize())]
+    muscles = [model.getMuscles().get(i) for i in range(model.getMuscles().getSize())]
+    muscle_names = {m.getName() for m in muscles}
+    acts = model.getActuators()
+    others = [osim.ScalarActuator.safeDownCast(acts.get(i)) for i in range(acts.getSize())
+              if acts.get(i).getName() not in muscle_names]
+    for i in range(acts.getSize()):
+        sa = osim.ScalarActuator.safeDownCast(acts.get(i))
+        sa.overrideActuation(state, True)
+        sa.setOverrideActuation(state, 0.0)
+    uidx = _speed_indices(model, state)
+    coord_index = {c.getName(): k for k, c in enumerate(coord_list)}
+    matter = model.getMatterSubsystem()
+    nf, nm, nq, na = len(times), len(muscles), len(coord_list), len(others)
+    fbar, passive = np.zeros((nf, nm)), np.zeros((nf, nm))
+    R, G = np.zeros((nf, nm, nq)), np.zeros((nf, na, nq))
+    with opensim_log():
+        for k, t in enumerate(times):
+            state.setTime(float(t))
+            for j, c in enumerate(coord_list):
+                c.setValue(state, float(q[k, j]), False)
+                c.setSpeedValue(state, float(u[k, j]))
+            model.realizeVelocity(state)
+            for i, mus in enumerate(muscles):
+                if force_model == "opensim":
+                    fbar[k, i] = mus.calcInextensibleTendonActiveFiberForce(state, 1.0)
+                else:
+                    fbar[k, i] = (mus.getMaxIsometricForce() * mus.getActiveForceLengthMultiplier(state)
+                                  * mus.getForceVelocityMultiplier(state) * mus.getCosPennationAngle(state))
+                if include_passive:
+                    passive[k, i] = (mus.getMaxIsometricForce() * mus.getPassiveForceMultiplier(state)
+                                     * mus.getCosPennationAngle(state))
+                for j, c in enumerate(coord_list):
+                    R[k, i, j] = mus.computeMomentArm(state, c)
+            generic = []
+            for a, act in enumerate(others):
+                ca = osim.CoordinateActuator.safeDownCast(act)
+                if ca is not None:
+                    G[k, a, coord_index[ca.get_coordinate()]] = act.getOptimalForce()
+                else:
+                    generic.append(a)
+            if generic:
+                model.realizeAcceleration(state)
+                udot0 = state.getUDot().to_numpy().copy()
+                for a in generic:
+                    others[a].setOverrideActuation(state, others[a].getOptimalForce())
+                    model.realizeAcceleration(state)
+                    du = osim.Vector.createFromMat(state.getUDot().to_numpy() - udot0)
+                    f = osim.Vector()
+                    matter.multiplyByM(state, du, f)
+                    G[k, a] = f.to_numpy()[uidx]
+                    others[a].setOverrideActuation(state, 0.0)
+    return FrameTerms(fbar, passive, R, G)
+
+def estimate_muscle_volumes(model: Any, specific_tension_pa: float = SPECIFIC_TENSION_PA) -> dict[str, float]:
+    """Muscle volumes (m³) estimated as V = F_max·L_opt / σ (PCSA = F_max / σ).
+
+    Only the ratios enter the cost; σ (Pa) defaults to :data:`SPECIFIC_TENSION_PA` (60 N/cm²).
+    """
+    muscles = model.getMuscles()
+    return {muscles.get(i).getName(): muscles.get(i).getMaxIsometricForce()
+            * muscles.get(i).getOptimalFiberLength() / specific_tension_pa for i in range(muscles.getSize())}
+
+def muscle_cost_weights(names: Sequence[str], weights: Mapping[str, float] | None,
+                        volumes: Mapping[str, float] | None) -> np.ndarray:
+    """Wᵢ·V̂ᵢ per muscle, V̂ᵢ = Vᵢ / mean(V) (dimensionless; 1 when ``volumes`` is ``None``).
+
+    Normalising by the mean keeps the muscles on the scale of the reserve actuators (whose cost
+    is OpenSim's (force/optimal force)²) whatever unit the volumes are given in.
+    """
+    out = np.ones(len(names))
+    for label, given in (("weights", weights), ("volumes", volumes)):
+        if given is None:
+            continue
+        unknown = sorted(set(given) - set(names))
+        missing = [n for n in names if n not in given]
+        if unknown or missing:
+            raise InputError(f"{label}: need exactly the model's muscles; unknown {unknown}, missing {missing}")
+        vals = np.array([float(given[n]) for n in names])
+        if not np.all(np.isfinite(vals) & (vals > 0)):
+            raise InputError(f"{label}: every value must be finite and > 0")
+        out *= vals / vals.mean() if label == "volumes" else vals
+    return out
+
+def _bounds(model: Any, names: Sequence[str], muscle_names: set[str],
+            activation_bounds: tuple[float, float] | None) -> tuple[np.ndarray, np.ndarray]:
+    osim = opensim_module()
+    acts = model.getActuators()
+    lo, hi = [], []
+    for n in names:
+        a = osim.ScalarActuator.safeDownCast(acts.get(n))
+        if n in muscle_names and activation_bounds is not None:
+            lo.append(activation_bounds[0])
+            hi.append(activation_bounds[1])
+        else:
+            lo.append(a.getMinControl())
+            hi.append(a.getMaxControl())
+    lo_a, hi_a = np.array(lo, dtype=float), np.array(hi, dtype=float)
+    if np.any(lo_a > hi_a):
+        raise InputError(f"activation bounds: lower > upper for {[n for n, l, h in zip(names, lo_a, hi_a) if l > h]}")
+    return lo_a, hi_a
+
+def _actuator_unit(model: Any, name: str) -> str:
+    """N·m for torque-like actuators, N for forces (CoordinateActuator: its coordinate's kind)."""
+    osim = opensim_module()
+    act = model.getActuators().get(name)
+    ca = osim.CoordinateActuator.safeDownCast(act)
+    if ca is not None:
+        coord = model.getCoordinateSet().get(ca.get_coordinate())
+        return "N" if coord.getMotionType() == 2 else "N·m"
+    return "N·m" if osim.TorqueActuator.safeDownCast(act) is not None else "N"
+
+def _trial_name(coordinates: TimeSeries | str | Path) -> str:
+    if isinstance(coordinates, TimeSeries):
+        return Path(coordinates.source).stem if coordinates.source else "coordinates"
+    return Path(coordinates).stem
+
+def _frames(inputs: PreparedInputs, time_range: Sequence[float] | None) -> np.ndarray:
+    """Kinematic frame times inside ``time_range`` and inside the GRF span (s).
+
+    Raises
+    ------
+    InputError
+        No overlap, or a range reaching outside it (OpenSim would solve padded data).
+    """
+    kin = inputs.coordinates
+    grf_t = read_mot(inputs.grf_file).time_s
+    lo, hi = max(grf_t[0], kin.time_s[0]), min(grf_t[-1], kin.time_s[-1])
+    if lo >= hi:
+        raise InputError(f"{kin.source or 'coordinates'} and {inputs.grf_file} do not overlap in time; "
+                         f"pair the kinematics with the GRF of the same trial")
+    slack = 1e-3 * float(np.min(np.diff(kin.time_s))) if kin.n_frames > 1 else 1e-9
+    tr = check_time_range(time_range, "static optimization")
+    if tr is not None and (tr[0] < lo - slack or tr[1] > hi + slack):
+        raise InputError(f"static optimization: time_range {tr[0]:g}–{tr[1]:g} s reaches outside the span "
+                         f"covered by both the kinematics and the GRF ({lo:g}–{hi:g} s)")
+    k0, k1 = frames_in_range(kin.time_s, tr or (lo, hi), slack, kin.source or "coordinates")
+    return kin.time_s[k0:k1 + 1]
+
+def _scalar(actuator: Any) -> Any:
+    return opensim_module().ScalarActuator.safeDownCast(actuator)
+
+
+__all__ = ["FrameTerms", "PreparedInputs", "ReserveSpec", "SPECIFIC_TENSION_PA", "estimate_muscle_volumes", "filtered_states", "frame_terms", "muscle_cost_weights", "prepare_inputs", "read_coordinates", "working_model"]
