@@ -66,6 +66,51 @@ def _fail(exc: Exception) -> None:
     raise typer.Exit(code=2)
 
 
+def _html_report(out: Optional[Path], summary: Optional[dict] = None) -> Optional[Path]:
+    """Write ``out/report.html`` (``--report``); its path goes into ``summary["files"]``."""
+    from articular.errors import ArticularError
+    from articular.reports.html import write_html_report
+
+    if out is None:
+        raise typer.BadParameter("--report needs --out DIR (the report describes that folder)")
+    try:
+        path = write_html_report(out)
+    except ArticularError as exc:
+        _fail(exc)
+        raise
+    if summary is not None:
+        summary.setdefault("files", {})["report_html"] = str(path)
+    typer.echo(f"report: {path}", err=True)
+    return path
+
+
+@app.command("report")
+def report_cmd(
+    results: Path = typer.Argument(..., help="A results folder written by an articular command (its --out)."),
+    out: Optional[Path] = typer.Option(None, "--out", help="The HTML file (default RESULTS/report.html)."),
+    title: Optional[str] = typer.Option(None, "--title", help="Page title."),
+) -> None:
+    """One self-contained HTML report of a results folder (no network needed to open it).
+
+    \b
+    Summary and warnings, provenance (articular and engine versions, inputs with SHA-256,
+    parameters, timings), every PNG figure, every CSV table (downloadable), and a 3-D view of
+    the per-face fields on the VTP surfaces: rotate, zoom, pick a face, step through frames.
+    """
+    from articular.errors import ArticularError
+    from articular.io.output import check_output_dir
+    from articular.reports.html import write_html_report
+
+    try:
+        if out is not None:
+            check_output_dir(out.parent, what="--out")
+        path = write_html_report(results, out=out, title=title)
+    except ArticularError as exc:
+        _fail(exc)
+        return
+    typer.echo(str(path))
+
+
 @app.callback()
 def _main(verbose: bool = typer.Option(False, "--verbose", "-v", help="Log progress and conversions.")) -> None:
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, format="%(levelname)s: %(message)s")
@@ -80,6 +125,7 @@ def example(
     poisson: float = typer.Option(0.45, help="Cartilage Poisson's ratio."),
     law: LawOpt = typer.Option(LawOpt.log, help="EF pressure law."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+    html_report: bool = typer.Option(False, "--report", help="Also write DIR/report.html: one self-contained page with the summary, figures, tables, 3-D view and provenance."),
 ) -> None:
     """Built-in example: a parametric hip through a walking cycle, force-controlled EF."""
     from rich.progress import Progress
@@ -96,6 +142,8 @@ def example(
             )
     except ArticularError as exc:
         _fail(exc)
+    if html_report:
+        _html_report(out, summary)
     if as_json:
         from articular.io.tables import json_ready
 
@@ -139,6 +187,7 @@ def contact(
     orient: bool = typer.Option(True, help="Flip normals of open surfaces that face away from the other surface."),
     out: Optional[Path] = typer.Option(None, "--out", help="Folder for VTP, CSV, JSON and PNG outputs."),
     as_json: bool = typer.Option(False, "--json", help="Print the results as JSON."),
+    html_report: bool = typer.Option(False, "--report", help="Also write DIR/report.html: one self-contained page with the summary, figures, tables, 3-D view and provenance."),
 ) -> None:
     """Analyse one contact between two surfaces: evaluate at a pose, or solve for a load."""
     from articular.pipelines.contact_analysis import analyse_contact
@@ -146,6 +195,8 @@ def contact(
 
     if translate_a and load_a:
         raise typer.BadParameter("give either --translate-a (evaluate) or --load-a (solve), not both")
+    if html_report and out is None:
+        raise typer.BadParameter("--report needs --out DIR (the report describes that folder)")
     plane = None
     if region_plane is not None:
         try:
@@ -174,6 +225,8 @@ def contact(
         _fail(exc)
     from articular.io.tables import json_ready
 
+    if html_report:
+        _html_report(out, report)
     if as_json:
         typer.echo(json.dumps(json_ready(report), indent=2))
         return
@@ -185,6 +238,8 @@ def contact(
     )
     if "iterations" in report:
         typer.echo(f"equilibrium in {report['iterations']} evaluations, residual {report['residual_N']:.2e} N")
+    for w in report.get("warnings", []):
+        typer.secho(f"warning: {w}", fg=typer.colors.YELLOW, err=True)
     if report.get("files"):
         typer.echo(f"files in {out}/")
 
@@ -238,25 +293,6 @@ class GroupOpt(str, Enum):
     oa = "oa"
 
 
-def _indent_curve_columns(curve) -> dict:
-    import numpy as np
-
-    n = len(curve.indentation_mm)
-
-    def vm(region):
-        v = curve.von_mises_peak_MPa.get(region)
-        return np.asarray(v, float) if v is not None and len(v) == n else np.full(n, np.nan)
-
-    return {
-        "indentation_mm": curve.indentation_mm,
-        "force_N": curve.force_N,
-        "contact_radius_mm": curve.contact_radius_mm,
-        "peak_pressure_MPa": curve.peak_pressure_MPa,
-        "von_mises_femoral_MPa": vm("sphere_cartilage"),
-        "von_mises_tibial_MPa": vm("plane_cartilage"),
-    }
-
-
 def _fmt_num(v, spec: str = ".4g") -> str:
     import math
 
@@ -269,6 +305,7 @@ def indent(
     engine: Optional[EngineOpt] = typer.Option(None, "--engine", help="Solve with this engine instead of the spec's solver.engine."),
     out: Optional[Path] = typer.Option(None, "--out", help="Folder for CSV, JSON and PNG outputs (required for a batch)."),
     as_json: bool = typer.Option(False, "--json", help="Print the result as JSON on stdout (nothing else goes to stdout)."),
+    html_report: bool = typer.Option(False, "--report", help="Also write DIR/report.html: one self-contained page with the summary, figures, tables, 3-D view and provenance."),
     convergence: bool = typer.Option(False, "--convergence", help="Mesh-convergence study: the spec's mesh, then refined by --ratio, --levels meshes in all."),
     levels: int = typer.Option(3, "--levels", help="Meshes of the convergence study (≥ 3)."),
     ratio: float = typer.Option(2.0, "--ratio", help="Element-size ratio between convergence levels."),
@@ -294,7 +331,8 @@ def indent(
     written); 2: bad input (the message names the TOML key or option).
     """
     from articular.errors import ArticularError
-    from articular.io.tables import json_ready, write_csv, write_json
+    from articular.io.tables import json_ready
+    from articular.pipelines import indentation as ind
 
     batch = design is not None or sobol is not None
     if design is not None and sobol is not None:
@@ -303,166 +341,91 @@ def indent(
         raise typer.BadParameter("--convergence and a batch (--design/--sobol) are separate runs; give one")
     if batch and out is None:
         raise typer.BadParameter("a batch needs --out DIR (its resumable database and tables go there)")
+    if html_report and out is None:
+        raise typer.BadParameter("--report needs --out DIR (the report describes that folder)")
     if workers is not None and workers < 1:
         raise typer.BadParameter(f"--workers must be ≥ 1, got {workers}")
+    eng = engine.value if engine is not None else None
 
     def err(msg: str) -> None:
-        typer.echo(msg, err=True)
+        if not as_json:
+            typer.echo(msg, err=True)
+
+    def row_progress(rec: dict) -> None:
+        f = (rec.get("curve") or {}).get("force_N") or []
+        err(f"row {rec['row']}: {rec['status']}" + (f", {f[-1]:.1f} N" if f else "")
+            + f" ({_fmt_num(rec.get('wall_s'), '.1f')} s)" + ("" if rec["status"] == "done" else f" — {rec['message']}"))
+
+    def level_progress(lv) -> None:
+        err(f"level {lv.level}: {lv.elements} elements, {_fmt_num(lv.force_N, '.2f')} N ({lv.wall_s:.1f} s)")
 
     try:
-        from articular.fe.spec import load_indentation_spec, result_json, run_spec
-        from articular.io.output import check_output_dir
-
-        if out is not None:
-            check_output_dir(out)
-        study = load_indentation_spec(spec)
-        if engine is not None:
-            study = study.with_engine(engine.value)
-
         if batch:
-            from articular.fe.batch import (
-                curves_from_batch, load_batch, read_design_csv, run_batch, sobol_design, write_design_csv,
-            )
-            from articular.reports.fe_figures import ensemble_png
-
-            if sobol is not None:
-                rows = sobol_design(sobol, group.value, seed=seed)
-                write_design_csv(rows, out / "design.csv")
-            else:
-                rows = read_design_csv(design)
-
-            def progress(rec):
-                if not as_json:
-                    f = (rec.get("curve") or {}).get("force_N") or []
-                    err(f"row {rec['row']}: {rec['status']}"
-                        + (f", {f[-1]:.1f} N" if f else "") + f" ({_fmt_num(rec.get('wall_s'), '.1f')} s)"
-                        + ("" if rec["status"] == "done" else f" — {rec['message']}"))
-
-            res = run_batch(study, rows, out, workers=workers, progress=progress)
-            labelled = curves_from_batch(out)
-            files = dict(res.files)
-            if labelled:
-                files["ensemble_png"] = ensemble_png(labelled, out / "ensemble.png",
-                                                     title=f"{len(labelled)} runs of {spec.name}")
-            if sobol is not None:
-                files["design_csv"] = out / "design.csv"
-            stored = load_batch(out)
-            summary = res.to_dict()
-            summary["files"] = {k: str(v) for k, v in files.items()}
-            summary["rows"] = [
-                {"row": r["row"], "status": r["status"], "params": r["params"],
-                 "final_force_N": r["force_N"][-1] if r["force_N"] else None, "wall_s": r["wall_s"],
-                 "message": r["message"]}
-                for r in stored
-            ]
-            bad = [r["row"] for r in stored if r["status"] != "done"]
-            if as_json:
-                typer.echo(json.dumps(json_ready(summary), indent=2))
-            else:
-                from rich.console import Console
-                from rich.table import Table
-
-                keys = list(dict.fromkeys(k for r in stored for k in r["params"]))
-                t = Table(title=f"batch {out} ({len(stored)} rows stored)")
-                for c in ["row", "status", *[k.replace("materials.", "").replace("femoral_cartilage.", "fem ").replace("tibial_cartilage.", "tib ") for k in keys], "force at depth (N)", "wall (s)"]:
-                    t.add_column(c, justify="right")
-                for r in stored:
-                    t.add_row(str(r["row"]), r["status"], *[_fmt_num(r["params"].get(k)) for k in keys],
-                              _fmt_num(r["force_N"][-1] if r["force_N"] else None, ".1f"), _fmt_num(r["wall_s"], ".2f"))
-                Console().print(t)
-                typer.echo(f"computed {len(res.computed)}, skipped {len(res.skipped)} (already stored), "
-                           f"failed {len(res.failed)}, not converged {len(res.not_converged)}; "
-                           f"{res.wall_s:.1f} s; files in {out}/")
-            if bad:
-                raise typer.Exit(code=1)
-            return
-
-        if convergence:
-            from articular.fe.convergence import mesh_convergence
-
-            def lv_progress(lv):
-                if not as_json:
-                    err(f"level {lv.level}: {lv.elements} elements, {_fmt_num(lv.force_N, '.2f')} N ({lv.wall_s:.1f} s)")
-
-            study_c = mesh_convergence(study, levels, ratio, progress=lv_progress)
-            summary = study_c.to_dict()
-            if out is not None:
-                from articular.reports.fe_figures import force_indentation_png
-
-                files = {
-                    "convergence_json": write_json(out / "convergence.json", summary),
-                    "convergence_csv": write_csv(out / "convergence.csv", {
-                        "level": [lv.level for lv in study_c.levels],
-                        "radial_size_mm": [lv.radial_size_mm for lv in study_c.levels],
-                        "cartilage_elements": [lv.cartilage_elements for lv in study_c.levels],
-                        "elements": [lv.elements for lv in study_c.levels],
-                        "force_N": [lv.force_N for lv in study_c.levels],
-                        "relative_error": study_c.relative_error,
-                        "wall_s": [lv.wall_s for lv in study_c.levels],
-                    }),
-                    "force_indentation_png": force_indentation_png(
-                        [(f"level {lv.level}: {lv.elements} el.", c) for lv, c in zip(study_c.levels, study_c.curves)],
-                        out / "force_indentation.png", title=f"mesh convergence of {spec.name}"),
-                }
-                summary["files"] = {k: str(v) for k, v in files.items()}
-            if as_json:
-                typer.echo(json.dumps(json_ready(summary), indent=2))
-            else:
-                from rich.console import Console
-                from rich.table import Table
-
-                t = Table(title=f"mesh convergence at {study.depth_mm:g} mm ({study_c.engine})")
-                for c in ("level", "radial size (mm)", "through cartilage", "elements", "force (N)",
-                          "error vs extrapolated", "wall (s)"):
-                    t.add_column(c, justify="right")
-                for lv, e in zip(study_c.levels, study_c.relative_error):
-                    t.add_row(str(lv.level), f"{lv.radial_size_mm:.3g}", str(lv.cartilage_elements), str(lv.elements),
-                              _fmt_num(lv.force_N, ".2f"), _fmt_num(None if e != e else 100 * e, "+.3f") + " %",
-                              f"{lv.wall_s:.2f}")
-                Console().print(t)
-                typer.echo(f"observed order p = {_fmt_num(study_c.order, '.2f')}, Richardson-extrapolated force "
-                           f"{_fmt_num(study_c.extrapolated_force_N, '.2f')} N ({study_c.note})")
-            if not all(lv.converged for lv in study_c.levels):
-                raise typer.Exit(code=1)
-            return
-
-        curve = run_spec(study)
-        result = result_json(curve)
-        result["spec"] = str(spec)
-        if out is not None:
-            from articular.reports.fe_figures import force_indentation_png, von_mises_png
-
-            files = {
-                "curve_csv": write_csv(out / "curve.csv", _indent_curve_columns(curve)),
-                "force_indentation_png": force_indentation_png([(f"{curve.engine}, {curve.elements} elements", curve)],
-                                                               out / "force_indentation.png", title=spec.name),
-            }
-            try:
-                files["von_mises_png"] = von_mises_png(curve.extra["mesh"], curve, out / "von_mises.png")
-            except ArticularError as exc:
-                err(f"note: von_mises.png not written: {exc}")
-            result["files"] = {k: str(v) for k, v in files.items()}
-            files["result_json"] = write_json(out / "result.json", result)
-            result["files"]["result_json"] = str(files["result_json"])
+            res, summary, stored = ind.run_indentation_batch(
+                spec, out_dir=out, engine=eng, design_csv=design, sobol=sobol, group=group.value, seed=seed,
+                workers=workers, progress=row_progress)
+        elif convergence:
+            conv, summary = ind.run_indentation_convergence(spec, engine=eng, levels=levels, ratio=ratio, out_dir=out,
+                                                            progress=level_progress)
+        else:
+            curve, summary = ind.run_indentation(spec, engine=eng, out_dir=out)
+        if html_report:
+            _html_report(out, summary)
     except ArticularError as exc:
         _fail(exc)
+        return
+    for note in summary.get("notes", []):
+        err(f"note: {note}")
     if as_json:
-        typer.echo(json.dumps(json_ready(result), indent=2))
+        typer.echo(json.dumps(json_ready(summary), indent=2))
     else:
         from rich.console import Console
         from rich.table import Table
 
-        cols = _indent_curve_columns(curve)
-        t = Table(title=f"{spec.name}: {curve.engine}, {curve.elements} elements, {curve.wall_s:.2f} s")
-        for c in ("step", "depth mm", "force N", "contact r mm", "p max MPa", "vM fem MPa", "vM tib MPa"):
-            t.add_column(c, justify="right")
-        for i in range(len(curve.indentation_mm)):
-            t.add_row(str(i + 1), f"{cols['indentation_mm'][i]:.3f}", f"{cols['force_N'][i]:.2f}",
-                      *[_fmt_num(float(cols[k][i]), ".3f") for k in ("contact_radius_mm", "peak_pressure_MPa",
-                                                                     "von_mises_femoral_MPa", "von_mises_tibial_MPa")])
-        Console().print(t)
-        typer.echo(curve.message + (f"; files in {out}/" if out is not None else ""))
-    if not curve.converged:
+        if batch:
+            keys = list(dict.fromkeys(k for r in stored for k in r["params"]))
+            t = Table(title=f"batch {out} ({len(stored)} rows stored)")
+            short = [k.replace("materials.", "").replace("femoral_cartilage.", "fem ").replace("tibial_cartilage.", "tib ")
+                     for k in keys]
+            for c in ["row", "status", *short, "force at depth (N)", "wall (s)"]:
+                t.add_column(c, justify="right")
+            for r in stored:
+                t.add_row(str(r["row"]), r["status"], *[_fmt_num(r["params"].get(k)) for k in keys],
+                          _fmt_num(r["force_N"][-1] if r["force_N"] else None, ".1f"), _fmt_num(r["wall_s"], ".2f"))
+            Console().print(t)
+            typer.echo(f"computed {len(res.computed)}, skipped {len(res.skipped)} (already stored), "
+                       f"failed {len(res.failed)}, not converged {len(res.not_converged)}; "
+                       f"{res.wall_s:.1f} s; files in {out}/")
+        elif convergence:
+            t = Table(title=f"mesh convergence at {conv.levels[0].depth_mm:g} mm ({conv.engine})")
+            for c in ("level", "radial size (mm)", "through cartilage", "elements", "force (N)",
+                      "error vs extrapolated", "wall (s)"):
+                t.add_column(c, justify="right")
+            for lv, e in zip(conv.levels, conv.relative_error):
+                t.add_row(str(lv.level), f"{lv.radial_size_mm:.3g}", str(lv.cartilage_elements), str(lv.elements),
+                          _fmt_num(lv.force_N, ".2f"), _fmt_num(None if e != e else 100 * e, "+.3f") + " %",
+                          f"{lv.wall_s:.2f}")
+            Console().print(t)
+            typer.echo(f"observed order p = {_fmt_num(conv.order, '.2f')}, Richardson-extrapolated force "
+                       f"{_fmt_num(conv.extrapolated_force_N, '.2f')} N ({conv.note})")
+        else:
+            cols = ind.indent_curve_columns(curve)
+            t = Table(title=f"{spec.name}: {curve.engine}, {curve.elements} elements, {curve.wall_s:.2f} s")
+            for c in ("step", "depth mm", "force N", "contact r mm", "p max MPa", "vM fem MPa", "vM tib MPa"):
+                t.add_column(c, justify="right")
+            for i in range(len(curve.indentation_mm)):
+                t.add_row(str(i + 1), f"{cols['indentation_mm'][i]:.3f}", f"{cols['force_N'][i]:.2f}",
+                          *[_fmt_num(float(cols[k][i]), ".3f") for k in ("contact_radius_mm", "peak_pressure_MPa",
+                                                                         "von_mises_femoral_MPa", "von_mises_tibial_MPa")])
+            Console().print(t)
+            typer.echo(curve.message + (f"; files in {out}/" if out is not None else ""))
+    if batch:
+        ok = all(r["status"] == "done" for r in stored)
+    elif convergence:
+        ok = all(lv.converged for lv in conv.levels)
+    else:
+        ok = bool(curve.converged)
+    if not ok:
         raise typer.Exit(code=1)
 
 
@@ -496,6 +459,7 @@ def gait(
     femoral_thickness: float = typer.Option(1.6, "--femoral-thickness", help="Femoral cartilage thickness of a user mesh (mm)."),
     acetabular_thickness: float = typer.Option(1.5, "--acetabular-thickness", help="Acetabular cartilage thickness of a user mesh (mm)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout (nothing else goes to stdout)."),
+    html_report: bool = typer.Option(False, "--report", help="Also write DIR/report.html: one self-contained page with the summary, figures, tables, 3-D view and provenance."),
 ) -> None:
     """Motion capture to hip cartilage pressure over stance: IK → SO → JR (OpenSim) → EF contact.
 
@@ -532,9 +496,13 @@ def gait(
     except (ArticularError, ValueError, FileNotFoundError) as exc:
         _fail(exc)
         return
+    if html_report:
+        _html_report(out, summary)
     if as_json:
         sys.stdout.write(json.dumps(json_ready(summary)) + "\n")
         return
+    for w in summary.get("warnings", []):
+        typer.secho(f"warning: {w}", fg=typer.colors.YELLOW, err=True)
     w = summary["wall_s"]
     typer.echo(
         f"stance {summary['stance_s'][0]:.3f}–{summary['stance_s'][1]:.3f} s; peak JRF {summary['peak_jrf_BW']:.2f} BW "
@@ -567,6 +535,7 @@ def knee_variability(
     stiffness_percent: float = typer.Option(10.0, "--stiffness-percent", help="Ligament stiffness range ± (%; SPEC 10)."),
     no_figures: bool = typer.Option(False, "--no-figures", help="Skip the PNG figures."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout (nothing else goes to stdout)."),
+    html_report: bool = typer.Option(False, "--report", help="Also write DIR/report.html: one self-contained page with the summary, figures, tables, 3-D view and provenance."),
 ) -> None:
     """Two-stage knee variability study (SPEC §8): FE contact curves × ligament variants → hybrid knees.
 
@@ -602,6 +571,8 @@ def knee_variability(
     except ArticularError as exc:
         _fail(exc)
         return
+    if html_report:
+        _html_report(out, summary)
     if as_json:
         sys.stdout.write(json.dumps(json_ready(summary)) + "\n")
         return

@@ -71,6 +71,7 @@ def report(
     store: Optional[Path] = typer.Option(None, "--store", help="Store file, when the run used another --out."),
     group_by: Optional[str] = typer.Option(None, "--group-by", help="Parameter that splits summary stats."),
     as_json: bool = typer.Option(False, "--json", help="Print the report summary as JSON only."),
+    html_report: bool = typer.Option(False, "--report", help="Also write DIR/report.html: one self-contained page with the tables, figures and provenance."),
 ) -> None:
     """Write CSV tables and PNG figures of a study's results."""
     from articular.errors import InputError
@@ -78,6 +79,10 @@ def report(
 
     try:
         summary = write_report(source, out, store=store, group_by=group_by)
+        if html_report:
+            from articular.reports.html import write_html_report
+
+            summary["files"]["report_html"] = str(write_html_report(out))
     except InputError as exc:
         _fail(exc)
         return

@@ -17,7 +17,8 @@ import numpy as np
 
 from articular.contact.ef import ElasticFoundation, Layer
 from articular.contact.equilibrium import EquilibriumResult, solve_motion
-from articular.contact.laws import Law
+from articular.contact.laws import Law, aggregate_modulus
+from articular.errors import InputError
 from articular.contact.metrics import surface_metrics
 from articular.examples.hip_walking import walking_cycle
 from articular.geometry.hip import parametric_hip
@@ -34,6 +35,7 @@ def run_hip_gait(
     law: Law = "log",
     n_rings: int = 50,
     figures: bool = True,
+    series_every: int = 5,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict:
     """Run the hip walking example and write its outputs to ``out_dir``.
@@ -53,6 +55,9 @@ def run_hip_gait(
         Mesh density of the parametric hip (50 → 15,000 femoral and ≈11,000 acetabular faces).
     figures : bool
         Write PNG figures.
+    series_every : int
+        Write both surfaces' pressure at every n-th frame as VTP series with ParaView ``.pvd``
+        collections (``acetabular_series.pvd``, ``femoral_series.pvd``; 0 = none).
     progress : callable(done, total), optional
 
     Returns
@@ -60,11 +65,16 @@ def run_hip_gait(
     dict
         Summary (also written as ``summary.json``); see the README for every key.
     """
-    from articular.io.tables import write_csv, write_json
-    from articular.io.surfaces import write_vtp
-
     from articular.io.output import prepare_output_dir
+    from articular.io.provenance import provenance
+    from articular.io.surfaces import write_vtp, write_vtp_series
+    from articular.io.tables import write_csv, write_json
 
+    if int(n_frames) != n_frames or n_frames < 2:
+        raise InputError(f"--frames: expected a whole number ≥ 2 of frames over the cycle, got {n_frames}")
+    if int(series_every) != series_every or series_every < 0:
+        raise InputError(f"series_every: expected a whole number ≥ 0 (0: no series), got {series_every}")
+    aggregate_modulus(modulus_MPa, poisson)  # E and ν checked before anything is built
     out = prepare_output_dir(out_dir)
     t0 = time.perf_counter()
     hip = parametric_hip(n_rings=n_rings)
@@ -127,6 +137,15 @@ def run_hip_gait(
             fr.surface.transformed(fr.pose),
             {"pressure_MPa": fr.pressure_MPa, "depth_mm": fr.depth_mm, "thickness_mm": fr.thickness_mm},
         )
+    if series_every > 0:
+        ks = list(range(0, n_frames, series_every))
+        t = cycle["time_s"][ks]
+        files["acetabular_series_pvd"] = write_vtp_series(
+            out, "acetabular_series", t, [results[k].state.b.surface.transformed(results[k].state.b.pose) for k in ks],
+            [{"pressure_MPa": results[k].state.b.pressure_MPa} for k in ks])
+        files["femoral_series_pvd"] = write_vtp_series(
+            out, "femoral_series", t, [results[k].state.a.surface.transformed(results[k].state.a.pose) for k in ks],
+            [{"pressure_MPa": results[k].state.a.pressure_MPa} for k in ks])
     if figures:
         files.update(_figures(out, hip, peak, columns, k_peak, mb[k_peak], ma[k_peak]))
     summary = {
@@ -147,6 +166,9 @@ def run_hip_gait(
         "mean_iterations": float(columns["iterations"].mean()),
         "wall_s": {"setup": t_setup, "solve": t_solve, "per_frame_ms": 1e3 * t_solve / n_frames, "total": time.perf_counter() - t0},
         "files": {k: str(v) for k, v in files.items()},
+        "provenance": provenance(command="articular example", parameters={
+            "frames": n_frames, "body_mass_kg": body_mass_kg, "modulus_MPa": modulus_MPa, "poisson": poisson,
+            "law": law, "n_rings": n_rings, "series_every": series_every}),
     }
     write_json(out / "summary.json", summary)
     summary["files"]["summary_json"] = str(out / "summary.json")

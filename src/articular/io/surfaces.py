@@ -309,3 +309,57 @@ def write_vtp_series(folder: str | Path, name: str, times_s, surfaces, cell_data
     pvd.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n  <Collection>\n'
                    + "\n".join(entries) + "\n  </Collection>\n</VTKFile>\n")
     return pvd
+
+
+def read_vtp_fields(path: str | Path) -> tuple[Surface, dict[str, np.ndarray]]:
+    """A VTP surface (mm, as written by :func:`write_vtp`) and its per-face fields.
+
+    Only triangles are read; fields with one value (or one 3-vector) per triangle are returned
+    under their names (``pressure_MPa``, ``thickness_mm``, …).
+    """
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+
+    path = Path(path)
+    reader = vtkXMLPolyDataReader()
+    if not path.is_file() or not reader.CanReadFile(str(path)):
+        raise InputError(f"{path}: is not a readable VTK XML PolyData (.vtp) file")
+    reader.SetFileName(str(path))
+    reader.Update()
+    poly = reader.GetOutput()
+    conn = vtk_to_numpy(poly.GetPolys().GetConnectivityArray()).astype(np.int64)
+    offsets = vtk_to_numpy(poly.GetPolys().GetOffsetsArray()).astype(np.int64)
+    if conn.size == 0 or not np.all(np.diff(offsets) == 3):
+        raise InputError(f"{path}: expected a surface of triangles only (as articular writes)")
+    points = vtk_to_numpy(poly.GetPoints().GetData()).astype(float)
+    cd = poly.GetCellData()
+    fields = {}
+    for i in range(cd.GetNumberOfArrays()):
+        arr = cd.GetArray(i)
+        if arr is not None and arr.GetName():
+            fields[arr.GetName()] = vtk_to_numpy(arr).astype(float)
+    return Surface(points, conn.reshape(-1, 3), path.stem), fields
+
+
+def read_pvd(path: str | Path) -> list[tuple[float, Path]]:
+    """The (time, VTP file) entries of a ParaView ``.pvd`` collection, in time order."""
+    import xml.etree.ElementTree as ET
+
+    path = Path(path)
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as exc:
+        raise InputError(f"{path}: not a readable ParaView collection ({exc})") from None
+    entries = []
+    for ds in root.iter("DataSet"):
+        f = ds.get("file")
+        if f is None:
+            continue
+        try:
+            t = float(ds.get("timestep", "nan"))
+        except ValueError:
+            t = float("nan")
+        entries.append((t, (path.parent / f).resolve()))
+    if not entries:
+        raise InputError(f"{path}: the collection lists no DataSet files")
+    return sorted(entries, key=lambda e: e[0])

@@ -9,3 +9,21 @@ condyle), :mod:`~articular.multibody.planar_knee` (the load-driven sagittal knee
 Units inside: mm, N, s, and therefore mass in tonnes (t = 10³ kg) and inertia in t·mm², so
 that F = m·a holds in N = t·mm/s².
 """
+
+from articular._lazy import lazy_exports
+
+#: Public names → the module that defines them (imported lazily: OpenSim, VTK and plotting load only
+#: with the verbs that need them).
+_EXPORTS = {
+    "blankevoort_force": "articular.multibody.ligaments",
+    "ContactLaw": "articular.multibody.contact_laws",
+    "HertzContact": "articular.multibody.contact_laws",
+    "TabulatedContact": "articular.multibody.contact_laws",
+    "ElasticFoundationContact": "articular.multibody.contact_laws",
+    "PlanarKnee": "articular.multibody.planar_knee",
+    "find_neutral": "articular.multibody.planar_knee",
+    "simulate_moment_ramp": "articular.multibody.planar_knee",
+}
+__all__ = sorted(_EXPORTS)
+
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)  # imported on first use

@@ -19,6 +19,7 @@ import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -200,8 +201,11 @@ def ik_marker_weights(
     *,
     setup_xml: str | Path | None = None,
     marker_weights: Mapping[str, float] | None = None,
+    model: Any = None,
 ) -> tuple[dict[str, float], str]:
     """The markers :func:`run_inverse_kinematics` tracks with these inputs, and where from.
+
+    ``model`` is the loaded ``model_path`` if the caller has it (it is not loaded again).
 
     Returns
     -------
@@ -212,7 +216,7 @@ def ik_marker_weights(
     """
     setup = read_ik_setup(setup_xml) if setup_xml is not None else None
     trc = read_trc(trc_path)
-    model = load_model(model_path)
+    model = load_model(model_path) if model is None else model
     weights = _weights(marker_weights, setup, marker_names(model), trc.names, Path(model_path), Path(trc_path))
     if marker_weights is not None:
         source = "marker_weights"

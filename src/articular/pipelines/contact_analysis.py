@@ -10,6 +10,7 @@ from typing import Sequence
 import numpy as np
 
 from articular.io.output import check_output_dir
+from articular.io.provenance import provenance
 from articular.contact.ef import ElasticFoundation, Layer, check_deformable
 from articular.contact.equilibrium import solve_equilibrium
 from articular.contact.laws import Law, Layering
@@ -175,6 +176,13 @@ def analyse_contact(
         regions = regional_metrics(state.b, labels, {0: "negative_side", 1: "positive_side"})
         report["regions"] = {k: v.to_dict() for k, v in regions.items()}
     report["warnings"] = warnings_out
+    report["provenance"] = provenance(
+        command="articular contact", inputs={"surface_a": path_a, "surface_b": path_b, "bone_a": bone_a, "bone_b": bone_b},
+        parameters={"units": units, "rigid_a": rigid_a, "rigid_b": rigid_b, "thickness_a_mm": thickness_a_mm,
+                    "thickness_b_mm": thickness_b_mm, "modulus_a_MPa": modulus_a_MPa, "modulus_b_MPa": modulus_b_MPa,
+                    "poisson_a": poisson_a, "poisson_b": poisson_b, "law": law, "layering": layering,
+                    "translate_a_mm": translate_a_mm, "load_a_N": load_a_N, "free_translations": free_translations,
+                    "max_proximity_mm": max_proximity_mm, "region_plane": region_plane, "orient": orient})
     for w in warnings_out:
         log.warning(w)
     if out_dir is not None:

@@ -28,6 +28,7 @@ from typing import Callable, Literal
 import numpy as np
 
 from articular.io.output import check_output_dir, prepare_output_dir
+from articular.io.provenance import provenance
 from articular.errors import InputError
 from articular.contact.laws import aggregate_modulus
 from articular.geometry.hip import check_hip_dimensions
@@ -337,8 +338,17 @@ def run_gait(
             h["change_peak_pressure_percent"] = 100.0 * (h["peak_pressure_MPa"] / h0["peak_pressure_MPa"] - 1.0)
     files = _write_outputs(out, contact, t_stance, hs, to, figures, maps_at_percent, series_every)
     wall["total"] = time.perf_counter() - t_all
+    prov = provenance(
+        command="articular gait",
+        inputs={"model": model_path, "trial": trc_path, "grf": grf_mot, "grf_setup": grf_setup, "ik_setup": ik_setup,
+                "reserves": reserves if isinstance(reserves, (str, Path)) else None},
+        parameters={"joint": joint, "cost": cost, "frames": n_frames, "head_radius_mm": head_radius_mm,
+                    "femoral_thickness_mm": femoral_thickness_mm, "acetabular_thickness_mm": acetabular_thickness_mm,
+                    "modulus_MPa": modulus_MPa, "poisson": poisson, "translation_cutoff_hz": translation_cutoff_hz,
+                    "iterations": iterations, "user_surfaces": surfaces is not None},
+        engines=("opensim",))
     summary = _summary(out, contact, jr, bw, (hs, to, mid), wall, files, cost, history if iterations else None,
-                       ik_info)
+                       ik_info, prov)
     return summary
 
 
@@ -352,7 +362,7 @@ def _ik_determinacy(model, model_path: Path, trc_path: Path, ik_setup, ik: TimeS
     from articular.musculoskeletal.marker_determinacy import coordinate_determinacy
     from articular.musculoskeletal.opensim_ik import ik_marker_weights
 
-    weights, source = ik_marker_weights(model_path, trc_path, setup_xml=ik_setup)
+    weights, source = ik_marker_weights(model_path, trc_path, setup_xml=ik_setup, model=model)
     k = int(np.argmin(np.abs(ik.time_s - at_s)))
     pose = {}
     for name in ik.labels:
@@ -492,7 +502,7 @@ def _figures(out: Path, contact: GaitContactResult, cols: dict, k: int) -> dict:
 
 
 def _summary(out: Path, contact: GaitContactResult, jr, bw: float, stance, wall: dict, files: dict, cost: str,
-             history: list | None = None, ik_info: dict | None = None) -> dict:
+             history: list | None = None, ik_info: dict | None = None, prov: dict | None = None) -> dict:
     from articular.io.tables import write_json
 
     c = contact.columns
@@ -525,6 +535,8 @@ def _summary(out: Path, contact: GaitContactResult, jr, bw: float, stance, wall:
     if ik_info is not None:
         summary["ik"] = {k: v for k, v in ik_info.items() if k != "warnings"}
         summary["warnings"] = list(ik_info["warnings"])
+    if prov is not None:
+        summary["provenance"] = prov
     write_json(out / "summary.json", summary)
     summary["files"]["summary_json"] = str(out / "summary.json")
     return summary

@@ -37,6 +37,7 @@ from articular.studies.sensitivity import (
     sobol_indices,
     sobol_table,
 )
+from articular.io.provenance import provenance
 from articular.io.tables import write_records
 from articular.studies.spec import StudySpec, load_study, parse_study
 from articular.studies.store import StudyStore
@@ -124,7 +125,11 @@ def write_report(source: str | Path, out: str | Path, *, store: str | Path | Non
         if spec.design.type != "oat" and outputs:
             files["histograms"] = plot_histograms({o: cols[o] for o in outputs}, out / "output_histograms.png")
         summary = {"study": spec.name, "store": str(st.path), "design": spec.design.type, "counts": st.counts(),
-                   "outputs": outputs, "files": {k: str(v) for k, v in files.items()}, "notes": notes}
+                   "outputs": outputs, "files": {k: str(v) for k, v in files.items()}, "notes": notes,
+                   "provenance": provenance(command="articular study report",
+                                            inputs={"study": spec.source if spec.source != "<string>" else None,
+                                                    "store": st.path},
+                                            parameters={"group_by": group_by, "evaluator": spec.evaluator})}
         (out / "report.json").write_text(json.dumps(summary, indent=2) + "\n")
         files["report"] = out / "report.json"
         summary["files"]["report"] = str(files["report"])

@@ -13,6 +13,7 @@ from urllib.parse import urlparse
 import numpy as np
 
 from articular.io.output import check_output_dir
+from articular.io.provenance import provenance
 from articular.errors import InputError
 from articular.pipelines.knee_variability import curves as cv
 from articular.pipelines.knee_variability import design as ds
@@ -324,6 +325,13 @@ def run_knee_variability(
         "contact_law": "the model's one stage-1 FE curve is the TabulatedContact law of both condyles",
         "range_definition": "theta(-3.5 N·m) - theta(+3.5 N·m), theta = knee flexion (deg)",
         "files": files,
+        "provenance": provenance(
+            command="articular knee-variability",
+            inputs={"osim": osim_path, "curves": s1.source if s1 is not None and s1.source else None},
+            parameters={"ligament_variants": ligament_variants, "stage1_samples": stage1_samples,
+                        "sobol_base": sobol_base, "sobol_bounds": sobol_bounds, "shift_mm": shift_mm,
+                        "stiffness": stiffness, "seeds": [stage1_seed, ligament_seed, sobol_seed]},
+            engines=() if s1 is not None else ("articular FE",)),
     }
     summary["files"]["summary_json"] = str(out / "summary.json")
     write_json(out / "summary.json", summary)
