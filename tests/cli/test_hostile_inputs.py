@@ -256,3 +256,16 @@ def test_truncated_and_empty_stl_files_are_named(surfaces, tmp_path):
     code, text = cli("contact", tmp_path / "cut.stl", surfaces / "plane.ply", "--thickness-a", "2",
                      "--thickness-b", "2", "--translate-a", "0,0,-0.3")
     assert code == 2 and "truncated" in text and "charset" not in text, text
+
+
+# ------------------------------------------------------------------ paths in data files
+@pytest.mark.parametrize("name", ["../../outside", "/etc/articular", "a/b", ".."])
+def test_a_study_name_cannot_point_outside_the_output_folder(name, tmp_path, monkeypatch):
+    """The study name names its results folder (text studies: ./<name>_study): no path in it."""
+    from articular.studies import parse_study
+
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(InputError, match="not a plain name"):
+        parse_study(f'[study]\nname = "{name}"\nevaluator = "linear"\n[parameters]\nx = {{ uniform = [0.0, 1.0] }}\n'
+                    '[design]\ntype = "sobol"\nn = 4\n')
+    assert list(tmp_path.iterdir()) == []
