@@ -7,9 +7,9 @@ from :func:`worker_pool`:
   connections;
 * BLAS / OpenMP pools of one thread per worker (the workers are the parallelism);
 * a watchdog thread in every worker that ends it — and the programs it started, such as
-  CalculiX — within :data:`WATCH_INTERVAL_S` of its parent's death (``kill -9`` included, which
-  no ``finally`` in the parent can handle). Results are stored by the parent as they arrive,
-  so nothing already computed is lost.
+  CalculiX — as soon as its parent has died (``kill -9`` included, which no ``finally`` in the
+  parent can handle): it waits on the parent's process sentinel. Results are stored by the
+  parent as they arrive, so nothing already computed is lost.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from concurrent.futures import ProcessPoolExecutor
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "BLIS_NUM_THREADS",
                "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")
 
-#: How often a worker checks that its parent is alive (s).
+#: Polling interval (s) of the fallback watchdog, for a worker without a parent sentinel.
 WATCH_INTERVAL_S = 0.25
 
 
@@ -62,15 +62,22 @@ def _kill_descendants() -> None:
 
 
 def _watch_parent(parent_pid: int) -> None:
-    while True:
-        time.sleep(WATCH_INTERVAL_S)
-        if os.getppid() != parent_pid:  # re-parented: the parent is gone
-            _kill_descendants()
-            os._exit(70)
+    parent = multiprocessing.parent_process()
+    if parent is not None and parent.pid == parent_pid:
+        # The parent's sentinel becomes ready when it exits, whatever the start method
+        # (under forkserver the OS parent is the server, so getppid would not do).
+        from multiprocessing.connection import wait
+
+        wait([parent.sentinel])
+    else:  # pragma: no cover - a worker not started by multiprocessing
+        while os.getppid() == parent_pid:
+            time.sleep(WATCH_INTERVAL_S)
+    _kill_descendants()
+    os._exit(70)
 
 
 def watch_parent(parent_pid: int) -> None:
-    """Worker initializer: exit as soon as ``parent_pid`` is no longer this process's parent.
+    """Worker initializer: exit as soon as the process ``parent_pid`` has ended.
 
     Ctrl-C is left to the parent (it cancels queued work and stores what has finished).
     """

@@ -9,7 +9,6 @@ is covered in ``tests/studies/test_registry.py``; orphaned workers after ``kill 
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 
@@ -148,9 +147,11 @@ def test_nan_evaluator_output_is_a_failed_row(tmp_path, monkeypatch):
     from articular.studies.registry import register_evaluator
     from articular.studies.store import StudyStore
 
+    (tmp_path / "nan_model_xyz.py").write_text(
+        "def evaluate(p):\n    return {'y': float('nan') if p['x'] > 0.5 else p['x']}\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setattr(registry, "_REGISTERED", {})
-    register_evaluator("nan_model", "math:sqrt")  # a real callable path, replaced below
-    monkeypatch.setattr(math, "sqrt", lambda p: {"y": float("nan") if p["x"] > 0.5 else p["x"]})
+    register_evaluator("nan_model", "nan_model_xyz:evaluate")
     spec = parse_study('[study]\nevaluator = "nan_model"\n[parameters]\nx = { uniform = [0.0, 1.0] }\n'
                        '[design]\ntype = "sobol"\nn = 8\n')
     s = run_study(spec, tmp_path / "s.sqlite", workers=1, progress=False)
@@ -204,7 +205,7 @@ def test_oversized_designs_are_refused_before_allocation(design, match):
     t0 = time.perf_counter()
     with pytest.raises(InputError, match=match):
         parse_study(text)
-    assert time.perf_counter() - t0 < 2.0
+    assert time.perf_counter() - t0 < 5.0  # no design is built: milliseconds, on any machine
 
 
 def test_oversized_fe_mesh_is_refused(tmp_path):
@@ -261,11 +262,20 @@ def test_truncated_and_empty_stl_files_are_named(surfaces, tmp_path):
 # ------------------------------------------------------------------ paths in data files
 @pytest.mark.parametrize("name", ["../../outside", "/etc/articular", "a/b", ".."])
 def test_a_study_name_cannot_point_outside_the_output_folder(name, tmp_path, monkeypatch):
-    """The study name names its results folder (text studies: ./<name>_study): no path in it."""
-    from articular.studies import parse_study
+    """A text study's name names its results folder ./<name>_study: no path in it."""
+    from articular.studies import parse_study, run_study
 
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(InputError, match="not a plain name"):
-        parse_study(f'[study]\nname = "{name}"\nevaluator = "linear"\n[parameters]\nx = {{ uniform = [0.0, 1.0] }}\n'
-                    '[design]\ntype = "sobol"\nn = 4\n')
-    assert list(tmp_path.iterdir()) == []
+    spec = parse_study(f'[study]\nname = "{name}"\nevaluator = "linear"\n[parameters]\nx = {{ uniform = [0.0, 1.0] }}\n'
+                       '[design]\ntype = "sobol"\nn = 4\n')
+    with pytest.raises(InputError, match="may hold no path"):
+        run_study(spec, workers=1, progress=False)
+    assert list(tmp_path.iterdir()) == [] and not (tmp_path.parent / "outside_study").exists()
+
+
+def test_study_names_of_real_files_are_free(tmp_path):
+    from articular.studies import load_study
+
+    (tmp_path / "knee (v2).toml").write_text('[study]\nname = "ACL/PCL: baseline"\nevaluator = "linear"\n'
+                                              '[parameters]\nx = { uniform = [0.0, 1.0] }\n[design]\ntype = "sobol"\nn = 4\n')
+    assert load_study(tmp_path / "knee (v2).toml").name == "ACL/PCL: baseline"

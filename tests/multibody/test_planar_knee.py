@@ -115,6 +115,8 @@ def test_neutral_pose_is_an_equilibrium_near_55_degrees(knee, hertz, neutral):
     assert neutral.settled.all()
     assert 53.0 < st.theta_deg[0] < 58.0
     F, M = net_load(knee, hertz, st.pose, 0.0)
+    # the Newton polish meets these at round-off; its fallback (the settled pose) would still
+    # satisfy FORCE_TOL_N / 10 — if this fails, check whether the polish was skipped
     assert np.abs(F).max() < 1e-6 and abs(M[0]) < 1e-5
     assert np.all(st.contact_force_N > 0) and st.ligament_force_N[0, 3] == 0.0  # LCL slack in flexion
     assert np.all(st.ligament_force_N[0, :3] > 0)

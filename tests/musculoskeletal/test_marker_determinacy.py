@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 import pytest
 
 from articular.io.motion import read_mot
@@ -55,10 +56,42 @@ def test_spread_is_linear_in_noise_and_invariant_to_a_common_weight(case):
     b = coordinate_determinacy(model, pose, weights, noise_mm=4.0)
     c = coordinate_determinacy(model, pose, {m: 7.0 * w for m, w in weights.items()}, noise_mm=2.0)
     for name in a.sd:  # Cov = σ²(JᵀWJ)⁻¹JᵀW²J(JᵀWJ)⁻¹: ∝ σ², unchanged by W → αW (round-off only)
-        assert b.sd[name] == pytest.approx(2.0 * a.sd[name], rel=1e-9)
-        assert c.sd[name] == pytest.approx(a.sd[name], rel=1e-9)
+        assert b.sd[name] == pytest.approx(2.0 * a.sd[name], rel=1e-7)  # cond(JᵀWJ)·ε ≪ 1e-7
+        assert c.sd[name] == pytest.approx(a.sd[name], rel=1e-7)
 
 
 def test_without_a_setup_the_default_weights_are_stated(gait):
     weights, source = ik_marker_weights(gait / "subject01.osim", gait / "subject01_walk.trc")
     assert source == DEFAULT_WEIGHTS_NOTE and set(weights.values()) == {1.0}
+
+
+def _one_body_model(joint_kind: str, marker_offsets_m):
+    """A 1-DOF body (slider along x, or pin about z) carrying markers at the given offsets (m)."""
+    import opensim as osim
+
+    model = osim.Model()
+    body = osim.Body("block", 1.0, osim.Vec3(0), osim.Inertia(0.01))
+    model.addBody(body)
+    cls = osim.SliderJoint if joint_kind == "slider" else osim.PinJoint
+    model.addJoint(cls("j", model.getGround(), osim.Vec3(0), osim.Vec3(0), body, osim.Vec3(0), osim.Vec3(0)))
+    for k, off in enumerate(marker_offsets_m):
+        model.addMarker(osim.Marker(f"m{k}", body, osim.Vec3(*off)))
+    model.finalizeConnections()
+    return model, model.getCoordinateSet().get(0).getName()
+
+
+def test_spread_matches_the_closed_form_of_one_dof_bodies():
+    """Slider: every marker moves 1 mm per mm, sd = σ/√N mm. Pin about z with markers at radius
+    r in the x–y plane: each moves r mm per rad, sd = σ/(r√N) rad. Pins the unit handling."""
+    n, sigma, r_m = 4, 2.0, 0.1
+    on_circle = [(r_m * math.cos(a), r_m * math.sin(a), 0.0) for a in np.linspace(0, 2 * math.pi, n, endpoint=False)]
+    model, coord = _one_body_model("slider", on_circle)
+    d = coordinate_determinacy(model, {}, {f"m{k}": 1.0 for k in range(n)}, noise_mm=sigma)
+    assert d.units[coord] == "mm" and d.sd[coord] == pytest.approx(sigma / math.sqrt(n), rel=1e-6)
+    model, coord = _one_body_model("pin", on_circle)
+    d = coordinate_determinacy(model, {}, {f"m{k}": 1.0 for k in range(n)}, noise_mm=sigma)
+    expected_deg = math.degrees(sigma / (r_m * 1000.0 * math.sqrt(n)))
+    assert d.units[coord] == "deg" and d.sd[coord] == pytest.approx(expected_deg, rel=1e-6)
+    # a marker on the pin's axis sees no rotation: alone it leaves the angle undetermined
+    model, coord = _one_body_model("pin", [(0.0, 0.0, 0.05)])
+    assert math.isinf(coordinate_determinacy(model, {}, {"m0": 1.0}).sd[coord])

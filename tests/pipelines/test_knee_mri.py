@@ -57,7 +57,8 @@ def test_axial_load_free_translations(knee, multiple):
 
 
 def test_three_body_weights(knee):
-    with pytest.raises(EquilibriumError, match="no equilibrium"):
+    # the Newton path decides which branch reports it: an unbalanced residual or the lost contact
+    with pytest.raises(EquilibriumError, match="no equilibrium|contact was lost"):
         solve(knee, 3.0)  # all translations free: slides, as it must without ligaments
     load, res, regions = solve(knee, 3.0, free=(False, False, True))
     k, _ = knee

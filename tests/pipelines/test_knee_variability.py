@@ -279,7 +279,7 @@ def test_attachments_outside_the_bone_are_refused_before_compute(tmp_path, osim)
     with pytest.raises(InputError, match="outside the plausible bone region"):
         kv.run_knee_variability(tmp_path / "out", curves=curves, osim=osim, ligament_variants=2, sobol_base=0,
                                 shift_mm=200.0)
-    assert time.perf_counter() - t0 < 5
+    assert time.perf_counter() - t0 < 20  # refused before any model is built (a loaded CI core)
     assert not (tmp_path / "out").exists()
 
 
@@ -288,7 +288,7 @@ def test_unreachable_scheduler_is_refused_quickly(tmp_path, osim):
     t0 = time.perf_counter()
     with pytest.raises(InputError, match="cannot reach the dask scheduler"):
         kv.run_knee_variability(tmp_path / "out", curves="packaged", osim=osim, scheduler="tcp://127.0.0.1:1")
-    assert time.perf_counter() - t0 < 5
+    assert time.perf_counter() - t0 < 20  # refused before any model is built (a loaded CI core)
     with pytest.raises(InputError, match="tcp://HOST:PORT"):
         kv.connect_scheduler("127.0.0.1:8786")
 

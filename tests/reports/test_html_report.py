@@ -176,3 +176,15 @@ def test_cli_report_command_and_report_flag(tmp_path):
     assert r.exit_code == 0 and (tmp_path / "copy.html").stat().st_size > 100_000, r.output
     r = CliRunner().invoke(app, ["contact", "a.stl", "b.stl", "--report", "--translate-a", "0,0,0"])
     assert r.exit_code == 2 and "--report needs --out" in r.output
+
+
+def test_strings_cannot_break_out_of_the_data_block(browser, tmp_path):
+    nasty = "<!--<script> </script><img src=x onerror=alert(1)> & __DATA__ __TITLE__"
+    (tmp_path / "summary.json").write_text(json.dumps({"warnings": [nasty], "example": nasty, "note": nasty,
+                                                       "provenance": {"command": nasty, "x_N": float("nan")}}))
+    write_html_report(tmp_path)
+    page, errors = _open(browser, tmp_path / "report.html")  # waits for the script to finish
+    assert page.locator("#warnings li").text_content() == nasty
+    assert page.locator("#title").text_content() == nasty
+    assert page.locator("img[src=x]").count() == 0 and errors == [], errors
+    page.close()

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -25,11 +24,12 @@ def clean_registry(monkeypatch):
     "builtins:eval", "builtins:exec", "shutil:rmtree", "pty:spawn",
     "articular.studies.examples:nope",  # right module, unregistered attribute
 ])
-def test_unregistered_callables_are_refused(target, tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
+def test_unregistered_callables_are_refused(target):
+    module = target.partition(":")[0]
+    fresh = module not in sys.modules
     with pytest.raises(InputError, match=r"is not a registered evaluator.*entry-points"):
         parse_study(STUDY.format(ev=target), source="hostile.toml")
-    assert list(tmp_path.iterdir()) == []  # no store, no output
+    assert not fresh or module not in sys.modules  # refused without importing its module
 
 
 def test_module_with_import_side_effects_is_not_imported(tmp_path, monkeypatch):

@@ -219,13 +219,19 @@ def indentation_mesh(
     # limit of 3 of SPEC §5.2 then holds in both cartilage layers out to the rim.
     layers = [h / st.cartilage_elements for h in (hf, ht) if h > 0]
     max_size = 1.9 * min(layers) if layers else np.inf
-    # Size check before any array is made: the fine zone alone has fine / radial_size columns.
-    columns = min(fine, W) / st.radial_size_mm
-    rows = 2 * (st.cartilage_elements + st.bone_elements)
-    if columns * rows > MAX_ELEMENTS:
+    # Size check before any array is made, from a lower bound of the element count: the fine
+    # zone alone has ≥ floor(extent / radial_size) columns in each block (the sphere's block
+    # ends at r_sphere_max), times the rows of that block.
+    size = st.radial_size_mm
+    r_sph_max = 0.8 * W if 0.8 * W < R - hf - B else 0.8 * (R - hf - B)
+    rows_plane = st.bone_elements + (st.cartilage_elements if ht > 0 else 0)
+    rows_sphere = st.bone_elements + (st.cartilage_elements if hf > 0 else 0)
+    at_least = (np.floor(min(fine, W) / size) * rows_plane
+                + max(np.floor(min(fine, r_sph_max) / size) - 1, 0) * rows_sphere)
+    if at_least > MAX_ELEMENTS:
         raise InputError(
-            f"mesh: radial_size {st.radial_size_mm:g} mm with {st.cartilage_elements} cartilage and "
-            f"{st.bone_elements} bone elements through the layers would make at least {columns * rows:,.0f} "
+            f"mesh: radial_size {size:g} mm with {st.cartilage_elements} cartilage and "
+            f"{st.bone_elements} bone elements through the layers would make at least {at_least:,.0f} "
             f"elements (limit {MAX_ELEMENTS:,}; the SPEC mesh has ≈ 500, 0.1 mm elements ≈ 8,000). "
             "Use a larger mesh.radial_size or fewer elements through the layers")
     r_plane = graded_positions(W, st.radial_size_mm, fine, st.growth, max(max_size, st.radial_size_mm))

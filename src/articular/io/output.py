@@ -24,8 +24,12 @@ def check_output_dir(path: str | Path, *, what: str = "--out") -> Path:
     """
     p = Path(path).expanduser().absolute()
     existing = p
-    while not existing.exists():
-        existing = existing.parent
+    try:
+        while not existing.exists():
+            existing = existing.parent
+    except OSError as exc:  # an ancestor that cannot be searched
+        raise InputError(f"{what} {p}: cannot be checked ({exc.strerror or exc}); choose a folder you can "
+                         "reach") from None
     if not existing.is_dir():
         where = "is a file" if existing == p else f"lies under {existing}, which is a file"
         raise InputError(f"{what} {p}: {where}, not a folder; give a folder for the results "

@@ -88,7 +88,7 @@ def _check_stl(path: Path) -> None:
         with path.open("rb") as fh:
             sample = fh.read(4096)
         if b"\0" not in sample:  # ASCII STL: text; trimesh reports its own syntax errors
-            if size > 300 * MAX_SURFACE_FACES:
+            if size > 600 * MAX_SURFACE_FACES:  # ≈ 290–330 bytes per facet as exporters write them
                 raise InputError(f"{path}: {size / 1e9:.3g} GB of ASCII STL is more than "
                                  f"{MAX_SURFACE_FACES:,} triangles; decimate it first")
             with path.open("rb") as fh:
@@ -332,12 +332,17 @@ def read_vtp_fields(path: str | Path) -> tuple[Surface, dict[str, np.ndarray]]:
     if conn.size == 0 or not np.all(np.diff(offsets) == 3):
         raise InputError(f"{path}: expected a surface of triangles only (as articular writes)")
     points = vtk_to_numpy(poly.GetPoints().GetData()).astype(float)
+    # VTK orders cell data verts, lines, polys, strips: the triangles' values follow the others
+    first = poly.GetNumberOfVerts() + poly.GetNumberOfLines()
+    n_tri = conn.size // 3
     cd = poly.GetCellData()
     fields = {}
     for i in range(cd.GetNumberOfArrays()):
         arr = cd.GetArray(i)
         if arr is not None and arr.GetName():
-            fields[arr.GetName()] = vtk_to_numpy(arr).astype(float)
+            values = vtk_to_numpy(arr).astype(float)
+            if values.shape[0] >= first + n_tri:
+                fields[arr.GetName()] = values[first:first + n_tri]
     return Surface(points, conn.reshape(-1, 3), path.stem), fields
 
 
@@ -350,7 +355,7 @@ def read_pvd(path: str | Path) -> list[tuple[float, Path]]:
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as exc:
         raise InputError(f"{path}: not a readable ParaView collection ({exc})") from None
-    entries = []
+    entries: list[tuple[float, Path]] = []
     for ds in root.iter("DataSet"):
         f = ds.get("file")
         if f is None:
@@ -362,4 +367,6 @@ def read_pvd(path: str | Path) -> list[tuple[float, Path]]:
         entries.append((t, (path.parent / f).resolve()))
     if not entries:
         raise InputError(f"{path}: the collection lists no DataSet files")
+    if any(not np.isfinite(t) for t, _ in entries):
+        return entries  # no usable timesteps: the file's order
     return sorted(entries, key=lambda e: e[0])

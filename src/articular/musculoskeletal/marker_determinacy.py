@@ -74,9 +74,9 @@ class CoordinateDeterminacy:
         return {c: s for c, s in self.sd.items()
                 if s > (MAX_ROTATION_SD_DEG if self.units[c] == "deg" else MAX_TRANSLATION_SD_MM)}
 
-    def warning(self, source: str = "") -> str | None:
-        """A sentence naming the under-determined coordinates, or ``None``."""
-        bad = self.under_determined
+    def warning(self, source: str = "", *, only: set[str] | None = None) -> str | None:
+        """A sentence naming the under-determined coordinates (those in ``only``), or ``None``."""
+        bad = {c: s for c, s in self.under_determined.items() if only is None or c in only}
         if not bad:
             return None
         parts = [f"{c} ± {'∞' if not math.isfinite(s) else format(s, '.3g')} {self.units[c]}" for c, s in bad.items()]
@@ -122,7 +122,9 @@ def coordinate_determinacy(
         c = coords.get(i)
         if c.getName() in pose:
             c.setValue(state, float(pose[c.getName()]), False)
-        if not c.getLocked(state):
+    for i in range(coords.getSize()):  # a coupler's dependent coordinate is not an IK unknown
+        c = coords.get(i)
+        if not c.getLocked(state) and not c.isDependent(state):
             free.append(c)
     names = [m for m, w in marker_weights.items() if w > 0]
     markers = model.getMarkerSet()

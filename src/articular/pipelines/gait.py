@@ -258,8 +258,15 @@ def run_gait(
     wall: dict[str, float] = {}
     t_all = time.perf_counter()
     model = load_model(model_path)
+    joints = model.getJointSet()
+    if not joints.contains(joint):
+        names = [joints.get(i).getName() for i in range(joints.getSize())]
+        raise InputError(f"--joint {joint!r}: {model_path.name} has no such joint; its joints: {', '.join(names)}")
     bw = body_weight_N(model)
     check_grf_scale(grf_mot, bw, model_path)  # before IK: a wrong force unit fails here, by name
+    t0 = time.perf_counter()
+    hs, to, mid = stance_of_foot(grf_mot, grf_setup, _foot_body(joint))  # the GRF alone: before IK
+    wall["events"] = time.perf_counter() - t0
 
     prepare_output_dir(out)
     t0 = time.perf_counter()
@@ -268,7 +275,6 @@ def run_gait(
     wall["ik"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    hs, to, mid = stance_of_foot(grf_mot, grf_setup, _foot_body(joint))
     ik_info = _ik_determinacy(model, model_path, trc_path, ik_setup, ik, joint, mid)
     for w in ik_info["warnings"]:
         say(f"warning: {w}")
@@ -279,7 +285,7 @@ def run_gait(
     t_ik = ik.time_s
     lo = t_ik[max(int(np.searchsorted(t_ik, hs)) - 1, 0)]
     hi = t_ik[min(int(np.searchsorted(t_ik, to)), len(t_ik) - 1)]
-    wall["events"] = time.perf_counter() - t0
+    wall["events"] += time.perf_counter() - t0
 
     t_stance = np.linspace(hs, to, n_frames)
     ik_stance = _resample(ik, t_stance)
@@ -352,6 +358,25 @@ def run_gait(
     return summary
 
 
+def _chain_coordinates(model, joint: str) -> set[str]:
+    """Coordinates of ``joint`` and of every joint between its parent body and ground."""
+    joints = model.getJointSet()
+    by_child = {}
+    for i in range(joints.getSize()):
+        jt = joints.get(i)
+        by_child[jt.getChildFrame().findBaseFrame().getName()] = jt
+    out: set[str] = set()
+    jt = joints.get(joint)
+    for _ in range(joints.getSize() + 1):  # guard against a malformed cycle
+        for i in range(jt.numCoordinates()):
+            out.add(jt.get_coordinates(i).getName())
+        parent = jt.getParentFrame().findBaseFrame().getName()
+        if parent not in by_child:
+            break
+        jt = by_child[parent]
+    return out
+
+
 #: A rigid body's pose needs three non-collinear markers of its own.
 MIN_MARKERS_PER_BODY = 3
 
@@ -362,15 +387,21 @@ def _ik_determinacy(model, model_path: Path, trc_path: Path, ik_setup, ik: TimeS
     from articular.musculoskeletal.marker_determinacy import coordinate_determinacy
     from articular.musculoskeletal.opensim_ik import ik_marker_weights
 
+    from articular.io.motion import read_trc
+
     weights, source = ik_marker_weights(model_path, trc_path, setup_xml=ik_setup, model=model)
     k = int(np.argmin(np.abs(ik.time_s - at_s)))
     pose = {}
     for name in ik.labels:
         v = float(ik.column(name)[k])
         pose[name] = np.radians(v) if ik.unit(name) == "deg" else v
-    det = coordinate_determinacy(model, pose, weights, time_s=float(ik.time_s[k]))
+    trc = read_trc(trc_path)  # only the markers seen at that instant count
+    seen_at = trc.positions[int(np.argmin(np.abs(trc.time_s - ik.time_s[k])))]
+    visible = {m: w for m, w in weights.items() if np.all(np.isfinite(seen_at[trc.names.index(m)]))}
+    det = coordinate_determinacy(model, pose, visible, time_s=float(ik.time_s[k]))
     warnings = []
-    if (w := det.warning(str(trc_path))) is not None:
+    chain = _chain_coordinates(model, joint)  # the coordinates that place the joint's bodies
+    if (w := det.warning(str(trc_path), only=chain)) is not None:
         warnings.append(w)
     j = model.getJointSet().get(joint)
     bodies = [j.getParentFrame().findBaseFrame().getName(), j.getChildFrame().findBaseFrame().getName()]

@@ -152,7 +152,7 @@ def _scene(folder: Path) -> dict[str, Any] | None:
     order += sorted(common - set(order))
     vmax = {}
     for f in order:  # one colour range per field, over every surface and frame
-        vmax[f] = max(float(np.nanmax(a, initial=0.0)) for s in surfaces for a in s["raw"][f])
+        vmax[f] = max(float(np.max(a[np.isfinite(a)], initial=0.0)) for s in surfaces for a in s["raw"][f])
     for s in surfaces:
         raw = s.pop("raw")
         s["fields"] = {f: [_quantised(a, vmax[f]) for a in raw[f]] for f in order}
@@ -242,8 +242,13 @@ def write_html_report(results_dir: str | Path, *, out: str | Path | None = None,
         "colormap": _colormap(),
     }
     target = Path(out) if out is not None else folder / "report.html"
-    page = _TEMPLATE.replace("__TITLE__", html.escape(name)).replace(
-        "__DATA__", json.dumps(data, allow_nan=False, default=_json_default).replace("</", "<\\/"))
+    from articular.io.tables import json_ready
+
+    payload = json.dumps(json_ready(data), allow_nan=False, default=_json_default)
+    # inside <script>: no '<', '>' or '&' at all (a '<!--<script' in a string would end the block)
+    payload = payload.replace("&", "\\u0026").replace("<", "\\u003c").replace(">", "\\u003e")
+    head, tail = _TEMPLATE.split("__DATA__")
+    page = head.replace("__TITLE__", html.escape(name)) + payload + tail
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_text(page, encoding="utf-8")
     return target

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import socket
 import sys
 import time
@@ -51,11 +52,23 @@ class StudySummary:
         return asdict(self)
 
 
+_PLAIN_NAME = re.compile(r"[\w .()+,\-]{1,120}")
+
+
 def default_store_path(spec: StudySpec) -> Path:
-    """``<study folder>/<stem>_study/study.sqlite`` (``./<name>_study/`` for text studies)."""
+    """``<study folder>/<stem>_study/study.sqlite`` (``./<name>_study/`` for text studies).
+
+    Raises
+    ------
+    InputError
+        A text study whose name would make that folder a path elsewhere (``../x``, ``a/b``).
+    """
     if spec.source != "<string>":
         src = Path(spec.source)
         return src.parent / f"{src.stem}_study" / "study.sqlite"
+    if not _PLAIN_NAME.fullmatch(spec.name) or spec.name.strip(". ") == "":
+        raise InputError(f"study.name {spec.name!r}: it names the results folder ./<name>_study of a study given "
+                         "as text, so it may hold no path; use a plain name or give the store path")
     return Path.cwd() / f"{spec.name}_study" / "study.sqlite"
 
 

@@ -63,7 +63,6 @@ _DESIGN_KEYS = {
 }
 _PARAM_KEYS = {"uniform", "normal", "truncate", "choices", "fixed", "unit", "description"}
 _STUDY_KEYS = {"name", "evaluator", "outputs", "description"}
-_PLAIN_NAME = re.compile(r"[\w .\-]{1,120}")
 _RELATIVE = re.compile(r"^\s*([+-]?\d+(?:\.\d*)?(?:[eE][+-]?\d+)?)\s*%\s*$")
 
 
@@ -202,9 +201,7 @@ def parse_study(text: str, *, source: str = "<string>", check_evaluator: bool = 
     name = study.get("name", Path(source).stem if source != "<string>" else "study")
     if not isinstance(name, str) or not name:
         problems.append(f"study.name: expected a non-empty string, got {name!r}")
-    elif not _PLAIN_NAME.fullmatch(name) or name in (".", ".."):
-        problems.append(f"study.name: {name!r} is not a plain name (letters, digits, space, '.', '-', '_'); "
-                        "it names the results folder, so it may not hold a path")
+
     evaluator = study.get("evaluator")
     evaluator_path = ""
     if not isinstance(evaluator, str) or not evaluator:
@@ -404,6 +401,8 @@ def design_rows(kw: dict[str, Any], params: dict[str, Parameter]) -> int:
         total = 1
         for name, p in params.items():
             lv = kw.get("levels", {}).get(name)
+            if p.kind == "fixed" and not isinstance(lv, tuple):
+                continue  # one level (designs.grid_levels)
             if isinstance(lv, tuple):
                 total *= len(lv)
             elif isinstance(lv, int):

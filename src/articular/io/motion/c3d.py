@@ -109,7 +109,13 @@ def read_c3d(
     residuals = np.asarray(c3d["data"]["meta_points"]["residuals"], dtype=float)
     if residuals.size == n_markers * n_frames:
         pos[residuals.reshape(n_markers, n_frames).T < 0] = np.nan
-    check_marker_units(pos, point_units, f"{p}: POINT:UNITS={point_units!r}")
+    # Vicon-style files also store model outputs as POINT channels (angles in degrees, moments
+    # in N·mm, powers, scalars), listed under these parameters: only markers enter the check.
+    derived = {str(v).strip() for key in ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS")
+               for v in np.ravel(_c3d_value(params, "POINT", key, p, required=False) or [])}
+    is_marker = np.array([n not in derived for n in names], bool)
+    if is_marker.any():
+        check_marker_units(pos[:, is_marker], point_units, f"{p}: POINT:UNITS={point_units!r}")
     t0 = first / rate
     markers = MarkerSet(time_s=t0 + np.arange(n_frames) / rate, positions=pos, names=tuple(names),
                         units=point_units, rate_hz=rate, source=str(p))

@@ -403,7 +403,8 @@ MARKER_SPAN_MM = (20.0, 5000.0)
 def check_marker_units(positions: np.ndarray, units: str, where: str) -> None:
     """Refuse marker data whose size contradicts the declared length unit.
 
-    The span of a frame (diagonal of the box around its markers), taken as the median over
+    The span of a frame (diagonal of the box between the 5th and 95th percentiles of its
+    markers' coordinates, so that a stray channel does not decide it), taken as the median over
     frames with at least two markers, must lie within :data:`MARKER_SPAN_MM` once converted:
     a hand marker set spans ≈ 0.1–0.3 m, a person ≈ 1–2 m, a horse ≈ 2–3 m.
 
@@ -417,8 +418,8 @@ def check_marker_units(positions: np.ndarray, units: str, where: str) -> None:
     frames = pts[counts >= 2]
     if frames.size == 0:
         return
-    with np.errstate(invalid="ignore"):
-        span = np.linalg.norm(np.nanmax(frames, axis=1) - np.nanmin(frames, axis=1), axis=1)
+    lo_hi = np.nanpercentile(frames, [5.0, 95.0], axis=1)  # (2, frames, 3)
+    span = np.linalg.norm(lo_hi[1] - lo_hi[0], axis=1)
     span_mm = float(np.nanmedian(span)) * LENGTH_TO_MM[units]
     lo, hi = MARKER_SPAN_MM
     if lo <= span_mm <= hi or span_mm == 0.0:
