@@ -64,7 +64,7 @@ def test_resume_after_sigkill(tmp_path):
         assert len(children) >= 2
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
-        # the workers watch their parent every 0.25 s: all gone well within 10 s (CI load)
+        # each worker waits on its parent's sentinel: all gone well within 10 s (CI load)
         gone, alive = psutil.wait_procs(children, timeout=10)
         assert not alive, f"left running after the parent was killed: {[c.pid for c in alive]}"
     finally:
