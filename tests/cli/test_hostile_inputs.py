@@ -239,6 +239,13 @@ def test_stl_claiming_ten_million_triangles_is_refused_unread(tmp_path):
         read_surface(p)
 
 
+def test_label_map_claiming_68_billion_voxels_is_refused_from_its_header(tmp_path):
+    (tmp_path / "big.nrrd").write_text("NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4096 4096 4096\n"
+                                       "encoding: raw\n\n")  # header only: no data is ever read
+    code, text = cli("segment", tmp_path / "big.nrrd", "-l", "1", "--out", tmp_path / "s")
+    assert code == 2 and "68,719,476,736 voxels exceed the limit" in text, text
+
+
 # ------------------------------------------------------------------ misleading messages
 def test_truncated_and_empty_stl_files_are_named(surfaces, tmp_path):
     from articular.io.surfaces import read_surface

@@ -210,9 +210,26 @@ def _as_integer_labels(data: np.ndarray, path: Path) -> np.ndarray:
     raise InputError(f"{path}: label values must be integers, got dtype {data.dtype}")
 
 
+#: Most voxels a label map may hold (1 GB as uint8; a knee MRI has ≈ 24 M).
+MAX_VOXELS = 1_000_000_000
+
+
+def _check_voxels(shape, path: Path) -> None:
+    n = int(np.prod([int(s) for s in shape], dtype=np.float64))
+    if n > MAX_VOXELS:
+        raise InputError(f"{path}: {' × '.join(str(int(s)) for s in shape)} = {n:,} voxels exceed the limit of "
+                         f"{MAX_VOXELS:,}; crop the label map to the joint or resample it first")
+
+
 def _read_nrrd(path: Path) -> tuple[np.ndarray, np.ndarray, str]:
     import nrrd
 
+    try:
+        _check_voxels(nrrd.read_header(str(path)).get("sizes", ()), path)  # before the data is read
+    except InputError:
+        raise
+    except Exception as exc:  # pynrrd raises several types for malformed headers
+        raise InputError(f"{path}: could not be read as NRRD ({exc})") from None
     try:
         data, header = nrrd.read(str(path))
     except Exception as exc:  # pynrrd raises several types for malformed files
@@ -270,7 +287,10 @@ def _read_nifti(path: Path) -> tuple[np.ndarray, np.ndarray, str]:
 
     try:
         img = nibabel.load(str(path))
+        _check_voxels(img.shape[:3], path)  # the header only: the data is read lazily, below
         data = np.asanyarray(img.dataobj)
+    except InputError:
+        raise
     except Exception as exc:
         raise InputError(f"{path}: could not be read as NIfTI ({exc})") from None
     A = np.asarray(img.affine, dtype=float).copy()
