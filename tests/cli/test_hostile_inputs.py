@@ -286,3 +286,14 @@ def test_study_names_of_real_files_are_free(tmp_path):
     (tmp_path / "knee (v2).toml").write_text('[study]\nname = "ACL/PCL: baseline"\nevaluator = "linear"\n'
                                               '[parameters]\nx = { uniform = [0.0, 1.0] }\n[design]\ntype = "sobol"\nn = 4\n')
     assert load_study(tmp_path / "knee (v2).toml").name == "ACL/PCL: baseline"
+
+
+def test_stance_past_the_kinematics_is_an_error_not_frozen_frames(shared_data, tmp_path):
+    g = shared_data / GAIT
+    setup = (g / "walk_Setup_IK.xml").read_text().replace("<time_range> 0 2.5</time_range>",
+                                                          "<time_range> 0 1.6</time_range>")
+    (tmp_path / "ik.xml").write_text(setup)  # the left stance is 1.245–2.017 s
+    code, text = cli("gait", g / "subject01.osim", g / "subject01_walk.trc", g / "subject01_walk_grf.mot",
+                     "--grf-setup", g / "subject01_walk_grf.xml", "--ik-setup", tmp_path / "ik.xml",
+                     "--joint", "hip_l", "--out", tmp_path / "out")
+    assert code == 2 and "reaches past the kinematics" in text and "0–1.6 s" in text, text

@@ -273,6 +273,13 @@ def run_gait(
     say("inverse kinematics")
     ik = run_inverse_kinematics(model_path, trc_path, out_dir=tools / "ik", setup_xml=ik_setup)
     wall["ik"] = time.perf_counter() - t0
+    slack = 0.5 * float(np.min(np.diff(ik.time_s))) if ik.n_frames > 1 else 0.0
+    if hs < ik.time_s[0] - slack or to > ik.time_s[-1] + slack:  # never freeze frames past the motion
+        raise InputError(
+            f"the stance of {_foot_body(joint)} ({hs:.4g}–{to:.4g} s, from {grf_mot.name}) reaches past the "
+            f"kinematics ({ik.time_s[0]:.4g}–{ik.time_s[-1]:.4g} s, the IK time range of "
+            f"{Path(ik_setup).name if ik_setup else trc_path.name}); widen the IK setup's <time_range> to cover "
+            "the stance, or study the other leg or another trial")
 
     t0 = time.perf_counter()
     ik_info = _ik_determinacy(model, model_path, trc_path, ik_setup, ik, joint, mid)
