@@ -188,3 +188,22 @@ def test_strings_cannot_break_out_of_the_data_block(browser, tmp_path):
     assert page.locator("#title").text_content() == nasty
     assert page.locator("img[src=x]").count() == 0 and errors == [], errors
     page.close()
+
+
+def test_signed_fields_keep_their_sign(browser, tmp_path):
+    """A field of both signs (a stress component) is stored over [min, max] and read back signed."""
+    from articular.geometry.primitives import plane_grid
+    from articular.io.surfaces import write_vtp
+
+    surf = plane_grid(20.0, 20)
+    stress = np.linspace(-3.0, 1.5, surf.n_faces)
+    write_vtp(tmp_path / "plate.vtp", surf, {"stress_xx_MPa": stress})
+    write_html_report(tmp_path)
+    page, errors = _open(browser, tmp_path / "report.html")
+    step = 4.5 / 65534
+    for face in (0, surf.n_faces // 3, surf.n_faces - 1):
+        got = page.evaluate(f"window.articularReport.viewer.value(0, {face}, 0)")
+        assert got == pytest.approx(stress[face], abs=step)
+    assert page.evaluate("window.articularReport.data.scene.vmin.stress_xx_MPa") == pytest.approx(-3.0)
+    assert errors == [], errors
+    page.close()

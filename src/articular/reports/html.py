@@ -8,9 +8,10 @@
 The 3-D view draws the per-face field (pressure, thickness, …) of every surface on a 2-D
 canvas, painter's algorithm with flat shading, so it needs no GPU or WebGL: drag to rotate,
 wheel to zoom, click a face to read its value, step or play through the frames of a motion.
-Per-face values are stored as 16-bit integers of the field's range (resolution 1/65534 of the
-maximum, far below the EF model's own accuracy); the colour map is matplotlib's ``inferno``,
-as in the PNG maps, with faces at exactly 0 (no contact) in grey.
+Per-face values are stored as 16-bit integers of the field's range [min(0, min), max(0, max)]
+(resolution 1/65534 of it, far below the EF model's own accuracy); the colour map is matplotlib's ``inferno``,
+as in the PNG maps, with faces at exactly 0 (no contact) in grey; a field with negative values
+(a stress component) is drawn with ``coolwarm`` centred on 0 instead.
 """
 
 from __future__ import annotations
@@ -88,12 +89,13 @@ def summary_rows(summary: dict[str, Any], *, skip=("files", "provenance")) -> li
     return rows
 
 
-def _quantised(values: np.ndarray, vmax: float) -> str:
+def _quantised(values: np.ndarray, vmin: float, vmax: float) -> str:
+    """uint16 codes of ``values`` on [vmin, vmax] (0 … 65534); 65535 marks NaN / inf."""
     v = np.asarray(values, float)
     q = np.full(v.shape, _NAN_CODE, np.uint16)
     ok = np.isfinite(v)
-    scale = vmax if vmax > 0 else 1.0
-    q[ok] = np.clip(np.rint(v[ok] / scale * 65534.0), 0, 65534).astype(np.uint16)
+    span = vmax - vmin if vmax > vmin else 1.0
+    q[ok] = np.clip(np.rint((v[ok] - vmin) / span * 65534.0), 0, 65534).astype(np.uint16)
     return _b64(q)
 
 
@@ -150,22 +152,23 @@ def _scene(folder: Path) -> dict[str, Any] | None:
         return None
     order = [f for f in ("pressure_MPa", "pressure_time_integral_MPa_s", "depth_mm", "thickness_mm") if f in common]
     order += sorted(common - set(order))
-    vmax = {}
-    for f in order:  # one colour range per field, over every surface and frame
+    vmin, vmax = {}, {}
+    for f in order:  # one range per field, over every surface and frame, always holding 0
         vmax[f] = max(float(np.max(a[np.isfinite(a)], initial=0.0)) for s in surfaces for a in s["raw"][f])
+        vmin[f] = min(float(np.min(a[np.isfinite(a)], initial=0.0)) for s in surfaces for a in s["raw"][f])
     for s in surfaces:
         raw = s.pop("raw")
-        s["fields"] = {f: [_quantised(a, vmax[f]) for a in raw[f]] for f in order}
+        s["fields"] = {f: [_quantised(a, vmin[f], vmax[f]) for a in raw[f]] for f in order}
     times = [float(groups[0][1][k][0]) for k in keep]
-    return {"surfaces": surfaces, "fields": order, "vmax": vmax, "units": {f: _unit_of(f) for f in order},
+    return {"surfaces": surfaces, "fields": order, "vmin": vmin, "vmax": vmax, "units": {f: _unit_of(f) for f in order},
             "times": [t if math.isfinite(t) else None for t in times], "n_frames": int(len(keep)),
             "frames_in_files": int(n_frames)}
 
 
-def _colormap() -> list[list[int]]:
+def _colormap(name: str = "inferno") -> list[list[int]]:
     from matplotlib import colormaps
 
-    return (np.asarray(colormaps["inferno"](np.linspace(0, 1, 256)))[:, :3] * 255).round().astype(int).tolist()
+    return (np.asarray(colormaps[name](np.linspace(0, 1, 256)))[:, :3] * 255).round().astype(int).tolist()
 
 
 def _tables(folder: Path) -> list[dict[str, Any]]:
@@ -239,7 +242,8 @@ def write_html_report(results_dir: str | Path, *, out: str | Path | None = None,
         "figures": figures,
         "tables": tables,
         "scene": scene,
-        "colormap": _colormap(),
+        "colormap": _colormap("inferno"),  # fields ≥ 0 (pressure, depth, thickness), as the PNG maps
+        "colormap_signed": _colormap("coolwarm"),  # fields of both signs, centred on 0
     }
     target = Path(out) if out is not None else folder / "report.html"
     from articular.io.tables import json_ready
@@ -364,8 +368,11 @@ const V = (function () {
   let lo = [Infinity, Infinity, Infinity], hi = [-Infinity, -Infinity, -Infinity];
   for (const s of surfs) { const v = s.geoms[0].v; for (let i = 0; i < v.length; i += 3) for (let a = 0; a < 3; a++) { lo[a] = Math.min(lo[a], v[i + a]); hi[a] = Math.max(hi[a], v[i + a]); } }
   const c0 = [0, 1, 2].map(a => 0.5 * (lo[a] + hi[a])); const radius = 0.5 * Math.hypot(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]) || 1;
-  function value(si, face, k, f) { const q = surfs[si].fields[f || field][k === undefined ? frame : k][face]; return q === 65535 ? NaN : q * S.vmax[f || field] / 65534; }
-  function frameMax() { let m = 0; for (let si = 0; si < surfs.length; si++) { const a = surfs[si].fields[field][frame]; for (let i = 0; i < a.length; i++) if (a[i] !== 65535 && a[i] > m) m = a[i]; } return m * S.vmax[field] / 65534; }
+  function value(si, face, k, f) { f = f || field; const q = surfs[si].fields[f][k === undefined ? frame : k][face];
+    return q === 65535 ? NaN : S.vmin[f] + q * (S.vmax[f] - S.vmin[f]) / 65534; }
+  function frameRange() { let lo = Infinity, hi = -Infinity; for (let si = 0; si < surfs.length; si++) { const a = surfs[si].fields[field][frame];
+      for (let i = 0; i < a.length; i++) if (a[i] !== 65535) { lo = Math.min(lo, a[i]); hi = Math.max(hi, a[i]); } }
+    const d = (S.vmax[field] - S.vmin[field]) / 65534; return isFinite(lo) ? [Math.min(0, S.vmin[field] + lo * d), Math.max(0, S.vmin[field] + hi * d)] : [0, 0]; }
   let proj = null; // per surface: projected vertices (x, y, z)
   function rot() { const cy = Math.cos(yaw), sy = Math.sin(yaw), cp = Math.cos(pitch), sp = Math.sin(pitch);
     return [[cy, 0, sy], [sp * sy, cp, -sp * cy], [-cp * sy, sp, cp * cy]]; }
@@ -382,28 +389,31 @@ const V = (function () {
       const f = g.f; for (let t = 0; t < f.length / 3; t++) { const a = 3 * f[3 * t], b = 3 * f[3 * t + 1], c = 3 * f[3 * t + 2]; order.push([(p[a + 2] + p[b + 2] + p[c + 2]) / 3, si, t]); }
     }
     order.sort((A, B) => A[0] - B[0]);
-    const vmax = fixed ? S.vmax[field] : frameMax();
+    const [lo, vmax] = fixed ? [S.vmin[field], S.vmax[field]] : frameRange();
+    const signed = S.vmin[field] < 0, vabs = Math.max(-lo, vmax) || 1;
     for (const [, si, t] of order) {
       const {p, f} = proj[si], a = 3 * f[3 * t], b = 3 * f[3 * t + 1], c = 3 * f[3 * t + 2];
       const ux = p[b] - p[a], uy = p[b + 1] - p[a + 1], uz = p[b + 2] - p[a + 2], wx = p[c] - p[a], wy = p[c + 1] - p[a + 1], wz = p[c + 2] - p[a + 2];
       const nx = uy * wz - uz * wy, ny = uz * wx - ux * wz, nz = ux * wy - uy * wx, nn = Math.hypot(nx, ny, nz / s) || 1;
       const shade = 0.55 + 0.45 * Math.abs(nz / s) / nn;
       const val = value(si, t); let col;
-      if (!(val > 0)) col = [209, 209, 209]; else { const k = Math.min(255, Math.max(0, Math.round(255 * val / (vmax || 1)))); col = cmap[k]; }
+      if (signed) col = isFinite(val) ? D.colormap_signed[Math.min(255, Math.max(0, Math.round(127.5 + 127.5 * val / vabs)))] : [209, 209, 209];
+      else if (!(val > 0)) col = [209, 209, 209]; else { const k = Math.min(255, Math.max(0, Math.round(255 * val / (vmax || 1)))); col = cmap[k]; }
       ctx.fillStyle = "rgb(" + Math.round(col[0] * shade) + "," + Math.round(col[1] * shade) + "," + Math.round(col[2] * shade) + ")";
       ctx.beginPath(); ctx.moveTo(p[a], p[a + 1]); ctx.lineTo(p[b], p[b + 1]); ctx.lineTo(p[c], p[c + 1]); ctx.closePath(); ctx.fill();
       ctx.strokeStyle = ctx.fillStyle; ctx.lineWidth = 0.6; ctx.stroke();
     }
     if (api.lastPick) { const {si, face} = api.lastPick, {p, f} = proj[si]; ctx.strokeStyle = "#00c8ff"; ctx.lineWidth = 2; ctx.beginPath();
       for (let j = 0; j < 3; j++) { const q = 3 * f[3 * face + j]; j ? ctx.lineTo(p[q], p[q + 1]) : ctx.moveTo(p[q], p[q + 1]); } ctx.closePath(); ctx.stroke(); }
-    colorbar(vmax);
+    colorbar(signed ? -vabs : 0, signed ? vabs : vmax, signed);
     const t = S.times[frame]; $("frame-label").textContent = (frame + 1) + " / " + S.n_frames + (t !== null ? "  (t = " + t.toFixed(3) + " s)" : "");
   }
-  function colorbar(vmax) { const cb = $("colorbar"), c = cb.getContext("2d"); c.clearRect(0, 0, cb.width, cb.height);
-    for (let i = 0; i < 220; i++) { const col = cmap[Math.round(255 * i / 219)]; c.fillStyle = "rgb(" + col + ")"; c.fillRect(10 + i, 4, 1, 16); }
-    c.fillStyle = "#1d232a"; c.font = "11px system-ui"; c.fillText("0", 8, 33); const u = S.units[field] ? " " + S.units[field] : "";
-    const lab = (vmax || 0).toPrecision(4) + u; c.fillText(lab, 230 - c.measureText(lab).width, 33);
-    c.fillStyle = "rgb(209,209,209)"; c.fillRect(10, 38, 12, 10); c.fillStyle = "#1d232a"; c.fillText("0: no contact", 26, 47); }
+  function colorbar(vlo, vhi, signed) { const cb = $("colorbar"), c = cb.getContext("2d"), map = signed ? D.colormap_signed : cmap; c.clearRect(0, 0, cb.width, cb.height);
+    for (let i = 0; i < 220; i++) { const col = map[Math.round(255 * i / 219)]; c.fillStyle = "rgb(" + col + ")"; c.fillRect(10 + i, 4, 1, 16); }
+    c.fillStyle = "#1d232a"; c.font = "11px system-ui"; const u = S.units[field] ? " " + S.units[field] : "";
+    c.fillText(signed ? vlo.toPrecision(3) : "0", 8, 33); if (signed) c.fillText("0", 117, 33);
+    const lab = (vhi || 0).toPrecision(4) + u; c.fillText(lab, 230 - c.measureText(lab).width, 33);
+    c.fillStyle = "rgb(209,209,209)"; c.fillRect(10, 38, 12, 10); c.fillStyle = "#1d232a"; c.fillText(signed ? "no value" : "0: no contact", 26, 47); }
   function pick(x, y) { // canvas pixel → nearest face under it
     let best = null;
     for (let si = 0; si < proj.length; si++) { const {p, f} = proj[si];
