@@ -141,11 +141,21 @@ def log_tail(log: Any, n_lines: int = LOG_TAIL_LINES) -> str:
     return "\nOpenSim log (last lines):\n  " + "\n  ".join(lines[-n_lines:])
 
 
+#: Parsed models by (path, size, mtime): each load_model call returns a copy of one of these.
+_MODELS: dict[tuple[str, int, int], Any] = {}
+_MAX_CACHED_MODELS = 4
+
+
 def load_model(path: str | Path) -> Any:
     """Load an OpenSim model, with its geometry found and logging quiet, and initialise it.
 
     The model's folder and its ``Geometry/`` subfolder are added to the geometry search path
     (``ModelVisualizer.addDirToGeometrySearchPaths``), so mesh files are found whatever the cwd.
+
+    A pipeline asks for the same file several times (IK, SO, JR, body poses): the file is parsed
+    once per process and every call gets its own copy (``Model(model)``, ≈ 8 ms against
+    ≈ 65 ms for parsing gait10dof18musc, more for larger models), so callers may change theirs
+    freely. A file changed on disk (size or modification time) is parsed again.
 
     Parameters
     ----------
@@ -171,16 +181,31 @@ def load_model(path: str | Path) -> Any:
         if folder.is_dir() and str(folder) not in _GEOMETRY_DIRS:  # the search path is global
             osim.ModelVisualizer.addDirToGeometrySearchPaths(str(folder))
             _GEOMETRY_DIRS.add(str(folder))
+    stat = p.stat()
+    key = (str(p), stat.st_size, stat.st_mtime_ns)
     with opensim_log() as sink:
         try:
-            model = osim.Model(str(p))
-            model.initSystem()
+            parsed = _MODELS.get(key)
+            if parsed is None:
+                parsed = osim.Model(str(p))
+                parsed.initSystem()
+                if parsed.getCoordinateSet().getSize() == 0:
+                    raise InputError(f"{p}: OpenSim read no coordinates from this file — is it an OpenSim "
+                                     f"model (<OpenSimDocument><Model>…)? Check the file")
+                for old in [k for k in _MODELS if k[0] == key[0]]:  # an older version of the file
+                    del _MODELS[old]
+                if len(_MODELS) >= _MAX_CACHED_MODELS:
+                    del _MODELS[next(iter(_MODELS))]
+                _MODELS[key] = parsed
+            try:
+                model = osim.Model(parsed)
+                model.initSystem()
+            except RuntimeError:  # a component that does not copy: parse the file for this caller
+                model = osim.Model(str(p))
+                model.initSystem()
         except RuntimeError as exc:
             raise InputError(f"{p}: OpenSim cannot load this model: {_opensim_message(exc)}; "
                              f"open it in the OpenSim GUI or re-export it{log_tail(sink)}") from None
-    if model.getCoordinateSet().getSize() == 0:
-        raise InputError(f"{p}: OpenSim read no coordinates from this file — is it an OpenSim model "
-                         f"(<OpenSimDocument><Model>…)? Check the file")
     return model
 
 
