@@ -84,33 +84,6 @@ def _html_report(out: Optional[Path], summary: Optional[dict] = None) -> Optiona
     return path
 
 
-@app.command("report")
-def report_cmd(
-    results: Path = typer.Argument(..., help="A results folder written by an articular command (its --out)."),
-    out: Optional[Path] = typer.Option(None, "--out", help="The HTML file (default RESULTS/report.html)."),
-    title: Optional[str] = typer.Option(None, "--title", help="Page title."),
-) -> None:
-    """One self-contained HTML report of a results folder (no network needed to open it).
-
-    \b
-    Summary and warnings, provenance (articular and engine versions, inputs with SHA-256,
-    parameters, timings), every PNG figure, every CSV table (downloadable), and a 3-D view of
-    the per-face fields on the VTP surfaces: rotate, zoom, pick a face, step through frames.
-    """
-    from articular.errors import ArticularError
-    from articular.io.output import check_output_dir
-    from articular.reports.html import write_html_report
-
-    try:
-        if out is not None:
-            check_output_dir(out.parent, what="--out")
-        path = write_html_report(results, out=out, title=title)
-    except ArticularError as exc:
-        _fail(exc)
-        return
-    typer.echo(str(path))
-
-
 @app.callback()
 def _main(verbose: bool = typer.Option(False, "--verbose", "-v", help="Log progress and conversions.")) -> None:
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, format="%(levelname)s: %(message)s")
@@ -589,6 +562,33 @@ def knee_variability(
             lines.append(f"  Sobol ({s}): " + ", ".join(f"{o} ← {p}" for o, p in tops.items()))
     lines.append(f"results in {out}/")
     typer.echo("\n".join(lines))
+
+
+@app.command("report")
+def report_cmd(
+    results: Path = typer.Argument(..., help="A results folder written by an articular command (its --out)."),
+    out: Optional[Path] = typer.Option(None, "--out", help="The HTML file (default RESULTS/report.html)."),
+    title: Optional[str] = typer.Option(None, "--title", help="Page title."),
+) -> None:
+    """One self-contained HTML report of a results folder (no network needed to open it).
+
+    \b
+    Summary and warnings, provenance (articular and engine versions, inputs with SHA-256,
+    parameters, timings), every PNG figure, every CSV table (downloadable), and a 3-D view of
+    the per-face fields on the VTP surfaces: rotate, zoom, pick a face, step through frames.
+    """
+    from articular.errors import ArticularError
+    from articular.io.output import check_output_dir
+    from articular.reports.html import write_html_report
+
+    try:
+        if out is not None:
+            check_output_dir(out.parent, what="--out")
+        path = write_html_report(results, out=out, title=title)
+    except ArticularError as exc:
+        _fail(exc)
+        return
+    typer.echo(str(path))
 
 
 from articular.cli.study import app as study_app  # noqa: E402
