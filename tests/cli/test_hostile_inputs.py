@@ -67,15 +67,20 @@ def _commands(d: Path, out: Path, gait: Path) -> dict[str, list]:
     }
 
 
-@pytest.mark.parametrize("where", ["a file", "under a file", "not writable"])
+@pytest.mark.parametrize("where", ["a file", "under a file", "not writable", "marked read-only"])
 @pytest.mark.parametrize("command", ["example", "contact", "segment", "indent", "knee-variability",
                                      "study report", "gait"])
 def test_bad_output_folder_is_named_before_any_work(surfaces, shared_data, command, where):
+    locked = surfaces / "locked"  # mode 555, like the shared data folder: root could write, articular must not
+    locked.mkdir(exist_ok=True)
+    locked.chmod(0o555)
     out = {"a file": surfaces / "a_file", "under a file": surfaces / "a_file" / "results",
-           "not writable": Path("/proc/articular-results")}[where]  # /proc refuses new files, even to root
+           "not writable": Path("/proc/articular-results"),  # /proc refuses new files, even to root
+           "marked read-only": locked / "results"}[where]
     code, text = cli(*_commands(surfaces, out, shared_data / GAIT)[command])
     assert code == 2, text
-    assert str(out) in text and ("not a folder" in text or "not writable" in text), text
+    assert str(out) in text and any(w in text for w in ("not a folder", "not writable", "read-only")), text
+    assert not (locked / "results").exists()
 
 
 # ------------------------------------------------------------------ silent wrong results
@@ -297,3 +302,145 @@ def test_stance_past_the_kinematics_is_an_error_not_frozen_frames(shared_data, t
                      "--grf-setup", g / "subject01_walk_grf.xml", "--ik-setup", tmp_path / "ik.xml",
                      "--joint", "hip_l", "--out", tmp_path / "out")
     assert code == 2 and "reaches past the kinematics" in text and "0–1.6 s" in text, text
+
+
+# ------------------------------------------------------------------ a second sweep (independent tester)
+def test_crushed_layer_is_a_warning_and_the_outputs_are_written(surfaces, tmp_path):
+    code, text = cli("contact", surfaces / "ball.stl", surfaces / "plane.ply", "--rigid-a", "--thickness-b", "2",
+                     "--translate-a", "0,0,-2.5", "--out", tmp_path / "out", "--json")  # 2.5 mm into a 2 mm layer
+    assert code == 0, text
+    summary = __import__("json").loads((tmp_path / "out" / "summary.json").read_text())
+    assert any("capped" in w for w in summary["warnings"]) and (tmp_path / "out" / "pressure.png").is_file()
+
+
+@pytest.mark.parametrize("args,match", [
+    (["--region-plane", "nan,0,0,1,0,0"], "region-plane point"),
+    (["--region-plane", "0,0,0,inf,0,0"], "region-plane normal"),
+    (["--region-plane", "0,0,0,0,0,0"], "must not be zero"),
+    (["--max-proximity", "0"], "--max-proximity"),
+])
+def test_contact_options_that_would_be_silently_replaced(surfaces, args, match):
+    code, text = cli("contact", surfaces / "ball.stl", surfaces / "plane.ply", "--rigid-a", "--thickness-b", "2",
+                     "--translate-a", "0,0,-0.3", *args)
+    assert code == 2 and match in text, text
+
+
+def test_results_may_not_overwrite_their_inputs(surfaces, tmp_path):
+    import shutil
+
+    out = tmp_path / "out"
+    out.mkdir()
+    shutil.copy(surfaces / "plane.ply", out / "plane.ply")
+    from articular.io.surfaces import read_surface, write_vtp
+
+    write_vtp(out / "surface_a.vtp", read_surface(surfaces / "ball.stl"), {})
+    before = (out / "surface_a.vtp").read_bytes()
+    code, text = cli("contact", out / "surface_a.vtp", out / "plane.ply", "--rigid-a", "--thickness-b", "2",
+                     "--translate-a", "0,0,-0.3", "--out", out)
+    assert code == 2 and "would overwrite the input" in text and (out / "surface_a.vtp").read_bytes() == before
+
+
+def test_corrupt_meshes_are_named(tmp_path):
+    from articular.io.surfaces import read_surface
+
+    (tmp_path / "badidx.ply").write_text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                         "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                                         "end_header\n0 0 0\n10 0 0\n0 10 0\n3 0 1 99\n")
+    with pytest.raises(InputError, match="vertex indices 0…99 but the file has 3 vertices"):
+        read_surface(tmp_path / "badidx.ply")
+    (tmp_path / "huge.ply").write_text("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+                                       "property float y\nproperty float z\nelement face 9000000\n"
+                                       "property list uchar int vertex_indices\nend_header\n")
+    with pytest.raises(InputError, match="9,000,000 faces exceed"):
+        read_surface(tmp_path / "huge.ply")
+    import meshio
+
+    pts = np.array([[0, 0, 0], [10, 0, 0], [10, 10, 0], [0, 10, 0], [20, 0, 0]], float)
+    meshio.write(tmp_path / "mixed.vtk", meshio.Mesh(pts, [("triangle", [[1, 4, 2]]), ("quad", [[0, 1, 2, 3]])]))
+    with pytest.raises(InputError, match="1 quad cells besides 1 triangles"):
+        read_surface(tmp_path / "mixed.vtk")
+
+
+def test_label_maps_of_the_wrong_size_or_scale(tmp_path):
+    import nibabel
+
+    hdr = nibabel.Nifti1Header()
+    hdr.set_data_shape((64, 64, 64, 5000))  # 20 G voxels claimed; the data is never read
+    hdr.set_data_dtype(np.uint8)
+    with open(tmp_path / "huge4d.nii", "wb") as fh:
+        hdr.write_to(fh)
+    code, text = cli("segment", tmp_path / "huge4d.nii", "-l", "1", "--out", tmp_path / "s")
+    assert code == 2 and "voxels exceed the limit" in text, text
+    labels = np.zeros((12, 12, 12), np.uint8)
+    labels[3:9, 3:9, 3:9] = 1
+    nrrd.write(str(tmp_path / "metres.nrrd"), labels, {"space": "left-posterior-superior",
+                                                       "space directions": np.eye(3) * 0.0005, "space origin": np.zeros(3)})
+    code, text = cli("segment", tmp_path / "metres.nrrd", "-l", "1", "--out", tmp_path / "s")
+    assert code == 2 and "look like m" in text, text
+
+
+@pytest.mark.parametrize("args,match", [
+    (["example", "--frames", "100000000"], "--frames"),
+    (["example", "--body-mass", "nan"], "--body-mass"),
+    (["segment", "LABELS", "-l", "3", "--smoothing", "100000000"], "smoothing"),
+])
+def test_sizes_and_values_of_options(surfaces, tmp_path, args, match):
+    args = [str(surfaces / "labels.nrrd") if a == "LABELS" else a for a in args]
+    code, text = cli(*args, "--out", tmp_path / "out")
+    assert code == 2 and match in text, text
+    assert not (tmp_path / "out").exists()  # refused before the folder is made
+
+
+@pytest.mark.parametrize("edit,match", [
+    (("steps = 20 ", "steps = 100000000 "), "loading.steps"),
+    (("plane_radius = 25.0", "plane_radius = 1.0"), "geometry.plane_radius"),
+    (("sphere_radius = 40.0", "sphere_radius = 1e9"), "geometry.sphere_radius"),
+])
+def test_indentation_specs_beyond_their_physics(tmp_path, edit, match):
+    text = (Path(__file__).parents[2] / "docs" / "indent_example.toml").read_text()
+    assert edit[0] in text
+    (tmp_path / "s.toml").write_text(text.replace(edit[0], edit[1], 1))
+    code, out = cli("indent", tmp_path / "s.toml")
+    assert code == 2 and match in out, out
+
+
+def test_design_csv_with_a_repeated_column(tmp_path):
+    (tmp_path / "d.csv").write_text("materials.femoral_cartilage.C10,materials.femoral_cartilage.C10\n1.0,2.0\n")
+    code, text = cli("indent", Path(__file__).parents[2] / "docs" / "indent_example.toml", "--design",
+                     tmp_path / "d.csv", "--out", tmp_path / "out")
+    assert code == 2 and "more than once" in text, text
+
+
+@pytest.mark.parametrize("transform,match", [("zero", "never settles"), ("one_each", "at least two curves")])
+def test_knee_curves_that_cannot_make_statistics(tmp_path, transform, match):
+    from importlib import resources
+
+    lines = (resources.files("articular.examples") / "data" / "knee_stage1_curves.csv").read_text().splitlines()
+    body = [ln for ln in lines if ln.startswith(("healthy,", "oa,"))]
+    head = [ln for ln in lines if not ln.startswith(("healthy,", "oa,"))]
+    if transform == "zero":
+        rows = [",".join(c if k < 7 else "0" for k, c in enumerate(ln.split(","))) for ln in body]
+    else:
+        rows = [next(ln for ln in body if ln.startswith("healthy,")), next(ln for ln in body if ln.startswith("oa,"))]
+    (tmp_path / "c.csv").write_text("\n".join(head + rows) + "\n")
+    code, text = cli("knee-variability", "--curves", tmp_path / "c.csv", "--out", tmp_path / "out")
+    assert code == 2 and match in text, text
+
+
+def test_report_inputs_stay_in_the_results_folder(tmp_path):
+    from articular.reports.html import write_html_report
+
+    (tmp_path / "res").mkdir()
+    (tmp_path / "res" / "x_series.pvd").write_text(
+        '<?xml version="1.0"?><VTKFile type="Collection"><Collection>'
+        '<DataSet timestep="0" file="../outside.vtp"/></Collection></VTKFile>')
+    with pytest.raises(InputError, match="outside the results folder"):
+        write_html_report(tmp_path / "res")
+    code, text = cli("report", tmp_path, "--out", tmp_path)  # --out an existing folder
+    assert code == 2 and "is a folder" in text, text
+
+
+def test_study_file_that_is_not_utf8(tmp_path):
+    (tmp_path / "s.toml").write_bytes(b'[study]\nname = "caf\xe9"\nevaluator = "linear"\n')
+    code, text = cli("study", "run", tmp_path / "s.toml")
+    assert code == 2 and "not UTF-8" in text, text

@@ -228,7 +228,7 @@ def segment(
 ) -> None:
     """Label map → closed surface per label, in physical millimetres (header affine)."""
     from articular.errors import ArticularError
-    from articular.geometry.segmentation import check_labels, extract_label
+    from articular.geometry.segmentation import check_extraction_options, check_labels, extract_label
     from articular.io.labelmap import read_label_map
 
     from articular.io.output import check_output_dir, prepare_output_dir
@@ -236,6 +236,7 @@ def segment(
     rows = []
     try:
         check_output_dir(out)
+        check_extraction_options(smoothing_iterations=smoothing, target_faces=target_faces)
         lm = read_label_map(label_map)
         check_labels(lm, label)
         prepare_output_dir(out)
@@ -577,12 +578,14 @@ def report_cmd(
     parameters, timings), every PNG figure, every CSV table (downloadable), and a 3-D view of
     the per-face fields on the VTP surfaces: rotate, zoom, pick a face, step through frames.
     """
-    from articular.errors import ArticularError
+    from articular.errors import ArticularError, InputError
     from articular.io.output import check_output_dir
     from articular.reports.html import write_html_report
 
     try:
         if out is not None:
+            if out.is_dir():
+                raise InputError(f"--out {out}: is a folder; give the HTML file to write (e.g. {out / 'report.html'})")
             check_output_dir(out.parent, what="--out")
         path = write_html_report(results, out=out, title=title)
     except ArticularError as exc:

@@ -25,6 +25,10 @@ from articular.geometry.hip import parametric_hip
 from articular.geometry.transforms import rotation_matrix
 
 
+#: Most frames of the walking cycle (≈ 30 ms each: 5 min).
+MAX_FRAMES = 10_000
+
+
 def run_hip_gait(
     out_dir: str | Path,
     *,
@@ -65,20 +69,24 @@ def run_hip_gait(
     dict
         Summary (also written as ``summary.json``); see the README for every key.
     """
-    from articular.io.output import prepare_output_dir
+    from articular.io.output import check_output_dir, prepare_output_dir
     from articular.io.provenance import provenance
     from articular.io.surfaces import write_vtp, write_vtp_series
     from articular.io.tables import write_csv, write_json
 
-    if int(n_frames) != n_frames or n_frames < 2:
-        raise InputError(f"--frames: expected a whole number ≥ 2 of frames over the cycle, got {n_frames}")
+    if int(n_frames) != n_frames or not 2 <= n_frames <= MAX_FRAMES:
+        raise InputError(f"--frames: expected a whole number from 2 to {MAX_FRAMES:,} of frames over the cycle "
+                         f"(≈ 30 ms each), got {n_frames}")
     if int(series_every) != series_every or series_every < 0:
         raise InputError(f"series_every: expected a whole number ≥ 0 (0: no series), got {series_every}")
     aggregate_modulus(modulus_MPa, poisson)  # E and ν checked before anything is built
-    out = prepare_output_dir(out_dir)
+    if not (np.isfinite(body_mass_kg) and 1.0 <= body_mass_kg <= 1000.0):
+        raise InputError(f"--body-mass: expected a body mass in kg (1–1000), got {body_mass_kg}")
+    check_output_dir(out_dir)
     t0 = time.perf_counter()
     hip = parametric_hip(n_rings=n_rings)
     cycle = walking_cycle(n_frames, body_mass_kg=body_mass_kg)
+    out = prepare_output_dir(out_dir)  # created once every input has been checked
     model = ElasticFoundation(
         hip.femoral,
         hip.acetabular,

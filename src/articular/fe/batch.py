@@ -189,6 +189,9 @@ def read_design_csv(path: str | Path) -> list[dict[str, Any]]:
             reader = csv.DictReader(fh)
             if not reader.fieldnames:
                 raise InputError(f"{path}: empty design file (expected a header of TOML key paths)")
+            dup = sorted({c for c in reader.fieldnames if reader.fieldnames.count(c) > 1})
+            if dup:
+                raise InputError(f"{path}: column(s) {dup} appear more than once in the header; keep one of each")
             rows = []
             for line, rec in enumerate(reader, start=2):
                 row: dict[str, Any] = {}

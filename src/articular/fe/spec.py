@@ -103,6 +103,9 @@ _GEOMETRY = {
     "sphere_bone": (False, 5.0),
 }
 _LOADING = {"depth": (True, None), "steps": (False, 20)}
+#: Most depth increments of one curve, and the largest sphere (mm) that is still a joint surface.
+MAX_STEPS = 1000
+MAX_SPHERE_RADIUS_MM = 1000.0
 _MESH = {
     "radial_size": (False, 0.4),
     "cartilage_elements": (False, 3),
@@ -476,6 +479,18 @@ def spec_from_dict(d: Mapping[str, Any], source: str = "") -> IndentationSpec:
                                       "(femoral + tibial): the bones would meet")
     if None not in (radial, R) and geo["plane_radius"] is not None and radial > geo["plane_radius"]:
         problems.add("mesh.radial_size", f"{radial:g} mm exceeds geometry.plane_radius {geo['plane_radius']:g} mm")
+    if steps is not None and steps > MAX_STEPS:
+        problems.add("loading.steps", f"{steps:,} increments exceed the limit of {MAX_STEPS:,} (SPEC: 20; each is a "
+                                      "Newton solve)")
+    if R is not None and R > MAX_SPHERE_RADIUS_MM:
+        problems.add("geometry.sphere_radius", f"{R:g} mm is not a joint surface (≤ {MAX_SPHERE_RADIUS_MM:g} mm; "
+                                               "the SPEC femoral condyle is 40 mm): check the unit (mm)")
+    W = geo["plane_radius"]
+    if None not in (R, depth, W) and W < 1.5 * (2.0 * R * depth) ** 0.5:
+        a = (2.0 * R * depth) ** 0.5
+        problems.add("geometry.plane_radius",
+                     f"{W:g} mm is smaller than 1.5 × the expected contact radius √(2·R·depth) = {a:.3g} mm: the "
+                     "contact would reach the block's edge and the curve would be the block's, not the joint's")
 
     if problems:
         head = f"{source or 'indentation spec'}: {len(problems)} problem{'s' if len(problems) > 1 else ''}:"

@@ -96,8 +96,8 @@ def check_hip_dimensions(
         :data:`MAX_HIP_RINGS` rings (the message gives the face count it would have).
     """
     r = float(head_radius_mm)
-    if not np.isfinite(r) or r <= 0:
-        raise InputError(f"head_radius_mm (--head-radius): must be a positive length in mm, got {head_radius_mm}; "
+    if not np.isfinite(r) or not 2.0 <= r <= 100.0:
+        raise InputError(f"head_radius_mm (--head-radius): expected a radius in mm from 2 to 100, got {head_radius_mm}; "
                          "a human femoral head is ≈ 20–28 mm in radius")
     if not np.isfinite(clearance_mm) or clearance_mm < 0:
         raise InputError(f"clearance_mm: must be ≥ 0 mm, got {clearance_mm}")

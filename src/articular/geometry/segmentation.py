@@ -171,6 +171,23 @@ def check_labels(label_map: LabelMap, labels: list[int] | tuple[int, ...]) -> No
         raise InputError(f"{label_map.source}: " + "; ".join(bad) + f"; labels present: {present}")
 
 
+def check_extraction_options(*, keep: str = "largest", smoothing_iterations: int = 10,
+                             target_faces: int | None = None, face_area_mm2: float | None = None) -> None:
+    """Refuse bad :func:`extract_label` options before any label map is read or surface made."""
+    if keep not in ("largest", "all"):
+        raise InputError(f"keep: expected 'largest' or 'all', got {keep!r}")
+    if not 0 <= smoothing_iterations <= 1000:
+        raise InputError(f"smoothing_iterations (--smoothing): expected 0–1000 Taubin iterations, got "
+                         f"{smoothing_iterations} (10 is the default; hundreds already round a cartilage layer)")
+    if target_faces is not None and target_faces < 4:
+        raise InputError(f"target_faces: must be ≥ 4 (a tetrahedron) or None, got {target_faces}")
+    if face_area_mm2 is not None:
+        if target_faces is not None:
+            raise InputError("target_faces, face_area_mm2: give at most one of them")
+        if not face_area_mm2 > 0:
+            raise InputError(f"face_area_mm2: must be > 0, got {face_area_mm2}")
+
+
 def _holds_every_corner(mask: np.ndarray) -> bool:
     """Whether ``mask`` holds all eight corner voxels of its 3-D grid (as a background does)."""
     return bool(mask[np.ix_(*[(0, n - 1) for n in mask.shape])].all())
@@ -188,17 +205,8 @@ def extract_label(
     name: str | None = None,
 ) -> LabelSurface:
     """Like :func:`label_surface`, returning a :class:`LabelSurface` with the volumes."""
-    if keep not in ("largest", "all"):
-        raise InputError(f"keep: expected 'largest' or 'all', got {keep!r}")
-    if smoothing_iterations < 0:
-        raise InputError(f"smoothing_iterations: must be ≥ 0, got {smoothing_iterations}")
-    if target_faces is not None and target_faces < 4:
-        raise InputError(f"target_faces: must be ≥ 4 (a tetrahedron) or None, got {target_faces}")
-    if face_area_mm2 is not None:
-        if target_faces is not None:
-            raise InputError("target_faces, face_area_mm2: give at most one of them")
-        if not face_area_mm2 > 0:
-            raise InputError(f"face_area_mm2: must be > 0, got {face_area_mm2}")
+    check_extraction_options(keep=keep, smoothing_iterations=smoothing_iterations, target_faces=target_faces,
+                             face_area_mm2=face_area_mm2)
     source = label_map.source
     stem = label_map.path.name.split(".")[0] if label_map.path is not None else "labelmap"
     name = name or f"{stem}:label{label}"

@@ -136,6 +136,10 @@ class LabelMap:
         return LabelMap(sub, A, self.path, self.frame)
 
 
+#: Plausible voxel edge (mm): micro-CT (≈ 5 µm) to a coarse clinical CT (≈ 10 mm).
+VOXEL_SIZE_MM = (0.001, 20.0)
+
+
 def read_label_map(path: str | Path) -> LabelMap:
     """Read a label map from NRRD (``.nrrd``, ``.nhdr``) or NIfTI (``.nii``, ``.nii.gz``).
 
@@ -180,6 +184,15 @@ def read_label_map(path: str | Path) -> LabelMap:
             f"expected one of {', '.join(SUFFIXES)}"
         )
     labels = _as_integer_labels(_squeeze_to_3d(labels, path), path)
+    voxel_mm = np.linalg.norm(np.asarray(affine, float)[:3, :3], axis=0)
+    lo, hi = VOXEL_SIZE_MM
+    if np.all(np.isfinite(voxel_mm)) and not (lo <= voxel_mm.min() and voxel_mm.max() <= hi):
+        fits = [u for u, f in (("m", 1000.0), ("µm", 1e-3)) if lo <= voxel_mm.min() * f and voxel_mm.max() * f <= hi]
+        raise InputError(
+            f"{path}: voxels of {' × '.join(f'{v:.4g}' for v in voxel_mm)} mm are outside the {lo:g}–{hi:g} mm of "
+            "CT / MRI / micro-CT segmentations" + (f"; the header's lengths look like {fits[0]}: set its space "
+                                                   "units (NRRD 'space units', NIfTI xyzt units) or rescale"
+                                                   if fits else "; check the header's voxel size"))
     return LabelMap(labels, affine, path, frame)
 
 
@@ -287,7 +300,7 @@ def _read_nifti(path: Path) -> tuple[np.ndarray, np.ndarray, str]:
 
     try:
         img = nibabel.load(str(path))
-        _check_voxels(img.shape[:3], path)  # the header only: the data is read lazily, below
+        _check_voxels(img.shape, path)  # the header only (every axis): the data is read lazily, below
         data = np.asanyarray(img.dataobj)
     except InputError:
         raise

@@ -39,6 +39,12 @@ def check_output_dir(path: str | Path, *, what: str = "--out") -> Path:
 
 
 def _probe(folder: Path, asked: Path, what: str) -> None:
+    import stat
+
+    if not folder.stat().st_mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH):
+        # root may write anyway; a folder marked read-only (shared input data) is respected
+        raise InputError(f"{what} {asked}: {folder} is marked read-only (no write permission bits); choose "
+                         "another folder — input data folders are often read-only on purpose")
     try:
         fd, probe = tempfile.mkstemp(prefix=".articular-write-test-", dir=folder)
         os.close(fd)

@@ -105,10 +105,27 @@ def _check_stl(path: Path) -> None:
     raise InputError(f"{path}: too short ({size} bytes) to be an STL surface; re-export it")
 
 
+def _check_ply_header(path: Path) -> None:
+    """Refuse a PLY whose header declares more faces than :data:`MAX_SURFACE_FACES`, unread."""
+    with path.open("rb") as fh:
+        head = fh.read(4096)
+    for line in head.split(b"\n"):
+        parts = line.split()
+        if len(parts) == 3 and parts[0] == b"element" and parts[1] == b"face" and parts[2].isdigit():
+            n = int(parts[2])
+            if n > MAX_SURFACE_FACES:
+                raise InputError(f"{path}: {n:,} faces exceed the limit of {MAX_SURFACE_FACES:,} per surface; "
+                                 "decimate it first (e.g. `articular segment --target-faces`)")
+        if line.strip() == b"end_header":
+            return
+
+
 def _load_arrays(path: Path) -> tuple[np.ndarray, np.ndarray]:
     suffix = path.suffix.lower()
     if suffix == ".stl":
         _check_stl(path)
+    if suffix == ".ply":
+        _check_ply_header(path)
     if suffix in _TRIMESH_SUFFIXES:
         import trimesh
 
@@ -136,6 +153,13 @@ def _load_arrays(path: Path) -> tuple[np.ndarray, np.ndarray]:
                 f"{path}: holds no triangle cells (found: {', '.join(kinds)}); "
                 "export the surface as triangles"
             )
+        others = {c.type: len(c.data) for c in m.cells if c.type not in ("triangle", "vertex", "line")}
+        if others:  # a surface partly of quads or polygons: never drop faces silently
+            n_tri = sum(len(t) for t in tris)
+            raise InputError(
+                f"{path}: holds {', '.join(f'{n} {k}' for k, n in others.items())} cells besides {n_tri} "
+                "triangles; articular reads triangle surfaces only — triangulate it (e.g. ParaView's "
+                "Triangulate filter) and export again")
         return np.asarray(m.points, float)[:, :3], np.concatenate(tris).astype(np.int64)
     if suffix in _VTK_XML_SUFFIXES:
         return _read_vtp(path)
@@ -209,6 +233,9 @@ def read_surface(
         raise InputError(f"{path}: the file holds no triangles")
     if not np.all(np.isfinite(vertices)):
         raise InputError(f"{path}: vertex coordinates contain NaN or infinity")
+    if faces.min() < 0 or faces.max() >= len(vertices):
+        raise InputError(f"{path}: faces refer to vertex indices {int(faces.min())}…{int(faces.max())} but the file "
+                         f"has {len(vertices)} vertices (0…{len(vertices) - 1}); the file is corrupt — export it again")
     extent = float(np.linalg.norm(np.ptp(vertices[np.unique(faces)], axis=0)))
     check_units(extent, units=units, name=str(path))
     if units != "mm":

@@ -115,6 +115,13 @@ def _scene(folder: Path) -> dict[str, Any] | None:
     groups: list[tuple[str, list[tuple[float, Path]]]] = []
     if series:
         groups = [(p.stem.replace("_series", ""), read_pvd(p)) for p in series]
+        root = folder.resolve()
+        for name, entries in groups:
+            outside = [str(f) for _, f in entries if root not in f.resolve().parents]
+            if outside:
+                raise InputError(f"{folder / (name + '_series.pvd')}: lists files outside the results folder "
+                                 f"({outside[0]}{' …' if len(outside) > 1 else ''}); a report embeds only the folder's "
+                                 "own results")
         n = min(len(g) for _, g in groups)
         groups = [(name, g[:n]) for name, g in groups]
     else:
@@ -216,6 +223,8 @@ def write_html_report(results_dir: str | Path, *, out: str | Path | None = None,
         The folder does not exist or holds no results articular wrote.
     """
     folder = Path(results_dir).expanduser()
+    if folder.is_file():
+        raise InputError(f"{folder}: is a file; give the results folder (the --out of an articular run) that holds it")
     if not folder.is_dir():
         raise InputError(f"{folder}: no such results folder; give the --out folder of an articular run")
     source = next((folder / n for n in SUMMARY_FILES if (folder / n).is_file()), None)

@@ -173,9 +173,12 @@ def load_study(path: str | Path, *, check_evaluator: bool = True) -> StudySpec:
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_bytes().decode("utf-8")
     except OSError as exc:
         raise InputError(f"{path}: cannot read the study file ({exc.strerror}); check the path") from None
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not UTF-8 text (byte {exc.start}: {exc.reason}); TOML files are UTF-8 — save it "
+                         "again as UTF-8") from None
     return parse_study(text, source=str(path), check_evaluator=check_evaluator)
 
 

@@ -115,6 +115,10 @@ def packaged_curves_path() -> Path:
     return Path(str(resources.files("articular.examples") / "data" / "knee_stage1_curves.csv"))
 
 
+#: Least force (N) a contact curve must reach at its last depth (1.00 mm): far below any FE curve.
+MIN_FORCE_AT_DEPTH_N = 50.0
+
+
 def check_curve(force_N: np.ndarray, where: str) -> None:
     """TabulatedContact's validation of one curve on the :data:`DEPTHS_MM` grid; the error names ``where``."""
     from articular.multibody.contact_laws import TabulatedContact
@@ -128,6 +132,11 @@ def check_curve(force_N: np.ndarray, where: str) -> None:
         msg = re.sub(r"at point (\d+)", lambda m: f"at point {m.group(1)} ({FORCE_COLUMNS[int(m.group(1))]})"
                      if int(m.group(1)) < len(FORCE_COLUMNS) else m.group(0), msg)
         raise InputError(msg) from None
+    f = np.asarray(force_N, float)
+    if not f[-1] >= MIN_FORCE_AT_DEPTH_N:
+        raise InputError(f"{where}: the force at {DEPTHS_MM[-1]:.2f} mm is {f[-1]:.4g} N, below the "
+                         f"{MIN_FORCE_AT_DEPTH_N:g} N of any cartilage contact (the SPEC curves reach ≈ 1–4 kN): a "
+                         "knee on this curve never settles; check the unit (N) and the curve")
 
 
 def _float(text: str, where: str, column: str) -> float:

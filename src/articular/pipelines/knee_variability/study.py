@@ -150,6 +150,10 @@ def run_knee_variability(
         s1 = cv.read_curves_csv(curves) if curves is not None else None
         if s1 is not None:
             counts_in = s1.counts()
+            thin = [g for g in ds.GROUPS if 0 < counts_in[g] < 2]
+            if thin:
+                raise InputError(f"{s1.source}: only one {' and one '.join(thin)} curve; the study's SDs and CVs "
+                                 "need at least two curves per group")
             empty = [g for g in ds.GROUPS if counts_in[g] == 0]
             if empty:
                 raise InputError(
