@@ -133,3 +133,9 @@ def test_saltelli_report(tmp_path):
         rows = list(csv.DictReader(fh))
     assert [r["parameter"] for r in rows] == ["x1", "x2", "x3"]
     assert float(rows[1]["S1"]) == pytest.approx(0.442, abs=0.1)
+
+
+def test_group_stats_keep_choices_of_different_types_apart():
+    rows = group_stats([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [1, True, "a", 2.5, 1, True])
+    assert [(r["group"], r["n"]) for r in rows] == [(1, 2), (True, 2), ("a", 1), (2.5, 1)]
+    assert rows[0]["mean"] == 3.0 and rows[1]["mean"] == 4.0  # 1 → {1, 5}; true → {2, 6}

@@ -133,8 +133,10 @@ def group_stats(values: Sequence[float] | np.ndarray, groups: Sequence[Any] | No
     g = np.asarray(groups, dtype=object)
     if g.shape != v.shape:
         raise InputError(f"group_stats: {g.size} group labels for {v.size} values")
-    keys = list(dict.fromkeys(g.tolist()))
-    return [{"group": k, **summary_stats(v[g == k], ddof=ddof)} for k in keys]
+    # group by value *and* type: true, 1 and 1.0 are different choices of a parameter
+    tagged = [(type(x).__name__, x) for x in g.tolist()]
+    keys = list(dict.fromkeys(tagged))
+    return [{"group": k[1], **summary_stats(v[np.array([t == k for t in tagged])], ddof=ddof)} for k in keys]
 
 
 def oat_changes(labels: Sequence[str], outputs: Mapping[str, np.ndarray], *,
