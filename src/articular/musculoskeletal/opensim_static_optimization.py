@@ -46,6 +46,7 @@ _LOGGER = logging.getLogger("articular.static_optimization")
 
 _FAILED_RE = re.compile(r"could not find a solution at time\s*=\s*([-+]?\d+(?:\.\d*)?(?:[eE][-+]?\d+)?)")
 
+
 def run_analyze_tool(inputs: PreparedInputs, model_path: str | Path, analyses: Sequence[Any], *,
                      out: Path, name: str, times: np.ndarray, lowpass_hz: float | None) -> str:
     """Run OpenSim's ``AnalyzeTool`` on the frames ``times`` with ``analyses``; returns its log.
@@ -86,6 +87,7 @@ def run_analyze_tool(inputs: PreparedInputs, model_path: str | Path, analyses: S
             raise OpenSimToolError(f"{setup}: OpenSim could not set up the AnalyzeTool: "
                                    f"{_opensim_message(exc)}{log_tail(sink)}") from None
     return run_tool(loaded, "AnalyzeTool", str(inputs.coordinates_file), out / f"{name}_opensim.log")
+
 
 @dataclass(frozen=True, eq=False)
 class OpenSimStaticOptimization:
@@ -131,6 +133,7 @@ class OpenSimStaticOptimization:
     def muscle_forces(self) -> TimeSeries:
         """Muscle forces (N)."""
         return self.forces.select(list(self.muscle_names))
+
 
 def run_opensim_static_optimization(
     model_path: str | Path,

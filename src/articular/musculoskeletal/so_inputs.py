@@ -42,6 +42,7 @@ SPECIFIC_TENSION_PA = 0.6e6
 
 ReserveSpec = str | Path | Mapping[str, float] | None
 
+
 @dataclass(frozen=True)
 class PreparedInputs:
     """Private copies OpenSim tools read: exact-time coordinates, loads XML, reserve ForceSet.
@@ -66,6 +67,7 @@ class PreparedInputs:
     grf_file: Path
     reserves_file: Path | None
 
+
 def read_coordinates(coordinates: TimeSeries | str | Path, names: Sequence[str]) -> TimeSeries:
     """Model coordinates ``names`` from an IK result, on exact uniform times.
 
@@ -79,6 +81,7 @@ def read_coordinates(coordinates: TimeSeries | str | Path, names: Sequence[str])
         Unknown ``inDegrees``, missing coordinates, non-finite values, non-uniform time.
     """
     return model_coordinates(coordinates, names, require_uniform=True)
+
 
 def _reserve_force_set(reserves: ReserveSpec, model: Any) -> Any | None:
     """The reserve actuators as an ``opensim.ForceSet`` (``None`` if there are none)."""
@@ -115,6 +118,7 @@ def _reserve_force_set(reserves: ReserveSpec, model: Any) -> Any | None:
             raise InputError(f"{p}: {f.getName()!r} ({f.getConcreteClassName()}) is not a non-muscle "
                              f"scalar actuator; reserves must be Coordinate/Point/Torque actuators")
     return fs
+
 
 def working_model(model_path: str | Path, reserves: ReserveSpec = None, *, rigid_tendon: bool = True) -> Any:
     """The model with the reserve actuators appended, muscles with rigid tendons, initialised.
@@ -153,6 +157,7 @@ def working_model(model_path: str | Path, reserves: ReserveSpec = None, *, rigid
                          f"optimisation here needs independent coordinates (unlock them)")
     return model
 
+
 def prepare_inputs(model: Any, coordinates: TimeSeries | str | Path, grf_mot_path: str | Path | None,
                    grf_xml_path: str | Path, reserves: ReserveSpec, out: Path, trial: str) -> PreparedInputs:
     """Write the private inputs OpenSim's AnalyzeTool reads (see :class:`PreparedInputs`)."""
@@ -184,6 +189,7 @@ def prepare_inputs(model: Any, coordinates: TimeSeries | str | Path, grf_mot_pat
         reserves_file = out / f"{trial}_reserves.xml"
         fs.printToXML(str(reserves_file))
     return PreparedInputs(kin, coord_file, loads_file, grf_file, reserves_file)
+
 
 def filtered_states(model: Any, coordinates_file: Path, in_degrees: bool, lowpass_hz: float | None,
                     times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -227,6 +233,7 @@ def filtered_states(model: Any, coordinates_file: Path, in_degrees: bool, lowpas
         u[k] = [data.get(j) for j in cols["speed"]]
     return q, u
 
+
 @dataclass(frozen=True)
 class FrameTerms:
     """Muscle and actuator terms of the SO equality at each frame.
@@ -248,6 +255,7 @@ class FrameTerms:
     moment_arms: np.ndarray
     actuator_gen_forces: np.ndarray
 
+
 def _speed_indices(model: Any, state: Any) -> list[int]:
     """Index in the state's u of each coordinate's speed (model coordinate order)."""
     coords = model.getCoordinateSet()
@@ -260,6 +268,7 @@ def _speed_indices(model: Any, state: Any) -> list[int]:
         out.append(int(np.argmax(np.abs(state.getU().to_numpy()))))
     state.setU(opensim_module().Vector.createFromMat(saved))
     return out
+
 
 def frame_terms(model: Any, times: np.ndarray, q: np.ndarray, u: np.ndarray, *,
                 force_model: Literal["opensim", "rigid_tendon"] = "opensim",
@@ -328,6 +337,7 @@ def frame_terms(model: Any, times: np.ndarray, q: np.ndarray, u: np.ndarray, *,
                     others[a].setOverrideActuation(state, 0.0)
     return FrameTerms(fbar, passive, R, G)
 
+
 def estimate_muscle_volumes(model: Any, specific_tension_pa: float = SPECIFIC_TENSION_PA) -> dict[str, float]:
     """Muscle volumes (m³) estimated as V = F_max·L_opt / σ (PCSA = F_max / σ).
 
@@ -336,6 +346,7 @@ def estimate_muscle_volumes(model: Any, specific_tension_pa: float = SPECIFIC_TE
     muscles = model.getMuscles()
     return {muscles.get(i).getName(): muscles.get(i).getMaxIsometricForce()
             * muscles.get(i).getOptimalFiberLength() / specific_tension_pa for i in range(muscles.getSize())}
+
 
 def muscle_cost_weights(names: Sequence[str], weights: Mapping[str, float] | None,
                         volumes: Mapping[str, float] | None) -> np.ndarray:
@@ -358,6 +369,7 @@ def muscle_cost_weights(names: Sequence[str], weights: Mapping[str, float] | Non
         out *= vals / vals.mean() if label == "volumes" else vals
     return out
 
+
 def _bounds(model: Any, names: Sequence[str], muscle_names: set[str],
             activation_bounds: tuple[float, float] | None) -> tuple[np.ndarray, np.ndarray]:
     osim = opensim_module()
@@ -376,6 +388,7 @@ def _bounds(model: Any, names: Sequence[str], muscle_names: set[str],
         raise InputError(f"activation bounds: lower > upper for {[n for n, l, h in zip(names, lo_a, hi_a) if l > h]}")
     return lo_a, hi_a
 
+
 def _actuator_unit(model: Any, name: str) -> str:
     """N·m for torque-like actuators, N for forces (CoordinateActuator: its coordinate's kind)."""
     osim = opensim_module()
@@ -386,10 +399,12 @@ def _actuator_unit(model: Any, name: str) -> str:
         return "N" if coord.getMotionType() == 2 else "N·m"
     return "N·m" if osim.TorqueActuator.safeDownCast(act) is not None else "N"
 
+
 def _trial_name(coordinates: TimeSeries | str | Path) -> str:
     if isinstance(coordinates, TimeSeries):
         return Path(coordinates.source).stem if coordinates.source else "coordinates"
     return Path(coordinates).stem
+
 
 def _frames(inputs: PreparedInputs, time_range: Sequence[float] | None) -> np.ndarray:
     """Kinematic frame times inside ``time_range`` and inside the GRF span (s).
@@ -412,6 +427,7 @@ def _frames(inputs: PreparedInputs, time_range: Sequence[float] | None) -> np.nd
                          f"covered by both the kinematics and the GRF ({lo:g}–{hi:g} s)")
     k0, k1 = frames_in_range(kin.time_s, tr or (lo, hi), slack, kin.source or "coordinates")
     return kin.time_s[k0:k1 + 1]
+
 
 def _scalar(actuator: Any) -> Any:
     return opensim_module().ScalarActuator.safeDownCast(actuator)

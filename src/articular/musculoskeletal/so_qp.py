@@ -44,6 +44,7 @@ class QPSolution:
     iterations: int
     converged: bool
 
+
 def solve_activation_qp(C: np.ndarray, d: np.ndarray, weights: np.ndarray, lower: np.ndarray,
                         upper: np.ndarray, *, tol: float = RESIDUAL_TOL, max_iter: int = 100,
                         multipliers0: np.ndarray | None = None) -> QPSolution:
@@ -95,6 +96,7 @@ def solve_activation_qp(C: np.ndarray, d: np.ndarray, weights: np.ndarray, lower
         x, lam, it, _ = _dual_newton(C, d, w, lo, hi, lam, min(tol, 1e-10 * scale), 1e-6 * scale, max_iter)
     r = C @ x - d
     return QPSolution(x, lam, r, it, bool(np.all(np.isfinite(x)) and np.max(np.abs(r), initial=0.0) <= tol))
+
 
 def _dual_newton(C: np.ndarray, d: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray,
                  lam: np.ndarray, target: float, polish: float, max_iter: int,

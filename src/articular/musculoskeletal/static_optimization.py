@@ -100,6 +100,7 @@ STANDARD_GRAVITY = STANDARD_GRAVITY_MS2  # m/s²
 
 _LOGGER = logging.getLogger("articular.static_optimization")
 
+
 class StaticOptimizationError(ArticularError, RuntimeError):
     """Frames whose static optimisation failed (infeasible or unconverged).
 
@@ -112,6 +113,7 @@ class StaticOptimizationError(ArticularError, RuntimeError):
     def __init__(self, message: str, *, failed_times_s: Sequence[float] = ()):
         super().__init__(message)
         self.failed_times_s = tuple(float(t) for t in failed_times_s)
+
 
 @dataclass(frozen=True, eq=False)
 class StaticOptimizationResult:
@@ -188,6 +190,7 @@ class StaticOptimizationResult:
         """Largest |residual| over the solved frames (N·m or N)."""
         ok = self.residuals.data[self.success]
         return float(np.max(np.abs(ok), initial=0.0))
+
 
 def run_static_optimization(
     model_path: str | Path,
