@@ -48,11 +48,9 @@ def single_threaded_children() -> Iterator[None]:
 
 
 def _kill_descendants() -> None:
-    """Kill the processes this worker started (e.g. a ccx run), if psutil can list them."""
-    try:
-        import psutil
-    except ImportError:  # pragma: no cover - psutil comes with dask.distributed
-        return
+    """Kill the processes this worker started (e.g. a ccx run)."""
+    import psutil
+
     try:
         for child in psutil.Process().children(recursive=True):
             with contextlib.suppress(psutil.Error):

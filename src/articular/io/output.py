@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import stat
 import tempfile
 from pathlib import Path
 
@@ -39,8 +40,6 @@ def check_output_dir(path: str | Path, *, what: str = "--out") -> Path:
 
 
 def _probe(folder: Path, asked: Path, what: str) -> None:
-    import stat
-
     if not folder.stat().st_mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH):
         # root may write anyway; a folder marked read-only (shared input data) is respected
         raise InputError(f"{what} {asked}: {folder} is marked read-only (no write permission bits); choose "
@@ -72,13 +71,15 @@ def prepare_output_dir(path: str | Path, *, what: str = "--out") -> Path:
     InputError
         ``path`` is an existing file, cannot be created, or cannot be written to.
     """
-    p = check_output_dir(path, what=what)
+    p = check_output_dir(path, what=what)  # probes p itself when it exists
+    if p.is_dir():
+        return p
     try:
         p.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"{what} {p}: cannot create the folder ({exc.strerror or exc}); choose a writable "
                          "location") from None
-    _probe(p, p, what)
+    _probe(p, p, what)  # a new folder can inherit no write permission (umask, ACLs)
     return p
 
 

@@ -75,10 +75,13 @@ def default_store_path(spec: StudySpec) -> Path:
 def _scalar(name: str, v: Any) -> float:
     """A finite float, or raise: a NaN output is a failed row, never a stored result."""
     shape = getattr(v, "shape", None)
-    if not (isinstance(v, (int, float)) or (shape == () and hasattr(v, "item"))):
+    if isinstance(v, (int, float)):
+        x = float(v)
+    elif shape == () and hasattr(v, "item"):  # a numpy scalar or 0-d array
+        x = float(v.item())
+    else:
         raise TypeError(f"output {name!r} is not a scalar (got {type(v).__name__}"
                         f"{f' of shape {shape}' if shape is not None else ''})")
-    x = float(v.item() if shape == () and hasattr(v, "item") else v)
     if not math.isfinite(x):
         raise ValueError(f"output {name!r} is {x} (not finite); the row is recorded as failed")
     return x
