@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from articular.studies.spec import DesignSpec, Parameter, StudySpec
+from articular.studies.spec import DesignSpec, Parameter, StudySpec, grid_level_count
 
 #: Unit-cube coordinates are clipped to [EPS, 1 − EPS] before a normal inverse CDF, so the
 #: corner point of an unscrambled Sobol sequence maps to ±6 sd instead of ±∞.
@@ -185,13 +185,13 @@ def saltelli_design(spec: StudySpec) -> Design:
 
 def grid_levels(p: Parameter, level: int | tuple[Any, ...] | None) -> list[Any]:
     """Values of parameter ``p`` on a grid axis (decoded)."""
-    if p.kind == "fixed":
-        return list(level) if isinstance(level, tuple) else [p.value]
     if isinstance(level, tuple):
         return list(level)
+    k = grid_level_count(p, level)
+    if p.kind == "fixed":
+        return [p.value]
     if p.kind == "choices":
-        return list(p.choices[: level or len(p.choices)])
-    k = int(level or 1)
+        return list(p.choices[:k])
     if p.kind == "uniform":
         lo, hi = p.low, p.high
     else:

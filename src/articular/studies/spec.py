@@ -392,6 +392,17 @@ def _parse_design(table: dict, params: dict[str, Parameter], problems: list[str]
     return DesignSpec(**kw)
 
 
+def grid_level_count(p: Parameter, level: int | tuple[Any, ...] | None) -> int:
+    """How many values parameter ``p`` takes on a grid axis (``designs.grid_levels`` makes them)."""
+    if isinstance(level, tuple):
+        return len(level)
+    if p.kind == "fixed":
+        return 1
+    if p.kind == "choices":
+        return int(level or len(p.choices))
+    return int(level or 1)
+
+
 def design_rows(kw: dict[str, Any], params: dict[str, Parameter]) -> int:
     """How many rows a design will have, computed before any row is made (exact integers)."""
     dtype = kw["type"]
@@ -401,18 +412,7 @@ def design_rows(kw: dict[str, Any], params: dict[str, Parameter]) -> int:
         d = sum(1 for p in params.values() if p.sampled)
         return int(kw.get("n") or 0) * ((2 * d + 2) if kw.get("calc_second_order") else (d + 2))
     if dtype == "grid":
-        total = 1
-        for name, p in params.items():
-            lv = kw.get("levels", {}).get(name)
-            if p.kind == "fixed" and not isinstance(lv, tuple):
-                continue  # one level (designs.grid_levels)
-            if isinstance(lv, tuple):
-                total *= len(lv)
-            elif isinstance(lv, int):
-                total *= lv
-            elif p.kind == "choices":
-                total *= len(p.choices)
-        return total
+        return math.prod(grid_level_count(p, kw.get("levels", {}).get(name)) for name, p in params.items())
     return 1 + len(kw.get("perturbations") or {})
 
 
