@@ -66,6 +66,13 @@ def check_units(extent_mm: float, *, units: str, name: str) -> None:
 MAX_SURFACE_FACES = 5_000_000
 
 
+def _check_face_count(n: int, path: Path, what: str = "faces") -> None:
+    """Refuse a surface of more than :data:`MAX_SURFACE_FACES` faces (counted from its header)."""
+    if n > MAX_SURFACE_FACES:
+        raise InputError(f"{path}: {n:,} {what} exceed the limit of {MAX_SURFACE_FACES:,} per surface; "
+                         "decimate it first (e.g. `articular segment --target-faces`)")
+
+
 def _check_stl(path: Path) -> None:
     """Refuse empty, truncated or oversized STL files before a parser sees them.
 
@@ -77,23 +84,16 @@ def _check_stl(path: Path) -> None:
     if size == 0:
         raise InputError(f"{path}: the file is empty (0 bytes); re-export the surface")
     with path.open("rb") as fh:
-        head = fh.read(84)
-    n = int(np.frombuffer(head[80:84], "<u4")[0]) if len(head) == 84 else -1
+        sample = fh.read(4096)
+        fh.seek(max(0, size - 512))
+        tail = fh.read().strip().lower()
+    n = int(np.frombuffer(sample[80:84], "<u4")[0]) if len(sample) >= 84 else -1
     if n >= 0 and size == 84 + 50 * n:  # a consistent binary STL (whatever its header text says)
-        if n > MAX_SURFACE_FACES:
-            raise InputError(f"{path}: {n:,} triangles exceed the limit of {MAX_SURFACE_FACES:,} per surface; "
-                             "decimate it first (e.g. `articular segment --target-faces`)")
+        _check_face_count(n, path, "triangles")
         return
-    if head[:5].lower() == b"solid":
-        with path.open("rb") as fh:
-            sample = fh.read(4096)
+    if sample[:5].lower() == b"solid":
         if b"\0" not in sample:  # ASCII STL: text; trimesh reports its own syntax errors
-            if size > 600 * MAX_SURFACE_FACES:  # ≈ 290–330 bytes per facet as exporters write them
-                raise InputError(f"{path}: {size / 1e9:.3g} GB of ASCII STL is more than "
-                                 f"{MAX_SURFACE_FACES:,} triangles; decimate it first")
-            with path.open("rb") as fh:
-                fh.seek(max(0, size - 512))
-                tail = fh.read().strip().lower()
+            _check_face_count(size // 600, path, "triangles (at ≥ 600 bytes each)")  # exporters write ≈ 290–330
             last_line = tail.splitlines()[-1] if tail else b""
             if not last_line.startswith(b"endsolid"):
                 raise InputError(f"{path}: truncated ASCII STL: it does not end with an 'endsolid' line; "
@@ -112,10 +112,7 @@ def _check_ply_header(path: Path) -> None:
     for line in head.split(b"\n"):
         parts = line.split()
         if len(parts) == 3 and parts[0] == b"element" and parts[1] == b"face" and parts[2].isdigit():
-            n = int(parts[2])
-            if n > MAX_SURFACE_FACES:
-                raise InputError(f"{path}: {n:,} faces exceed the limit of {MAX_SURFACE_FACES:,} per surface; "
-                                 "decimate it first (e.g. `articular segment --target-faces`)")
+            _check_face_count(int(parts[2]), path)
         if line.strip() == b"end_header":
             return
 
@@ -169,17 +166,24 @@ def _load_arrays(path: Path) -> tuple[np.ndarray, np.ndarray]:
     )
 
 
+def _vtp_reader(path: Path):
+    """VTK's XML PolyData reader, updated on ``path`` (refuses what it cannot read)."""
+    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
+
+    reader = vtkXMLPolyDataReader()
+    if not path.is_file() or not reader.CanReadFile(str(path)):
+        raise InputError(f"{path}: is not a readable VTK XML PolyData (.vtp) file")
+    reader.SetFileName(str(path))
+    reader.Update()
+    return reader
+
+
 def _read_vtp(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """VTK XML PolyData through VTK's own reader (meshio has no VTP support)."""
     from vtkmodules.util.numpy_support import vtk_to_numpy
     from vtkmodules.vtkFiltersCore import vtkTriangleFilter
-    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
 
-    reader = vtkXMLPolyDataReader()
-    if not reader.CanReadFile(str(path)):
-        raise InputError(f"{path}: is not a readable VTK XML PolyData (.vtp) file")
-    reader.SetFileName(str(path))
-    reader.Update()
+    reader = _vtp_reader(path)
     tri = vtkTriangleFilter()  # polygons and strips -> triangles
     tri.SetInputConnection(reader.GetOutputPort())
     tri.PassVertsOff()
@@ -345,15 +349,9 @@ def read_vtp_fields(path: str | Path) -> tuple[Surface, dict[str, np.ndarray]]:
     under their names (``pressure_MPa``, ``thickness_mm``, …).
     """
     from vtkmodules.util.numpy_support import vtk_to_numpy
-    from vtkmodules.vtkIOXML import vtkXMLPolyDataReader
 
     path = Path(path)
-    reader = vtkXMLPolyDataReader()
-    if not path.is_file() or not reader.CanReadFile(str(path)):
-        raise InputError(f"{path}: is not a readable VTK XML PolyData (.vtp) file")
-    reader.SetFileName(str(path))
-    reader.Update()
-    poly = reader.GetOutput()
+    poly = _vtp_reader(path).GetOutput()
     conn = vtk_to_numpy(poly.GetPolys().GetConnectivityArray()).astype(np.int64)
     offsets = vtk_to_numpy(poly.GetPolys().GetOffsetsArray()).astype(np.int64)
     if conn.size == 0 or not np.all(np.diff(offsets) == 3):
