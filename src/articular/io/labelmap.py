@@ -21,6 +21,7 @@ returned arrays.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -228,7 +229,7 @@ MAX_VOXELS = 1_000_000_000
 
 
 def _check_voxels(shape, path: Path) -> None:
-    n = int(np.prod([int(s) for s in shape], dtype=np.float64))
+    n = math.prod(int(s) for s in shape)
     if n > MAX_VOXELS:
         raise InputError(f"{path}: {' × '.join(str(int(s)) for s in shape)} = {n:,} voxels exceed the limit of "
                          f"{MAX_VOXELS:,}; crop the label map to the joint or resample it first")
@@ -238,13 +239,12 @@ def _read_nrrd(path: Path) -> tuple[np.ndarray, np.ndarray, str]:
     import nrrd
 
     try:
-        _check_voxels(nrrd.read_header(str(path)).get("sizes", ()), path)  # before the data is read
+        with open(path, "rb") as fh:
+            header = nrrd.read_header(fh)
+            _check_voxels(header.get("sizes", ()), path)  # before the data is read
+            data = nrrd.read_data(header, fh, str(path))
     except InputError:
         raise
-    except Exception as exc:  # pynrrd raises several types for malformed headers
-        raise InputError(f"{path}: could not be read as NRRD ({exc})") from None
-    try:
-        data, header = nrrd.read(str(path))
     except Exception as exc:  # pynrrd raises several types for malformed files
         raise InputError(f"{path}: could not be read as NRRD ({exc})") from None
     data = _squeeze_to_3d(np.asarray(data), path)  # before the geometry, which needs 3 axes
@@ -299,11 +299,12 @@ def _read_nifti(path: Path) -> tuple[np.ndarray, np.ndarray, str]:
     import nibabel
 
     try:
-        img = nibabel.load(str(path))
-        _check_voxels(img.shape, path)  # the header only (every axis): the data is read lazily, below
+        img = nibabel.load(str(path))  # the header only: the data is read lazily, below
+    except Exception as exc:
+        raise InputError(f"{path}: could not be read as NIfTI ({exc})") from None
+    _check_voxels(img.shape, path)  # every axis
+    try:
         data = np.asanyarray(img.dataobj)
-    except InputError:
-        raise
     except Exception as exc:
         raise InputError(f"{path}: could not be read as NIfTI ({exc})") from None
     A = np.asarray(img.affine, dtype=float).copy()
