@@ -55,6 +55,21 @@ def as_array(
     return arr
 
 
+def as_count(value: Any, *, name: str, minimum: int = 0, maximum: int | None = None, hint: str = "") -> int:
+    """A whole number within ``[minimum, maximum]``, or :class:`InputError` naming ``name``.
+
+    Accepts ints and integral floats (``101.0``); NaN, fractions and non-numbers are refused.
+    """
+    try:
+        ok = float(value) == int(value)
+    except (TypeError, ValueError, OverflowError):
+        ok = False
+    if ok and minimum <= int(value) and (maximum is None or int(value) <= maximum):
+        return int(value)
+    span = f"≥ {minimum:,}" if maximum is None else f"from {minimum:,} to {maximum:,}"
+    raise InputError(f"{name}: expected a whole number {span}{hint}, got {value!r}")
+
+
 def as_pose(value: Any, *, name: str = "pose") -> np.ndarray:
     """Check a rigid transform: (4, 4), finite, orthonormal rotation, last row (0, 0, 0, 1)."""
     T = as_array(value, name=name, shape=(4, 4))

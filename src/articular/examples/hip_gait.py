@@ -17,6 +17,7 @@ import numpy as np
 
 from articular.contact.ef import ElasticFoundation, Layer
 from articular.contact.equilibrium import EquilibriumResult, solve_motion
+from articular._validate import as_count
 from articular.contact.laws import Law, aggregate_modulus
 from articular.errors import InputError
 from articular.contact.metrics import surface_metrics
@@ -74,11 +75,8 @@ def run_hip_gait(
     from articular.io.surfaces import write_vtp, write_vtp_series
     from articular.io.tables import write_csv, write_json
 
-    if int(n_frames) != n_frames or not 2 <= n_frames <= MAX_FRAMES:
-        raise InputError(f"--frames: expected a whole number from 2 to {MAX_FRAMES:,} of frames over the cycle "
-                         f"(≈ 30 ms each), got {n_frames}")
-    if int(series_every) != series_every or series_every < 0:
-        raise InputError(f"series_every: expected a whole number ≥ 0 (0: no series), got {series_every}")
+    as_count(n_frames, name="--frames", minimum=2, maximum=MAX_FRAMES, hint=" of frames over the cycle (≈ 30 ms each)")
+    as_count(series_every, name="series_every", hint=" (0: no series)")
     aggregate_modulus(modulus_MPa, poisson)  # E and ν checked before anything is built
     if not (np.isfinite(body_mass_kg) and 1.0 <= body_mass_kg <= 1000.0):
         raise InputError(f"--body-mass: expected a body mass in kg (1–1000), got {body_mass_kg}")

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from articular._validate import as_array
+from articular._validate import as_array, as_count
 from articular.errors import InputError
 from articular.geometry.primitives import spherical_cap
 from articular.geometry.surface import Surface
@@ -109,9 +109,8 @@ def check_hip_dimensions(
         if hi >= 0.5 * r:
             raise InputError(f"{name}: {hi:g} mm of cartilage on a {r:g} mm head radius is not a joint "
                              "surface layer; check the units (mm) of both")
-    if int(n_rings) != n_rings or not 4 <= n_rings <= MAX_HIP_RINGS:
-        raise InputError(f"n_rings: expected a whole number in 4–{MAX_HIP_RINGS}, got {n_rings} "
-                         f"(≈ {6 * float(n_rings) ** 2:.3g} faces per surface); 50 gives ≈ 15,000")
+    as_count(n_rings, name="n_rings", minimum=4, maximum=MAX_HIP_RINGS,
+             hint=" (≈ 6·n² faces per surface; 50 gives ≈ 15,000)")
 
 
 def parametric_hip(

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from articular.errors import InputError
-from articular.io.motion import RATE_TOLERANCE, TimeSeries, read_trc
+from articular.io.motion import RATE_TOLERANCE, MarkerSet, TimeSeries, read_trc
 from articular.musculoskeletal.opensim_session import (
     check_time_range,
     coordinate_units,
@@ -202,10 +202,12 @@ def ik_marker_weights(
     setup_xml: str | Path | None = None,
     marker_weights: Mapping[str, float] | None = None,
     model: Any = None,
+    markers: MarkerSet | None = None,
 ) -> tuple[dict[str, float], str]:
     """The markers :func:`run_inverse_kinematics` tracks with these inputs, and where from.
 
-    ``model`` is the loaded ``model_path`` if the caller has it (it is not loaded again).
+    ``model`` and ``markers`` are the loaded ``model_path`` and ``trc_path`` if the caller has
+    them (they are not read again).
 
     Returns
     -------
@@ -215,7 +217,7 @@ def ik_marker_weights(
         ``"marker_weights"``, the setup file's IKTaskSet, or :data:`DEFAULT_WEIGHTS_NOTE`.
     """
     setup = read_ik_setup(setup_xml) if setup_xml is not None else None
-    trc = read_trc(trc_path)
+    trc = read_trc(trc_path) if markers is None else markers
     model = load_model(model_path) if model is None else model
     weights = _weights(marker_weights, setup, marker_names(model), trc.names, Path(model_path), Path(trc_path))
     if marker_weights is not None:

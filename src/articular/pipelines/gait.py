@@ -27,6 +27,8 @@ from typing import Callable, Literal
 
 import numpy as np
 
+from articular._validate import as_count
+from articular.units import STANDARD_GRAVITY_MS2
 from articular.io.output import check_output_dir, prepare_output_dir
 from articular.io.provenance import provenance
 from articular.errors import InputError
@@ -80,7 +82,7 @@ def check_grf_scale(grf_mot: Path, body_weight_N: float, model_path: Path) -> fl
     if not lo <= ratio <= hi:
         raise InputError(
             f"{grf_mot}: the vertical ground reaction force peaks at {peak:.4g} N = {ratio:.3g} body weights of "
-            f"{model_path.name} ({body_weight_N / 9.80665:.1f} kg); human motion stays within {lo:g}–{hi:g} BW. "
+            f"{model_path.name} ({body_weight_N / STANDARD_GRAVITY_MS2:.1f} kg); human motion stays within {lo:g}–{hi:g} BW. "
             "Check the force unit of the .mot (N expected; kN or mN data would look like this) and the model's "
             "scaled mass")
     return ratio
@@ -237,12 +239,9 @@ def run_gait(
         check_hip_dimensions(head_radius_mm=head_radius_mm, femoral_thickness_mm=femoral_thickness_mm,
                              acetabular_thickness_mm=acetabular_thickness_mm)
     aggregate_modulus(modulus_MPa, poisson)
-    if int(n_frames) != n_frames or n_frames < 2:
-        raise InputError(f"--frames: expected a whole number ≥ 2 of points over stance, got {n_frames}")
-    if int(iterations) != iterations or iterations < 0:
-        raise InputError(f"--iterate: expected a whole number ≥ 0, got {iterations}")
-    if int(series_every) != series_every or series_every < 0:
-        raise InputError(f"--series-every: expected a whole number ≥ 0 (0: no series), got {series_every}")
+    as_count(n_frames, name="--frames", minimum=2, hint=" of points over stance")
+    as_count(iterations, name="--iterate")
+    as_count(series_every, name="--series-every", hint=" (0: no series)")
     for pc in maps_at_percent:
         if not 0.0 <= pc <= 100.0:
             raise InputError(f"--maps-at: {pc} is not a percentage of stance (0–100)")
@@ -391,18 +390,18 @@ MIN_MARKERS_PER_BODY = 3
 def _ik_determinacy(model, model_path: Path, trc_path: Path, ik_setup, ik: TimeSeries, joint: str,
                     at_s: float) -> dict:
     """Which markers IK tracked, how well they determine each coordinate, and the warnings."""
-    from articular.musculoskeletal.marker_determinacy import coordinate_determinacy
-    from articular.musculoskeletal.opensim_ik import ik_marker_weights
-
     from articular.io.motion import read_trc
+    from articular.musculoskeletal.marker_determinacy import coordinate_determinacy
+    from articular.musculoskeletal.opensim_ik import DEFAULT_WEIGHTS_NOTE, ik_marker_weights
 
-    weights, source = ik_marker_weights(model_path, trc_path, setup_xml=ik_setup, model=model)
+    trc = read_trc(trc_path)
+    weights, source = ik_marker_weights(model_path, trc_path, setup_xml=ik_setup, model=model, markers=trc)
     k = int(np.argmin(np.abs(ik.time_s - at_s)))
     pose = {}
     for name in ik.labels:
         v = float(ik.column(name)[k])
         pose[name] = np.radians(v) if ik.unit(name) == "deg" else v
-    trc = read_trc(trc_path)  # only the markers seen at that instant count
+    # only the markers seen at that instant count
     seen_at = trc.positions[int(np.argmin(np.abs(trc.time_s - ik.time_s[k])))]
     visible = {m: w for m, w in weights.items() if np.all(np.isfinite(seen_at[trc.names.index(m)]))}
     det = coordinate_determinacy(model, pose, visible, time_s=float(ik.time_s[k]))
@@ -419,7 +418,7 @@ def _ik_determinacy(model, model_path: Path, trc_path: Path, ik_setup, ik: TimeS
             f"({', '.join(f'{b}: {n}' for b, n in thin.items())}); their poses are inferred through neighbouring "
             "segments, and the joint's contact results depend on that inference. Track the segment's own markers "
             "if the trial has them")
-    if source.startswith("no IK setup"):
+    if source == DEFAULT_WEIGHTS_NOTE:
         warnings.append(f"{source}; pass --ik-setup to use the lab's marker weights")
     return {"marker_weights_source": source, "marker_weights": weights, "determinacy": det.to_dict(),
             "warnings": warnings}
