@@ -243,7 +243,8 @@ class ElasticFoundation:
         hmax = max(float(h.max()) for h in self.thickness.values() if h is not None)
         self.min_proximity_mm = float(min_proximity_mm)
         if max_proximity_mm is not None and not (np.isfinite(max_proximity_mm) and max_proximity_mm > 0):
-            raise InputError(f"max_proximity_mm: must be a positive depth in mm or None, got {max_proximity_mm}")
+            raise InputError(f"max_proximity_mm (--max-proximity): must be a positive depth in mm or None, got "
+                             f"{max_proximity_mm}")
         self.max_proximity_mm = float(max_proximity_mm) if max_proximity_mm is not None else max(10.0, 2 * hmax)
         if not (0 <= self.min_proximity_mm < self.max_proximity_mm):
             raise InputError(

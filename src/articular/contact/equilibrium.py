@@ -44,6 +44,10 @@ from articular.contact.laws import CrushedLayerWarning
 from articular.errors import EquilibriumError, InputError, NoContactError
 
 
+class HeldLoadWarning(UserWarning):
+    """Part of the load lies on held translation axes: the supports, not the contact, carry it."""
+
+
 @dataclass(frozen=True)
 class EquilibriumResult:
     """Outcome of a force-controlled solve.
@@ -356,7 +360,16 @@ def solve_equilibrium(
             stacklevel=2,
         )
     fN, mN = prob.norms(Q)
-    return EquilibriumResult(pose, q, state, prob.evals, fN, mN, primary, history, load.copy(), free.copy())
+    result = EquilibriumResult(pose, q, state, prob.evals, fN, mN, primary, history, load.copy(), free.copy())
+    on_held = [ax for ax, f, c in zip("xyz", free, load) if not f and abs(c) > 1e-9 * np.linalg.norm(load)]
+    if on_held:
+        comps = ", ".join(f"{ax} {load['xyz'.index(ax)]:.6g} N" for ax in on_held)
+        warnings.warn(
+            f"--load-a has component(s) on held axes ({comps}); the contact does not balance them, the support "
+            f"does (support_force_N = {np.round(result.support_force_N, 3).tolist()} N). Free {''.join(on_held)} "
+            "(--free, free_translations) if the contact should carry the whole load",
+            HeldLoadWarning, stacklevel=2)
+    return result
 
 
 def _approach(prob: _Problem, n_dof: int) -> np.ndarray:

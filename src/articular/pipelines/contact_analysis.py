@@ -13,7 +13,7 @@ import numpy as np
 from articular.io.output import check_output_dir
 from articular.io.provenance import provenance
 from articular.contact.ef import ElasticFoundation, Layer, check_deformable
-from articular.contact.equilibrium import solve_equilibrium
+from articular.contact.equilibrium import HeldLoadWarning, solve_equilibrium
 from articular.contact.laws import CrushedLayerWarning, Law, Layering
 from articular.contact.metrics import plane_regions, regional_metrics, surface_metrics
 from articular.contact.orientation import oriented_towards
@@ -128,8 +128,6 @@ def analyse_contact(
         normal = as_array(region_plane[1], name="--region-plane normal", shape=(3,))
         if not np.linalg.norm(normal) > 0:
             raise InputError("--region-plane: the normal (last three numbers) must not be zero")
-    if max_proximity_mm is not None and not (np.isfinite(max_proximity_mm) and max_proximity_mm > 0):
-        raise InputError(f"--max-proximity: must be a positive depth in mm, got {max_proximity_mm}")
     if rigid_a and rigid_b:
         raise InputError("--rigid-a and --rigid-b together: at least one surface needs a deformable layer")
     sa = read_surface(path_a, units=units)  # type: ignore[arg-type]
@@ -165,22 +163,14 @@ def analyse_contact(
         if "thickness_source" in info[tag] and mean is not None and mean < 0.2:
             warnings_out.append(f"surface {tag}: the thickness from --bone-{tag} averages {mean:.3g} mm, below any "
                                 "cartilage layer (finger ≈ 0.4–0.8 mm): is the bone file the cartilage itself?")
-    with warnings.catch_warnings(record=True) as recorded:  # crushed layers go to the report's warnings
+    with warnings.catch_warnings(record=True) as recorded:  # the solver's warnings go to the report's
         warnings.simplefilter("always", CrushedLayerWarning)
+        warnings.simplefilter("always", HeldLoadWarning)
         if load_a_N is not None:
             res = solve_equilibrium(model, load_a_N, free_translations=free_translations)
             state, pose = res.state, res.pose_a
             report.update(pose=pose, translation_mm=pose[:3, 3], iterations=res.iterations, residual_N=res.residual_N,
                           support_force_N=res.support_force_N)
-            held = [ax for ax, f in zip("xyz", free_translations) if not f]
-            load = np.asarray(load_a_N, float)
-            on_held = [ax for ax in held if abs(load["xyz".index(ax)]) > 1e-9 * np.linalg.norm(load)]
-            if on_held:
-                comps = ", ".join(f"{ax} {load['xyz'.index(ax)]:.6g} N" for ax in on_held)
-                warnings_out.append(
-                    f"--load-a has component(s) on held axes ({comps}); the contact does not balance them, "
-                    f"the support does (support_force_N = {np.round(res.support_force_N, 3).tolist()} N). "
-                    f"Free {''.join(on_held)} (--free) if the contact should carry the whole load")
         else:
             pose = translation(translate_a_mm if translate_a_mm is not None else [0.0, 0.0, 0.0])
             state = model.evaluate(pose)
@@ -194,6 +184,8 @@ def analyse_contact(
         if issubclass(w.category, CrushedLayerWarning):
             warnings_out.append(f"{w.message}: the overlap reaches the layer thickness, so these pressures are "
                                 "capped, not computed — the pose or the load is beyond what the layer can take")
+        elif issubclass(w.category, HeldLoadWarning):
+            warnings_out.append(str(w.message))
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     mb, ma = surface_metrics(state.b), surface_metrics(state.a)
@@ -243,10 +235,8 @@ def write_contact_outputs(out: Path, state, report: dict) -> dict:
         if np.linalg.norm(view) < 1e-9:
             view = np.array([0.0, 0.0, -1.0])
         up = np.array([0.0, 0.0, 1.0]) if abs(view[2]) < 0.9 * np.linalg.norm(view) else np.array([0.0, 1.0, 0.0])
-        peak_at = report["surfaces"][tag]["peak_location_mm"]
-        marker = peak_at if peak_at is not None and np.all(np.isfinite(np.asarray(peak_at, float))) else None
         panels.append(dict(surface=posed, values=fr.pressure_MPa, view_dir=view, up=up, label="pressure (MPa)",
-                           title=f"{tag.upper()}: {fr.surface.name}", marker=marker))
+                           title=f"{tag.upper()}: {fr.surface.name}", marker=report["surfaces"][tag]["peak_location_mm"]))
         if np.all(np.isfinite(fr.thickness_mm)):
             thick.append(dict(surface=posed, values=fr.thickness_mm, view_dir=view, up=up, label="thickness (mm)",
                               title=f"{tag.upper()}: {fr.surface.name}", cmap="viridis"))

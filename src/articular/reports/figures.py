@@ -81,9 +81,11 @@ def surface_maps_png(path: str | Path, panels: list[dict], *, title: str = "", d
     fig, axes = plt.subplots(1, len(panels), figsize=(5.2 * len(panels), 4.6), squeeze=False)
     for ax, p in zip(axes[0], panels):
         draw_surface_map(ax, p["surface"], p["values"], view_dir=p["view_dir"], up=p.get("up", (0, 1, 0)), cmap=p.get("cmap", "inferno"), label=p.get("label", ""))
-        if p.get("marker") is not None and np.all(np.isfinite(p["marker"])):
+        marker = np.asarray([np.nan if v is None else v for v in p["marker"]], float) \
+            if p.get("marker") is not None else None  # a JSON-ready summary holds None for NaN
+        if marker is not None and np.all(np.isfinite(marker)):
             B = _view_basis(p["view_dir"], p.get("up", (0, 1, 0)))
-            m = B @ np.asarray(p["marker"], float)
+            m = B @ marker
             ax.plot(m[0], m[1], marker="+", color="cyan", markersize=14, mew=2)
         ax.set_title(p.get("title", ""), fontsize=10)
     if title:
