@@ -223,11 +223,12 @@ def indentation_mesh(
     # zone alone has ≥ floor(extent / radial_size) columns in each block (the sphere's block
     # ends at r_sphere_max), times the rows of that block.
     size = st.radial_size_mm
-    r_sph_max = 0.8 * W if 0.8 * W < R - hf - B else 0.8 * (R - hf - B)
+    # the sphere's polar extent (module docstring): 0.8 W, or 0.8 of its bone's inner radius
+    r_sphere_max = 0.8 * W if 0.8 * W < R - hf - B else 0.8 * (R - hf - B)
     rows_plane = st.bone_elements + (st.cartilage_elements if ht > 0 else 0)
     rows_sphere = st.bone_elements + (st.cartilage_elements if hf > 0 else 0)
     at_least = (np.floor(min(fine, W) / size) * rows_plane
-                + max(np.floor(min(fine, r_sph_max) / size) - 1, 0) * rows_sphere)
+                + max(np.floor(min(fine, r_sphere_max) / size) - 1, 0) * rows_sphere)
     if at_least > MAX_ELEMENTS:
         raise InputError(
             f"mesh: radial_size {size:g} mm with {st.cartilage_elements} cartilage and "
@@ -235,9 +236,6 @@ def indentation_mesh(
             f"elements (limit {MAX_ELEMENTS:,}; the SPEC mesh has ≈ 500, 0.1 mm elements ≈ 8,000). "
             "Use a larger mesh.radial_size or fewer elements through the layers")
     r_plane = graded_positions(W, st.radial_size_mm, fine, st.growth, max(max_size, st.radial_size_mm))
-    r_sphere_max = 0.8 * W
-    if r_sphere_max >= R - hf - B:
-        r_sphere_max = 0.8 * (R - hf - B)
     r_sph = r_plane[r_plane < r_sphere_max * 0.999]
     r_sph = np.append(r_sph, r_sphere_max) if r_sphere_max - r_sph[-1] > 0.3 * (r_sph[-1] - r_sph[-2]) else np.append(r_sph[:-1], r_sphere_max)
     phi = np.arcsin(r_sph / R)
