@@ -66,18 +66,31 @@ def _fail(exc: Exception) -> None:
     raise typer.Exit(code=2)
 
 
+REPORT_HELP = ("Also write DIR/report.html: one self-contained page with the summary, figures, tables, 3-D view "
+               "and provenance.")
+
+
+def _require_out(html_report: bool, out: Optional[Path]) -> None:
+    """``--report`` describes the ``--out`` folder: refuse it without one, before computing."""
+    if html_report and out is None:
+        raise typer.BadParameter("--report needs --out DIR (the report describes that folder)")
+
+
+def _print_warnings(summary: dict) -> None:
+    for w in summary.get("warnings", []):
+        typer.secho(f"warning: {w}", fg=typer.colors.YELLOW, err=True)
+
+
 def _html_report(out: Optional[Path], summary: Optional[dict] = None) -> Optional[Path]:
     """Write ``out/report.html`` (``--report``); its path goes into ``summary["files"]``."""
     from articular.errors import ArticularError
     from articular.reports.html import write_html_report
 
-    if out is None:
-        raise typer.BadParameter("--report needs --out DIR (the report describes that folder)")
+    _require_out(True, out)
     try:
         path = write_html_report(out)
     except ArticularError as exc:
         _fail(exc)
-        raise
     if summary is not None:
         summary.setdefault("files", {})["report_html"] = str(path)
     typer.echo(f"report: {path}", err=True)
@@ -98,7 +111,7 @@ def example(
     poisson: float = typer.Option(0.45, help="Cartilage Poisson's ratio."),
     law: LawOpt = typer.Option(LawOpt.log, help="EF pressure law."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
-    html_report: bool = typer.Option(False, "--report", help="Also write DIR/report.html: one self-contained page with the summary, figures, tables, 3-D view and provenance."),
+    html_report: bool = typer.Option(False, "--report", help=REPORT_HELP),
 ) -> None:
     """Built-in example: a parametric hip through a walking cycle, force-controlled EF."""
     from rich.progress import Progress
@@ -160,7 +173,7 @@ def contact(
     orient: bool = typer.Option(True, help="Flip normals of open surfaces that face away from the other surface."),
     out: Optional[Path] = typer.Option(None, "--out", help="Folder for VTP, CSV, JSON and PNG outputs."),
     as_json: bool = typer.Option(False, "--json", help="Print the results as JSON."),
-    html_report: bool = typer.Option(False, "--report", help="Also write DIR/report.html: one self-contained page with the summary, figures, tables, 3-D view and provenance."),
+    html_report: bool = typer.Option(False, "--report", help=REPORT_HELP),
 ) -> None:
     """Analyse one contact between two surfaces: evaluate at a pose, or solve for a load."""
     from articular.pipelines.contact_analysis import analyse_contact
@@ -168,8 +181,7 @@ def contact(
 
     if translate_a and load_a:
         raise typer.BadParameter("give either --translate-a (evaluate) or --load-a (solve), not both")
-    if html_report and out is None:
-        raise typer.BadParameter("--report needs --out DIR (the report describes that folder)")
+    _require_out(html_report, out)
     plane = None
     if region_plane is not None:
         try:
@@ -211,8 +223,7 @@ def contact(
     )
     if "iterations" in report:
         typer.echo(f"equilibrium in {report['iterations']} evaluations, residual {report['residual_N']:.2e} N")
-    for w in report.get("warnings", []):
-        typer.secho(f"warning: {w}", fg=typer.colors.YELLOW, err=True)
+    _print_warnings(report)
     if report.get("files"):
         typer.echo(f"files in {out}/")
 
@@ -279,7 +290,7 @@ def indent(
     engine: Optional[EngineOpt] = typer.Option(None, "--engine", help="Solve with this engine instead of the spec's solver.engine."),
     out: Optional[Path] = typer.Option(None, "--out", help="Folder for CSV, JSON and PNG outputs (required for a batch)."),
     as_json: bool = typer.Option(False, "--json", help="Print the result as JSON on stdout (nothing else goes to stdout)."),
-    html_report: bool = typer.Option(False, "--report", help="Also write DIR/report.html: one self-contained page with the summary, figures, tables, 3-D view and provenance."),
+    html_report: bool = typer.Option(False, "--report", help=REPORT_HELP),
     convergence: bool = typer.Option(False, "--convergence", help="Mesh-convergence study: the spec's mesh, then refined by --ratio, --levels meshes in all."),
     levels: int = typer.Option(3, "--levels", help="Meshes of the convergence study (≥ 3)."),
     ratio: float = typer.Option(2.0, "--ratio", help="Element-size ratio between convergence levels."),
@@ -315,8 +326,7 @@ def indent(
         raise typer.BadParameter("--convergence and a batch (--design/--sobol) are separate runs; give one")
     if batch and out is None:
         raise typer.BadParameter("a batch needs --out DIR (its resumable database and tables go there)")
-    if html_report and out is None:
-        raise typer.BadParameter("--report needs --out DIR (the report describes that folder)")
+    _require_out(html_report, out)
     if workers is not None and workers < 1:
         raise typer.BadParameter(f"--workers must be ≥ 1, got {workers}")
     eng = engine.value if engine is not None else None
@@ -433,7 +443,7 @@ def gait(
     femoral_thickness: float = typer.Option(1.6, "--femoral-thickness", help="Femoral cartilage thickness of a user mesh (mm)."),
     acetabular_thickness: float = typer.Option(1.5, "--acetabular-thickness", help="Acetabular cartilage thickness of a user mesh (mm)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout (nothing else goes to stdout)."),
-    html_report: bool = typer.Option(False, "--report", help="Also write DIR/report.html: one self-contained page with the summary, figures, tables, 3-D view and provenance."),
+    html_report: bool = typer.Option(False, "--report", help=REPORT_HELP),
 ) -> None:
     """Motion capture to hip cartilage pressure over stance: IK → SO → JR (OpenSim) → EF contact.
 
@@ -475,8 +485,7 @@ def gait(
     if as_json:
         sys.stdout.write(json.dumps(json_ready(summary)) + "\n")
         return
-    for w in summary.get("warnings", []):
-        typer.secho(f"warning: {w}", fg=typer.colors.YELLOW, err=True)
+    _print_warnings(summary)
     w = summary["wall_s"]
     typer.echo(
         f"stance {summary['stance_s'][0]:.3f}–{summary['stance_s'][1]:.3f} s; peak JRF {summary['peak_jrf_BW']:.2f} BW "
@@ -509,7 +518,7 @@ def knee_variability(
     stiffness_percent: float = typer.Option(10.0, "--stiffness-percent", help="Ligament stiffness range ± (%; SPEC 10)."),
     no_figures: bool = typer.Option(False, "--no-figures", help="Skip the PNG figures."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout (nothing else goes to stdout)."),
-    html_report: bool = typer.Option(False, "--report", help="Also write DIR/report.html: one self-contained page with the summary, figures, tables, 3-D view and provenance."),
+    html_report: bool = typer.Option(False, "--report", help=REPORT_HELP),
 ) -> None:
     """Two-stage knee variability study (SPEC §8): FE contact curves × ligament variants → hybrid knees.
 

@@ -116,12 +116,11 @@ def _scene(folder: Path) -> dict[str, Any] | None:
     if series:
         groups = [(p.stem.replace("_series", ""), read_pvd(p)) for p in series]
         root = folder.resolve()
-        for name, entries in groups:
+        for pvd, (_, entries) in zip(series, groups):
             outside = [str(f) for _, f in entries if root not in f.resolve().parents]
             if outside:
-                raise InputError(f"{folder / (name + '_series.pvd')}: lists files outside the results folder "
-                                 f"({outside[0]}{' …' if len(outside) > 1 else ''}); a report embeds only the folder's "
-                                 "own results")
+                raise InputError(f"{pvd}: lists files outside the results folder ({outside[0]}"
+                                 f"{' …' if len(outside) > 1 else ''}); a report embeds only the folder's own results")
         n = min(len(g) for _, g in groups)
         groups = [(name, g[:n]) for name, g in groups]
     else:
