@@ -13,8 +13,6 @@ from articular.geometry.transforms import rotation_matrix, translation
 
 R, H, E, NU = 20.0, 2.0, 10.0, 0.45
 K = aggregate_modulus(E, NU)
-#: The equilibrium solver's guaranteed force tolerance (its stall_rtol default).
-STALL_RTOL = 2e-3
 
 
 @pytest.fixture(scope="module")
@@ -32,10 +30,10 @@ def test_force_controlled_depth_matches_closed_form(sphere_plane, law, load):
     res = solve_equilibrium(model, [0, 0, -load], pose_a=start)
     depth = R - res.pose_a[2, 3]
     assert depth == pytest.approx(sphere_on_layer_depth(load, R, H, K, law=law), rel=0.005)
-    # The solver returns at rtol 1e-5, or at a line-search stall within stall_rtol = 2e-3 of the
-    # load (which of the two depends on round-off in Embree's float32 hits): assert the guarantee.
-    np.testing.assert_allclose(res.state.b.force_N, [0, 0, -load], atol=STALL_RTOL * load + 1e-6)
-    assert res.residual_N <= STALL_RTOL * load + 1e-6
+    np.testing.assert_allclose(res.state.b.force_N, [0, 0, -load], atol=1e-3 * load)
+    # Newton's own tolerance (rtol 1e-5): on this smooth sphere–plane case it must converge, not
+    # stop at a line-search stall (which stall_rtol = 2e-3 would accept); met on both machines tried
+    assert res.residual_N <= 1e-5 * load + 1e-6
     assert res.iterations < 40
 
 
@@ -77,7 +75,7 @@ def test_ball_in_socket_with_rotation_balances_moment():
     model = ElasticFoundation(head, cup, layer_a=Layer(1.5, 10, 0.45), layer_b=Layer(1.5, 10, 0.45))
     load = np.array([150.0, -80.0, 1500.0])
     res = solve_equilibrium(model, load, rotation_axes=[[1.0, 0, 0]], about_mm=[0, 0, 0])
-    np.testing.assert_allclose(res.force_on_a_N, -load, atol=STALL_RTOL * np.linalg.norm(load))  # see above
+    np.testing.assert_allclose(res.force_on_a_N, -load, atol=1e-4 * np.linalg.norm(load))
     # the head's own pressure map carries the same load up to the EF area ratio (≈ (24.2/24)²)
     np.testing.assert_allclose(res.state.a.force_N, -load, atol=0.04 * np.linalg.norm(load))
     # frictionless sphere-in-sphere: every pressure passes through the centre → ~no moment
@@ -90,5 +88,4 @@ def test_motion_warm_start_matches_independent_solves(sphere_plane):
     seq = solve_motion(model, loads, poses_a=translation([0, 0, R + 1.0]))
     for load, r in zip(loads, seq):
         one = solve_equilibrium(model, load, pose_a=translation([0, 0, R + 1.0]))
-        # a stall (≤ 2e-3 of 100–600 N) moves the depth by ≤ 1.2 N / ~2,000 N/mm: 5e-4 mm covers it
-        assert r.pose_a[2, 3] == pytest.approx(one.pose_a[2, 3], abs=5e-4)
+        assert r.pose_a[2, 3] == pytest.approx(one.pose_a[2, 3], abs=1e-5)

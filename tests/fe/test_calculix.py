@@ -286,13 +286,12 @@ def test_own_solver_matches_calculix_neo_hookean_to_full_depth_with_node_to_surf
     np.testing.assert_allclose(cc.indentation_mm, own.indentation_mm)
     assert np.all(np.diff(cc.force_N) > 0)
     np.testing.assert_allclose(cc.force_N, own.force_N, rtol=0.02)
-    # measured 1.12 %; CalculiX's own force criterion (0.5 % of the mean force) leaves it room
-    assert np.max(np.abs(cc.force_N / own.force_N - 1)) < 0.02
+    assert np.max(np.abs(cc.force_N / own.force_N - 1)) < 0.015  # what was measured, with margin
     assert cc.force_N[-1] == pytest.approx(own.force_N[-1], rel=0.01)
     # The contact radius, read back from the expanded slave nodes (.12d map), follows the own
-    # solver (measured ≤ 0.37 mm beyond the first, low-force steps); both radii move in jumps of
-    # one 0.5 mm slave face, so two faces are allowed; no peak pressure is reported (module doc).
-    np.testing.assert_allclose(cc.contact_radius_mm[4:], own.contact_radius_mm[4:], rtol=0, atol=1.0)
+    # solver to within one slave face (0.5 mm here; measured ≤ 0.37 mm beyond the first, low-force
+    # steps — both radii move in face-sized jumps); no peak pressure is reported (module doc).
+    np.testing.assert_allclose(cc.contact_radius_mm[4:], own.contact_radius_mm[4:], rtol=0, atol=0.5)
     assert np.all(np.isnan(cc.peak_pressure_MPa))
 
 

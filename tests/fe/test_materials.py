@@ -379,8 +379,7 @@ def test_vectorised_over_leading_axes(name):
     assert W.shape == (2, 3) and P.shape == (2, 3, 3, 3) and A.shape == (2, 3, 3, 3, 3, 3)
     assert law.cauchy(F).shape == (2, 3, 3, 3)
     P01, A01 = law.pk1_tangent(F[0, 1])
-    # the same arithmetic per point, batched: equal to round-off (relative to the largest entry)
-    np.testing.assert_allclose(P[0, 1], P01, rtol=1e-14, atol=1e-14 * np.abs(P01).max())
+    np.testing.assert_allclose(P[0, 1], P01, rtol=1e-14)
     np.testing.assert_allclose(A[0, 1], A01, rtol=1e-14, atol=1e-14 * np.abs(A01).max())
 
 

@@ -93,8 +93,7 @@ def test_jrf_from_our_forces_matches_opensim(stance) -> None:
         peak_ref = np.linalg.norm(F_ref, axis=1).max()
         assert mine.peak_N == pytest.approx(peak_ref, rel=0.01), joint  # measured −0.004 % / −0.001 %
         t_ref = plain.time_s[np.argmax(np.linalg.norm(F_ref, axis=1))]
-        # the two series differ by ≤ 0.22 % of the peak: a flat maximum may fall one frame apart
-        assert abs(mine.peak_time_s - t_ref) <= np.min(np.diff(plain.time_s)) + 1e-9
+        assert abs(mine.peak_time_s - t_ref) < 1e-6
         series = np.max(np.abs(mine.loads.select(["fx", "fy", "fz"]).data - F_ref)) / peak_ref
         assert series < 0.01, (joint, series)  # measured 0.17 % / 0.22 %
     assert 2.5 < jr_ours["hip_r"].peak_BW < 3.5 and 4.0 < jr_ours["knee_r"].peak_BW < 5.5

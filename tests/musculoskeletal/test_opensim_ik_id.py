@@ -90,8 +90,7 @@ def test_ik_reproduces_reference(gait: Path, tmp_path: Path, monkeypatch: pytest
     assert ik.unit("pelvis_tx") == "m" and ik.unit("knee_angle_r") == "deg"
     rms = _compare(ik, read_mot(gait / "reference" / "subject01_walk_IK.mot"), IK_DEG_RMS, IK_M_RMS,
                    {"pelvis_tx", "pelvis_ty"})
-    # measured 0.0028°: IK's accuracy 1e-5 sets it; 0.02° is well inside the 0.05° per column
-    assert max(rms[k] for k in rms if k not in ("pelvis_tx", "pelvis_ty")) < 0.02
+    assert max(rms[k] for k in rms if k not in ("pelvis_tx", "pelvis_ty")) < 0.01  # measured 0.0028°
 
 
 def test_ik_setup_settings_and_overrides(gait: Path, tmp_path: Path) -> None:

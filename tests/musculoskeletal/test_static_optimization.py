@@ -32,7 +32,6 @@ import opensim  # noqa: F401  (a missing OpenSim must fail CI, not skip it)
 from articular.errors import InputError
 from articular.musculoskeletal.opensim_session import OpenSimToolError
 from articular.musculoskeletal.static_optimization import (
-    RESIDUAL_TOL,
     StaticOptimizationError,
     estimate_muscle_volumes,
     filtered_states,
@@ -45,10 +44,9 @@ from articular.musculoskeletal.static_optimization import (
 )
 
 STANCE_R = (0.6183, 1.41)  # right heel strike to toe off (vertical GRF > 20 N)
-#: Worst muscle-force gap in % of its peak. IPOPT's 1e-4 stop gave 1.34 % / 2.22 % here; where
-#: it stops differs between machines, so the bounds leave room, and the machine-independent
-#: check is the cost (ours ≤ OpenSim's on every frame both solved).
-PEAK_PCT_STANCE, PEAK_PCT_TRIAL = 4.0, 5.0
+#: Worst muscle-force gap in % of its peak: IPOPT's 1e-4 stop gives 1.34 % / 2.22 % measured (on
+#: the frames both solved, on both machines tried); the cost check below guards the QP itself.
+PEAK_PCT_STANCE, PEAK_PCT_TRIAL = 2.0, 3.0
 #: Frames OpenSim must have solved for its reference to count (95 % of 151).
 MIN_REFERENCE_FRAMES = 144
 
@@ -92,10 +90,8 @@ def test_qp_solver_is_exact_against_slsqp() -> None:
                    hess=lambda x: np.diag(2 * w), method="trust-constr",
                    bounds=Bounds(lo, hi), constraints=LinearConstraint(C, d, d),
                    options={"gtol": 1e-12, "xtol": 1e-14, "maxiter": 5000})
-    infeasible = np.abs(C @ ref.x - d)
-    assert infeasible.max() < 1e-6
-    # a point infeasible by δ may cost up to |λ|·δ less than the true optimum: allow exactly that
-    assert np.sum(w * sol.x ** 2) <= np.sum(w * ref.x ** 2) + np.abs(sol.multipliers) @ infeasible + 1e-9
+    assert np.max(np.abs(C @ ref.x - d)) < 1e-6
+    assert np.sum(w * sol.x ** 2) <= np.sum(w * ref.x ** 2) + 1e-7
     np.testing.assert_allclose(sol.x, ref.x, atol=1e-4)
 
 
@@ -122,7 +118,7 @@ def test_so_reproduces_opensim_static_optimization(whole_trial) -> None:
     both = ours.success & ref.success
     assert both.sum() >= MIN_REFERENCE_FRAMES, f"OpenSim failed at {ref.failed_times_s}"
     np.testing.assert_allclose(ours.time_s, ref.time_s, atol=1e-12)
-    assert ours.max_residual < RESIDUAL_TOL  # the QP's stopping tolerance (measured 1.1e-10 N·m)
+    assert ours.max_residual < 1e-8  # measured 1.1e-10 N·m
     assert ours.muscle_names == ref.muscle_names and len(ours.muscle_names) == 18
     assert ours.actuator_names == ref.actuator_names  # FX, FY, MZ and the 7 reserves
     F, F_ref = ours.muscle_forces.data[both], ref.muscle_forces.data[both]
@@ -134,7 +130,7 @@ def test_so_reproduces_opensim_static_optimization(whole_trial) -> None:
     assert whole.max() < PEAK_PCT_TRIAL, dict(zip(ours.muscle_names, whole.round(2)))  # 2.22 %
     # activations: IPOPT stops at its 1e-4 convergence; measured ≤ 0.005 apart
     a_ref = ref.controls.select(list(ref.muscle_names)).data[both]
-    assert np.max(np.abs(ours.activations.data[both] - a_ref)) < 0.02
+    assert np.max(np.abs(ours.activations.data[both] - a_ref)) < 0.01
     # Cost Σ x² (exponent 2): IPOPT stopping early only raises OpenSim's; ours exceeds it only by
     # the τ mismatch of the two formulations (ID vs OpenSim's spline accelerations, ≤ 0.012 N on
     # pelvis residual controls of order 100: 2·100·0.012 / ~1000 ≈ 2.4e-3 relative at most;
@@ -188,9 +184,8 @@ def test_volume_weighted_cost(trial: dict, reserves: Path, tmp_path: Path) -> No
     cm3 = {k: x * 1e6 for k, x in v.items()}
     vol_cm3 = run_static_optimization(**trial, out_dir=tmp_path / "c", reserves=reserves, time_range=tr,
                                       volumes=cm3)
-    # unit-free: the weights differ by round-off only, which may move the QP's last iteration
-    np.testing.assert_allclose(vol_cm3.forces.data, vol.forces.data, rtol=1e-7, atol=1e-7)
-    assert vol.max_residual < RESIDUAL_TOL and plain.max_residual < RESIDUAL_TOL  # the QP's stopping tolerance
+    np.testing.assert_allclose(vol_cm3.forces.data, vol.forces.data, rtol=1e-9, atol=1e-9)  # unit-free
+    assert vol.max_residual < 1e-8 and plain.max_residual < 1e-8
     # a heavier weight on soleus_r moves plantar-flexion load onto gastroc_r
     heavy = run_static_optimization(**trial, out_dir=tmp_path / "d", reserves=reserves, time_range=tr,
                                     weights={m: (10.0 if m == "soleus_r" else 1.0) for m in plain.muscle_names})

@@ -55,9 +55,7 @@ def test_registered_meshes_match_the_parametric_hip(scene):
     ref = hip_contact_over_motion(jm, force, body_weight_N=bw, femoral_thickness_mm=(1.6, 1.6), acetabular_thickness_mm=(1.5, 1.5))
     assert user.info["geometry"] == "user meshes"
     for key in ("acetabular_peak_pressure_MPa", "acetabular_contact_area_mm2", "contact_force_N"):
-        # registration (1e-6 mm) and a rebuilt float32 scene can flip a boundary face or two in or
-        # out of contact: ≈ 2 mm² of ~1000 mm² each, so 5e-3
-        np.testing.assert_allclose(user.columns[key], ref.columns[key], rtol=5e-3, err_msg=key)
+        np.testing.assert_allclose(user.columns[key], ref.columns[key], rtol=2e-3, err_msg=key)
 
 
 def test_landmark_registration_error_and_bad_landmarks(tmp_path):

@@ -9,7 +9,7 @@ the axial translation alone free (a compression rig that holds AP and ML), 3 BW 
 import numpy as np
 import pytest
 
-from articular.contact import ElasticFoundation, Layer, regional_metrics, solve_equilibrium
+from articular.contact import ElasticFoundation, HeldLoadWarning, Layer, regional_metrics, solve_equilibrium
 from articular.errors import EquilibriumError
 from articular.geometry.knee import knee_from_label_map
 
@@ -57,10 +57,10 @@ def test_axial_load_free_translations(knee, multiple):
 
 
 def test_three_body_weights(knee):
-    # the Newton path decides which branch reports it: an unbalanced residual or the lost contact
-    with pytest.raises(EquilibriumError, match="no equilibrium|contact was lost"):
+    with pytest.raises(EquilibriumError, match="no equilibrium"):
         solve(knee, 3.0)  # all translations free: slides, as it must without ligaments
-    load, res, regions = solve(knee, 3.0, free=(False, False, True))
+    with pytest.warns(HeldLoadWarning, match="held axes"):  # the rig's supports carry x and y, said so
+        load, res, regions = solve(knee, 3.0, free=(False, False, True))
     k, _ = knee
     # only the axial (z, LPS superior) component is balanced in this rig
     assert abs(res.force_on_a_N[2] + load[2]) <= 2e-3 * abs(load[2])
