@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import math
 import numbers
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,8 +25,11 @@ from typing import Any
 import numpy as np
 
 from articular.errors import InputError
-from articular.io.motion import RATE_TOLERANCE, MarkerSet, TimeSeries, read_trc
+from articular.io.motion import RATE_TOLERANCE, MarkerSet, TimeSeries, read_mot, read_trc
 from articular.musculoskeletal.opensim_session import (
+    _opensim_message,
+    log_tail,
+    opensim_log,
     check_time_range,
     coordinate_units,
     frames_in_range,
@@ -63,6 +67,12 @@ class IKSetup:
         ``<accuracy>``, ``<constraint_weight>`` (``Inf`` → ``math.inf``).
     marker_weights : dict
         ``{marker: weight}`` of every ``IKMarkerTask``; a task with ``<apply>false`` has weight 0.
+        OpenSim tracks only the markers of applied tasks (a model marker without a task is not
+        tracked, checked against OpenSim 4.6).
+    coordinate_tasks : tuple of CoordinateTask
+        Every applied ``IKCoordinateTask``, run by OpenSim as written.
+    coordinate_file : Path or None
+        ``<coordinate_file>``: the coordinate data of ``from_file`` tasks.
     """
 
     path: Path
@@ -72,6 +82,39 @@ class IKSetup:
     accuracy: float | None = None
     constraint_weight: float | None = None
     marker_weights: dict[str, float] = field(default_factory=dict)
+    coordinate_tasks: tuple["CoordinateTask", ...] = ()
+    coordinate_file: Path | None = None
+
+
+#: ``<value_type>`` values of an ``IKCoordinateTask``.
+COORDINATE_VALUE_TYPES = ("default_value", "manual_value", "from_file")
+
+
+@dataclass(frozen=True)
+class CoordinateTask:
+    """An applied ``IKCoordinateTask``: keep a coordinate near a target, with a weight.
+
+    Parameters
+    ----------
+    name : str
+        The coordinate.
+    weight : float
+        Its weight against the marker tasks (OpenSim's units: rad⁻² or m⁻² against m⁻²).
+    value_type : str
+        ``default_value`` (the model's default), ``manual_value`` (``value``) or ``from_file``
+        (the setup's ``<coordinate_file>``).
+    value : float
+        Target of ``manual_value``, handed to OpenSim as written in the setup.
+    """
+
+    name: str
+    weight: float
+    value_type: str
+    value: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"coordinate": self.name, "weight": self.weight, "value_type": self.value_type,
+                "value": self.value}
 
 
 def _setup_path(setup: Path, text: str | None) -> Path | None:
@@ -108,21 +151,34 @@ def read_ik_setup(path: str | Path) -> IKSetup:
     Raises
     ------
     InputError
-        Not an IK setup, malformed numbers, or an applied ``IKCoordinateTask`` (not supported:
-        set its ``<apply>`` to false).
+        Not an IK setup, malformed numbers, an ``IKCoordinateTask`` with an unknown
+        ``<value_type>``, or a ``from_file`` task without a ``<coordinate_file>``.
     """
     p, tool = read_setup_tool(path, "InverseKinematicsTool", "IK")
+    _inline_task_set(p, tool)
     weights: dict[str, float] = {}
     for task in tool.iter("IKMarkerTask"):
         name = (task.get("name") or "").strip()
         apply = (task.findtext("apply") or "true").strip().lower() == "true"
         weight = _setup_number(p, f"IKMarkerTask name={name!r} weight", task.findtext("weight"))
         weights[name] = (1.0 if weight is None else weight) if apply else 0.0
-    coord_tasks = [t.get("name") for t in tool.iter("IKCoordinateTask")
-                   if (t.findtext("apply") or "true").strip().lower() == "true"]
-    if coord_tasks:
-        raise InputError(f"{p}: applied IKCoordinateTask(s) {coord_tasks} are not supported; set their "
-                         f"<apply> to false or run OpenSim's InverseKinematicsTool directly")
+    coordinate_file = _setup_path(p, tool.findtext("coordinate_file"))
+    coord_tasks = []
+    for task in tool.iter("IKCoordinateTask"):
+        if (task.findtext("apply") or "true").strip().lower() != "true":
+            continue
+        name = (task.get("name") or "").strip()
+        kind = (task.findtext("value_type") or "default_value").strip()
+        if kind not in COORDINATE_VALUE_TYPES:
+            raise InputError(f"{p}: IKCoordinateTask {name!r} has <value_type>{kind}</value_type>; "
+                             f"OpenSim knows {', '.join(COORDINATE_VALUE_TYPES)}")
+        if kind == "from_file" and coordinate_file is None:
+            raise InputError(f"{p}: IKCoordinateTask {name!r} takes its value from_file, but <coordinate_file> "
+                             "is unassigned; name the coordinates file (.mot/.sto) or use default_value")
+        weight = _setup_number(p, f"IKCoordinateTask name={name!r} weight", task.findtext("weight"))
+        value = _setup_number(p, f"IKCoordinateTask name={name!r} value", task.findtext("value"))
+        coord_tasks.append(CoordinateTask(name, 1.0 if weight is None else weight, kind,
+                                          0.0 if value is None else value))
     time_range = None
     if (text := (tool.findtext("time_range") or "").split()):
         try:
@@ -137,7 +193,33 @@ def read_ik_setup(path: str | Path) -> IKSetup:
         accuracy=_setup_number(p, "accuracy", tool.findtext("accuracy")),
         constraint_weight=_setup_number(p, "constraint_weight", tool.findtext("constraint_weight")),
         marker_weights=weights,
+        coordinate_tasks=tuple(coord_tasks),
+        coordinate_file=coordinate_file,
     )
+
+
+def _inline_task_set(setup: Path, tool: ET.Element) -> None:
+    """Replace ``<IKTaskSet file="Tasks_IK.xml"/>`` by the task set that file holds (in place).
+
+    OpenSim reads a property from a file named in its ``file`` attribute, relative to the
+    setup's folder; inlined, the tasks survive the setup being copied to a private folder.
+    """
+    for i, node in enumerate(list(tool)):
+        if node.tag != "IKTaskSet" or not node.get("file"):
+            continue
+        path = (setup.parent / node.get("file").strip()).resolve()
+        if not path.is_file():
+            raise InputError(f"{setup}: <IKTaskSet file=\"{node.get('file')}\"> names {path}, which does not exist "
+                             "(the path is relative to the setup's folder)")
+        try:
+            root = ET.parse(path).getroot()
+        except ET.ParseError as exc:
+            raise InputError(f"{path}: the IK task set named by {setup.name} is not well-formed XML ({exc})") from None
+        tasks = root if root.tag == "IKTaskSet" else root.find("IKTaskSet")
+        if tasks is None:
+            raise InputError(f"{path}: no <IKTaskSet> in the file {setup.name} names for its tasks")
+        tool.remove(node)
+        tool.insert(i, tasks)
 
 
 def _input_file(explicit: str | Path | None, from_setup: Path | None, setup: IKSetup | None,
@@ -258,8 +340,11 @@ def run_inverse_kinematics(
         ``{marker: weight}``; weight 0 leaves a marker out. Default: the setup's IKTaskSet,
         else weight 1 for every model marker present in the TRC.
     setup_xml : str, Path or None
-        An OpenSim IK setup file (``walk_Setup_IK.xml``); its relative paths are resolved against
-        its folder, its results directory and output file are replaced by ``out_dir``.
+        An OpenSim IK setup file (``walk_Setup_IK.xml``), run by OpenSim's tool as written —
+        marker and coordinate tasks (``IKCoordinateTask``: default, manual or from-file values),
+        weights, accuracy, constraint weight, time range. Only where its files are changes: its
+        relative paths are resolved against its folder, results go to ``out_dir`` (the private
+        copy OpenSim ran is kept there as ``<trial>_ik_setup.xml``).
     accuracy : float or None
         Solver accuracy; default the setup's, else :data:`DEFAULT_ACCURACY`.
     constraint_weight : float or None
@@ -300,34 +385,126 @@ def run_inverse_kinematics(
 
     out = prepare_out_dir(out_dir)
     trial = trc_file.stem
-    osim = opensim_module()
-    tool = osim.InverseKinematicsTool()
-    tool.setName(trial)
-    tool.setModel(model)
-    tasks = tool.upd_IKTaskSet()
-    for name in model_markers:
-        task = osim.IKMarkerTask()
-        task.setName(name)
-        task.setApply(name in weights)
-        task.setWeight(weights.get(name, 0.0))
-        tasks.cloneAndAppend(task)
-    tool.setMarkerDataFileName(str(trc_file))
-    # OpenSim picks the frames nearest to the bounds, by the file's (rounded) times
-    tool.setStartTime(float(markers.time_s[k0]))
-    tool.setEndTime(float(markers.time_s[k1]))
-    tool.set_accuracy(_pick(accuracy, setup.accuracy if setup else None, DEFAULT_ACCURACY))
-    tool.set_constraint_weight(_pick(constraint_weight, setup.constraint_weight if setup else None,
-                                     DEFAULT_CONSTRAINT_WEIGHT))
-    tool.set_report_errors(True)
-    tool.setResultsDir(str(out))
     result = out / f"{trial}_ik.mot"
     result.unlink(missing_ok=True)
-    tool.setOutputMotionFileName(str(result))
+    acc = _pick(accuracy, setup.accuracy if setup else None, DEFAULT_ACCURACY)
+    cw = _pick(constraint_weight, setup.constraint_weight if setup else None, DEFAULT_CONSTRAINT_WEIGHT)
+    # OpenSim picks the frames nearest to the bounds, by the file's (rounded) times
+    t_start, t_end = float(markers.time_s[k0]), float(markers.time_s[k1])
+    osim = opensim_module()
+    if setup is not None:
+        _check_coordinate_tasks(setup, model, exact_t[k0], exact_t[k1])
+        private = _private_setup(setup, out / f"{trial}_ik_setup.xml", model_file=model_file, trc_file=trc_file,
+                                 result=result, time_range=(t_start, t_end), accuracy=acc, constraint_weight=cw,
+                                 # explicit weights, or the default when the setup has no marker task
+                                 marker_weights=None if marker_weights is None and setup.marker_weights else weights,
+                                 model_markers=model_markers)
+        with opensim_log() as sink:
+            try:
+                tool = osim.InverseKinematicsTool(str(private))
+            except RuntimeError as exc:
+                raise InputError(f"{setup.path}: OpenSim cannot read this IK setup: {_opensim_message(exc)}"
+                                 f"{log_tail(sink)}") from None
+        tool.setModel(model)
+    else:
+        tool = osim.InverseKinematicsTool()
+        tool.setName(trial)
+        tool.setModel(model)
+        tasks = tool.upd_IKTaskSet()
+        for name in model_markers:
+            task = osim.IKMarkerTask()
+            task.setName(name)
+            task.setApply(name in weights)
+            task.setWeight(weights.get(name, 0.0))
+            tasks.cloneAndAppend(task)
+        tool.setMarkerDataFileName(str(trc_file))
+        tool.setStartTime(t_start)
+        tool.setEndTime(t_end)
+        tool.set_accuracy(acc)
+        tool.set_constraint_weight(cw)
+        tool.set_report_errors(True)
+        tool.setResultsDir(str(out))
+        tool.setOutputMotionFileName(str(result))
     log = run_tool(tool, "inverse kinematics", str(trc_file), out / f"{trial}_ik_opensim.log")
     units = coordinate_units(model)
     return read_tool_output(result, expected_time_s=markers.time_s[k0:k1 + 1],
                             exact_time_s=exact_t[k0:k1 + 1], expected_labels=list(units),
                             units=units, what="inverse kinematics", log=log, in_degrees=True)
+
+
+def _set_text(parent: ET.Element, tag: str, text: str) -> None:
+    node = parent.find(tag)
+    if node is None:
+        node = ET.SubElement(parent, tag)
+    node.text = text
+
+
+def _private_setup(setup: IKSetup, path: Path, *, model_file: Path, trc_file: Path, result: Path,
+                   time_range: tuple[float, float], accuracy: float, constraint_weight: float,
+                   marker_weights: Mapping[str, float] | None, model_markers: Sequence[str]) -> Path:
+    """A copy of the user's IK setup, as written except for where its files are.
+
+    Replaced: the model, marker and coordinate files (absolute paths), the results folder and
+    output file (``path``'s folder), the time range (the frames chosen), accuracy and constraint
+    weight (the values in force), ``report_errors`` (on). With ``marker_weights`` the marker
+    tasks are replaced by those weights (weight 0: not applied); coordinate tasks stay.
+    """
+    tree = ET.parse(setup.path)
+    root = tree.getroot()
+    tool = root if root.tag == "InverseKinematicsTool" else root.find("InverseKinematicsTool")
+    _inline_task_set(setup.path, tool)
+    _set_text(tool, "model_file", str(model_file))
+    _set_text(tool, "marker_file", str(trc_file))
+    _set_text(tool, "coordinate_file", str(setup.coordinate_file) if setup.coordinate_file else "Unassigned")
+    _set_text(tool, "results_directory", str(result.parent))
+    _set_text(tool, "output_motion_file", str(result))
+    _set_text(tool, "time_range", f"{time_range[0]!r} {time_range[1]!r}")
+    _set_text(tool, "accuracy", repr(accuracy))
+    _set_text(tool, "constraint_weight", "Inf" if math.isinf(constraint_weight) else repr(constraint_weight))
+    _set_text(tool, "report_errors", "true")
+    if marker_weights is not None:
+        task_set = tool.find("IKTaskSet")
+        if task_set is None:
+            task_set = ET.SubElement(tool, "IKTaskSet")
+        objects = task_set.find("objects")
+        if objects is None:
+            objects = ET.SubElement(task_set, "objects")
+        for parent in list(tool.iter()):
+            for task in [t for t in parent if t.tag == "IKMarkerTask"]:
+                parent.remove(task)
+        for name in model_markers:
+            task = ET.SubElement(objects, "IKMarkerTask", name=name)
+            ET.SubElement(task, "apply").text = "true" if name in marker_weights else "false"
+            ET.SubElement(task, "weight").text = repr(float(marker_weights.get(name, 0.0)))
+    tree.write(path, encoding="UTF-8", xml_declaration=True)
+    return path
+
+
+def _check_coordinate_tasks(setup: IKSetup, model: Any, t0: float, t1: float) -> None:
+    """Refuse coordinate tasks OpenSim would fail on, naming the task and the fix."""
+    coords = model.getCoordinateSet()
+    names = [coords.get(i).getName() for i in range(coords.getSize())]
+    unknown = [t.name for t in setup.coordinate_tasks if t.name not in names]
+    if unknown:
+        raise InputError(f"{setup.path}: IKCoordinateTask(s) {unknown} name no coordinate of the model "
+                         f"(its coordinates: {', '.join(names)}); fix the names or set <apply> to false")
+    bad = [t.name for t in setup.coordinate_tasks if not (math.isfinite(t.weight) and t.weight >= 0)]
+    if bad:
+        raise InputError(f"{setup.path}: IKCoordinateTask(s) {bad}: weights must be finite numbers ≥ 0")
+    from_file = [t.name for t in setup.coordinate_tasks if t.value_type == "from_file"]
+    if not from_file:
+        return
+    cf = setup.coordinate_file
+    if cf is None or not cf.is_file():
+        raise InputError(f"{setup.path}: <coordinate_file> resolves to {cf}, which does not exist; the "
+                         f"from_file task(s) {from_file} need it (paths are relative to the setup's folder)")
+    data = read_mot(cf)
+    missing = [n for n in from_file if n not in data.labels]
+    if missing:
+        raise InputError(f"{cf}: no column(s) {missing} for the from_file IKCoordinateTask(s) of {setup.path.name}")
+    if data.time_s[0] > t0 + 1e-9 or data.time_s[-1] < t1 - 1e-9:
+        raise InputError(f"{cf}: the coordinates span {data.time_s[0]:g}–{data.time_s[-1]:g} s, less than the IK "
+                         f"frames {t0:g}–{t1:g} s; the from_file task(s) {from_file} need values over all of them")
 
 
 def _pick(explicit: float | None, from_setup: float | None, default: float) -> float:
@@ -352,5 +529,6 @@ def _check_visible(positions: np.ndarray, names: Sequence[str], weights: Mapping
                          f"{MIN_MARKERS} weighted markers; fill the gaps or shorten time_range")
 
 
-__all__ = ["DEFAULT_ACCURACY", "DEFAULT_CONSTRAINT_WEIGHT", "DEFAULT_WEIGHTS_NOTE", "IKSetup",
+__all__ = ["COORDINATE_VALUE_TYPES", "CoordinateTask", "DEFAULT_ACCURACY", "DEFAULT_CONSTRAINT_WEIGHT",
+           "DEFAULT_WEIGHTS_NOTE", "IKSetup",
            "ik_marker_weights", "read_ik_setup", "run_inverse_kinematics"]
