@@ -22,7 +22,7 @@ import numpy as np
 
 from articular.errors import InputError
 from articular.io.motion import TimeSeries
-from articular.musculoskeletal.opensim_session import load_model, opensim_log, opensim_module
+from articular.musculoskeletal.opensim_session import is_rotational, load_model, opensim_log, opensim_module
 
 M_TO_MM = 1000.0
 
@@ -104,7 +104,7 @@ def joint_motion(model_path: str | Path, coordinates: TimeSeries, joint: str = "
         to_internal = {}
         for i in range(cs.getSize()):
             c = cs.get(i)
-            rotational = c.getMotionType() == 1  # Rotational
+            rotational = is_rotational(c)
             to_internal[c.getName()] = np.pi / 180.0 if (rotational and coordinates.in_degrees) else 1.0
         model.realizePosition(state)
         X0 = child_body.findTransformBetween(state, parent_body)

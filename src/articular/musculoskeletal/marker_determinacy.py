@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from articular.musculoskeletal.opensim_session import opensim_module
+from articular.musculoskeletal.opensim_session import is_rotational
 
 #: Skin-marker noise, standard deviation (mm; SPEC §2: about ±2 mm).
 MARKER_NOISE_MM = 2.0
@@ -114,7 +114,6 @@ def coordinate_determinacy(
     -------
     CoordinateDeterminacy
     """
-    osim = opensim_module()
     state = model.initSystem()
     coords = model.getCoordinateSet()
     free = []
@@ -138,7 +137,7 @@ def coordinate_determinacy(
             out[k] = (p.get(0), p.get(1), p.get(2))
         return out * 1000.0
 
-    rotational = {c.getName(): c.getMotionType() != osim.Coordinate.Translational for c in free}
+    rotational = {c.getName(): is_rotational(c) for c in free}
     J = np.empty((3 * len(handles), len(free)))
     for j, c in enumerate(free):
         h = 1e-4  # rad (0.006°), or m (0.1 mm): central differences, error O(h²)

@@ -252,15 +252,20 @@ def run_tool(tool: Any, what: str, source: str, log_path: Path | None = None) ->
     return log
 
 
+def is_rotational(coordinate: Any) -> bool:
+    """Whether OpenSim treats ``coordinate`` as an angle (motion type ``Rotational``).
+
+    OpenSim converts to degrees, and names ``_moment`` in inverse dynamics, only the
+    ``Rotational`` coordinates; a ``Coupled`` one (a CustomJoint axis driven through a function,
+    e.g. the pelvis translations of Gait2392) is written as it is, and named ``_force``.
+    """
+    return coordinate.getMotionType() == opensim_module().Coordinate.Rotational
+
+
 def coordinate_units(model: Any) -> dict[str, str]:
     """``{coordinate: "deg" | "m"}``: the unit OpenSim writes (rotations in degrees)."""
-    osim = opensim_module()
-    units = {}
     coords = model.getCoordinateSet()
-    for i in range(coords.getSize()):
-        c = coords.get(i)
-        units[c.getName()] = "m" if c.getMotionType() == osim.Coordinate.Translational else "deg"
-    return units
+    return {coords.get(i).getName(): "deg" if is_rotational(coords.get(i)) else "m" for i in range(coords.getSize())}
 
 
 def marker_names(model: Any) -> list[str]:
@@ -407,6 +412,6 @@ def prepare_out_dir(out_dir: str | Path) -> Path:
 
 __all__ = [
     "LOG_LEVEL", "OpenSimToolError", "body_names", "check_time_range", "coordinate_units",
-    "frames_in_range", "load_model", "log_tail", "marker_names", "opensim_log", "opensim_module",
+    "frames_in_range", "is_rotational", "load_model", "log_tail", "marker_names", "opensim_log", "opensim_module",
     "prepare_out_dir", "read_setup_tool", "read_tool_output", "run_tool",
 ]

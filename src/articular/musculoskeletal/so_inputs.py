@@ -26,6 +26,7 @@ from articular.musculoskeletal.opensim_id import (
     read_external_loads_xml,
 )
 from articular.musculoskeletal.opensim_session import (
+    is_rotational,
     OpenSimToolError,
     _opensim_message,
     check_time_range,
@@ -120,14 +121,50 @@ def _reserve_force_set(reserves: ReserveSpec, model: Any) -> Any | None:
     return fs
 
 
+#: Muscle classes whose ``ignore_tendon_compliance`` OpenSim 4.6 implements (the others reject
+#: ``true`` when the model is initialised: Thelen2003Muscle "flag is not currently implemented").
+RIGID_TENDON_FLAG_CLASSES = frozenset({"Millard2012EquilibriumMuscle", "DeGrooteFregly2016Muscle"})
+#: Muscle classes whose tendon is rigid by construction.
+RIGID_TENDON_CLASSES = frozenset({"RigidTendonMuscle"})
+
+
+def compliant_tendon_muscles(model: Any) -> dict[str, str]:
+    """``{muscle: class}`` of the muscles whose fibre length is a state of a compliant tendon.
+
+    Their fibre-length-dependent outputs (``getActiveForceLengthMultiplier``, the passive force)
+    read that state, not the rigid-tendon length of the path; the SO force OpenSim uses,
+    ``calcInextensibleTendonActiveFiberForce``, does not depend on it.
+    """
+    muscles = model.getMuscles()
+    out = {}
+    for i in range(muscles.getSize()):
+        m = muscles.get(i)
+        cls = m.getConcreteClassName()
+        if cls in RIGID_TENDON_CLASSES:
+            continue
+        if m.hasProperty("ignore_tendon_compliance") and m.get_ignore_tendon_compliance():
+            continue
+        out[m.getName()] = cls
+    return out
+
+
 def working_model(model_path: str | Path, reserves: ReserveSpec = None, *, rigid_tendon: bool = True) -> Any:
-    """The model with the reserve actuators appended, muscles with rigid tendons, initialised.
+    """The model with the reserve actuators appended, initialised.
+
+    With ``rigid_tendon`` the muscles of :data:`RIGID_TENDON_FLAG_CLASSES` get
+    ``ignore_tendon_compliance`` (their fibre length then follows the path); every other class
+    is left as the model file has it — OpenSim rejects the flag on Thelen2003Muscle, and the
+    default SO force (``calcInextensibleTendonActiveFiberForce``) is rigid-tendon for every class.
+
+    Locked coordinates are accepted: like OpenSim's StaticOptimization, which sets acceleration
+    targets only for unconstrained coordinates, the SO equality leaves them out (a lock is the
+    constraint ``q = q₀``; its reaction carries that coordinate's generalised force exactly).
 
     Raises
     ------
     InputError
-        Unreadable model or reserves, a reserve name clashing with a model force, constrained
-        or locked coordinates (not supported).
+        Unreadable model or reserves, a reserve name clashing with a model force, coordinates
+        driven by other constraints (couplers: not supported).
     """
     model = load_model(model_path)
     fs = _reserve_force_set(reserves, model)
@@ -141,21 +178,31 @@ def working_model(model_path: str | Path, reserves: ReserveSpec = None, *, rigid
     if rigid_tendon:
         muscles = model.updMuscles()
         for i in range(muscles.getSize()):
-            if muscles.get(i).hasProperty("ignore_tendon_compliance"):
+            if muscles.get(i).getConcreteClassName() in RIGID_TENDON_FLAG_CLASSES:
                 muscles.get(i).set_ignore_tendon_compliance(True)
     with opensim_log() as sink:
         try:
             state = model.initSystem()
         except RuntimeError as exc:
-            raise InputError(f"{model_path}: OpenSim cannot initialise the model with these reserves: "
+            what = f"the reserve actuators of {reserves}" if reserves is not None else "no reserve actuators"
+            raise InputError(f"{model_path}: OpenSim cannot initialise the model (with {what}): "
                              f"{_opensim_message(exc)}{log_tail(sink)}") from None
     coords = model.getCoordinateSet()
     bad = [coords.get(i).getName() for i in range(coords.getSize())
-           if coords.get(i).isConstrained(state) or coords.get(i).getLocked(state)]
+           if coords.get(i).isConstrained(state) and not coords.get(i).getLocked(state)]
     if bad:
-        raise InputError(f"{model_path}: coordinate(s) {bad} are constrained or locked; static "
-                         f"optimisation here needs independent coordinates (unlock them)")
+        raise InputError(f"{model_path}: coordinate(s) {bad} are driven by constraints (e.g. a "
+                         "CoordinateCouplerConstraint of a patella or a coupled knee); static optimisation here "
+                         "solves independent and locked coordinates only. Replace the coupling by a joint "
+                         "function (as Gait2392's knee does) or run OpenSim's StaticOptimization")
     return model
+
+
+def locked_coordinates(model: Any) -> list[str]:
+    """Coordinates locked in the model's default state (their lock carries their load)."""
+    state = model.getWorkingState()
+    coords = model.getCoordinateSet()
+    return [coords.get(i).getName() for i in range(coords.getSize()) if coords.get(i).getLocked(state)]
 
 
 def prepare_inputs(model: Any, coordinates: TimeSeries | str | Path, grf_mot_path: str | Path | None,
@@ -276,11 +323,24 @@ def frame_terms(model: Any, times: np.ndarray, q: np.ndarray, u: np.ndarray, *,
     """Evaluate F̄, P, moment arms and actuator generalised forces at each frame.
 
     ``model`` comes from :func:`working_model`; ``q``, ``u`` from :func:`filtered_states`.
+    ``force_model="rigid_tendon"`` and ``include_passive`` need every muscle's fibre length to
+    follow its path: a muscle of a class that keeps a compliant tendon (see
+    :func:`compliant_tendon_muscles`) is refused for them, naming the class.
     Non-muscle actuators: a ``CoordinateActuator`` acts on its coordinate with its optimal force;
     any other (Point/Torque actuators) is evaluated as ``M·Δu̇`` for a unit control, every other
     actuation overridden to 0.
     """
     osim = opensim_module()
+    if force_model == "rigid_tendon" or include_passive:
+        compliant = compliant_tendon_muscles(model)
+        if compliant:
+            classes = sorted(set(compliant.values()))
+            raise InputError(
+                f"{len(compliant)} muscle(s) ({', '.join(list(compliant)[:4])}{'…' if len(compliant) > 4 else ''}) "
+                f"of class {', '.join(classes)} keep a compliant tendon (OpenSim implements ignore_tendon_compliance "
+                f"only for {', '.join(sorted(RIGID_TENDON_FLAG_CLASSES))}), so their fibre length is not the "
+                "rigid-tendon one that force_model='rigid_tendon' and include_passive need; use "
+                "force_model='opensim' without include_passive (OpenSim's own SO force, valid for every class)")
     state = model.initSystem()
     coords = model.getCoordinateSet()
     coord_list = [coords.get(i) for i in range(coords.getSize())]
@@ -396,7 +456,7 @@ def _actuator_unit(model: Any, name: str) -> str:
     ca = osim.CoordinateActuator.safeDownCast(act)
     if ca is not None:
         coord = model.getCoordinateSet().get(ca.get_coordinate())
-        return "N" if coord.getMotionType() == 2 else "N·m"
+        return "N·m" if is_rotational(coord) else "N"
     return "N·m" if osim.TorqueActuator.safeDownCast(act) is not None else "N"
 
 
@@ -433,4 +493,4 @@ def _scalar(actuator: Any) -> Any:
     return opensim_module().ScalarActuator.safeDownCast(actuator)
 
 
-__all__ = ["FrameTerms", "PreparedInputs", "ReserveSpec", "SPECIFIC_TENSION_PA", "estimate_muscle_volumes", "filtered_states", "frame_terms", "muscle_cost_weights", "prepare_inputs", "read_coordinates", "working_model"]
+__all__ = ["FrameTerms", "PreparedInputs", "RIGID_TENDON_CLASSES", "RIGID_TENDON_FLAG_CLASSES", "ReserveSpec", "SPECIFIC_TENSION_PA", "compliant_tendon_muscles", "locked_coordinates", "estimate_muscle_volumes", "filtered_states", "frame_terms", "muscle_cost_weights", "prepare_inputs", "read_coordinates", "working_model"]

@@ -65,6 +65,7 @@ from articular.musculoskeletal.opensim_id import (
     run_inverse_dynamics,
 )
 from articular.musculoskeletal.opensim_session import (
+    is_rotational,
     OpenSimToolError,
     prepare_out_dir,
 )
@@ -85,6 +86,7 @@ from articular.musculoskeletal.so_inputs import (
     _trial_name,
     estimate_muscle_volumes,
     filtered_states,
+    locked_coordinates,
     frame_terms,
     muscle_cost_weights,
     prepare_inputs,
@@ -128,7 +130,8 @@ class StaticOptimizationResult:
         Every actuator's force (OpenSim's ``_force.sto`` actuator columns): muscles (N),
         reserves (N or N·m) — the input of :func:`~articular.musculoskeletal.joint_reaction.run_joint_reaction`.
     residuals : TimeSeries
-        ``<coordinate>_residual`` = Σ actuator generalised forces − τ (N·m or N).
+        ``<coordinate>_residual`` = Σ actuator generalised forces − τ (N·m or N), for every
+        coordinate the SO equality holds (all but the locked ones).
     generalized_forces : TimeSeries
         τ from inverse dynamics (N·m or N).
     cost : (n,) float
@@ -301,8 +304,12 @@ def run_static_optimization(
     w = np.concatenate([w_m, np.ones(len(actuator_names))])
     coords = model.getCoordinateSet()
     coord_names = [coords.get(i).getName() for i in range(coords.getSize())]
-    tau_cols = [f"{c}_{'force' if coords.get(i).getMotionType() == 2 else 'moment'}"
+    tau_cols = [f"{c}_{'moment' if is_rotational(coords.get(i)) else 'force'}"
                 for i, c in enumerate(coord_names)]
+    locked = set(locked_coordinates(model))
+    solved = [i for i, c in enumerate(coord_names) if c not in locked]  # rows of the SO equality
+    coord_names = [coord_names[i] for i in solved]
+    tau_cols = [tau_cols[i] for i in solved]
     tau_data = tau.select(tau_cols).data
 
     nf, nm = len(times), len(muscle_names)
@@ -311,9 +318,9 @@ def run_static_optimization(
     cost, ok = np.zeros(nf), np.zeros(nf, dtype=bool)
     lam = None
     for k in range(nf):
-        C = np.hstack([(terms.max_active_force_N[k][:, None] * terms.moment_arms[k]).T,
-                       terms.actuator_gen_forces[k].T])
-        d = tau_data[k] - terms.passive_force_N[k] @ terms.moment_arms[k]
+        C = np.hstack([(terms.max_active_force_N[k][:, None] * terms.moment_arms[k][:, solved]).T,
+                       terms.actuator_gen_forces[k][:, solved].T])
+        d = tau_data[k] - terms.passive_force_N[k] @ terms.moment_arms[k][:, solved]
         sol = solve_activation_qp(C, d, w, lo, hi, tol=residual_tol, multipliers0=lam)
         if not sol.converged and lam is not None:  # a poor warm start: retry cold
             sol = solve_activation_qp(C, d, w, lo, hi, tol=residual_tol)
@@ -338,7 +345,8 @@ def run_static_optimization(
         inputs=inputs, lowpass_hz=lowpass_hz, terms=terms)
     failed = result.failed_times_s
     if failed:
-        reach = np.abs(terms.moment_arms).sum(axis=(0, 1)) + np.abs(terms.actuator_gen_forces).sum(axis=(0, 1))
+        reach = (np.abs(terms.moment_arms[:, :, solved]).sum(axis=(0, 1))
+                 + np.abs(terms.actuator_gen_forces[:, :, solved]).sum(axis=(0, 1)))
         idle = [c for c, v in zip(coord_names, reach) if v < 1e-9]
         hint = (f"no muscle or actuator drives coordinate(s) {idle}: add reserve/residual actuators there "
                 f"(reserves=...)" if idle else "the muscles are too weak: add reserve actuators (reserves=...) "
