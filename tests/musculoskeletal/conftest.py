@@ -7,6 +7,9 @@ from pathlib import Path
 
 import pytest
 
+from articular.io.motion import TimeSeries, read_sto
+from articular.musculoskeletal.opensim_session import opensim_log
+
 GAIT = "opensim_gait10dof18musc"
 
 
@@ -38,3 +41,43 @@ def nothing_written(shared_data: Path):
     assert sorted(p.relative_to(data) for p in data.rglob("*")) == before_data
     assert sorted(os.listdir(Path.cwd())) == before_cwd
     assert not (Path.cwd() / "opensim.log").exists()
+
+
+def _plain_opensim_jr(ref, model_path: Path, reserves: Path, out: Path, joints) -> TimeSeries:
+    """OpenSim alone: AnalyzeTool + JointReaction on OpenSim's own SO force file."""
+    import opensim as osim
+
+    tool = osim.AnalyzeTool()
+    tool.setName("plain")
+    tool.setModelFilename(str(model_path))
+    files = osim.ArrayStr()
+    files.append(str(reserves))
+    tool.setForceSetFiles(files)
+    tool.setReplaceForceSet(False)
+    tool.setResultsDir(str(out))
+    dt = float(ref.time_s[1] - ref.time_s[0])
+    tool.setInitialTime(float(ref.time_s[0]) + dt / 4)
+    tool.setFinalTime(float(ref.time_s[-1]) + dt / 4)
+    tool.setCoordinatesFileName(str(ref.inputs.coordinates_file))
+    tool.setLowpassCutoffFrequency(6.0)
+    tool.setExternalLoadsFileName(str(ref.inputs.loads_file))
+    jr = osim.JointReaction()
+    jr.setName("JointReaction")
+    jr.setForcesFileName(ref.forces.source)  # the _force.sto OpenSim wrote
+    for setter, values in ((jr.setJointNames, joints), (jr.setOnBody, ("child",)), (jr.setInFrame, ("child",))):
+        arr = osim.ArrayStr()
+        for v in values:
+            arr.append(v)
+        setter(arr)
+    tool.getAnalysisSet().cloneAndAppend(jr)
+    tool.printToXML(str(out / "plain_setup.xml"))
+    with opensim_log():
+        assert osim.AnalyzeTool(str(out / "plain_setup.xml")).run()
+    return read_sto(out / "plain_JointReaction_ReactionLoads.sto")
+
+
+@pytest.fixture(scope="session")
+def plain_opensim_jr():
+    """OpenSim alone: ``f(ref_so, model, reserves, out, joints)`` → JointReaction loads on the
+    child body in its frame, from the ``_force.sto`` OpenSim's own SO wrote (no articular code)."""
+    return _plain_opensim_jr

@@ -20,11 +20,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import opensim as osim
 from articular.errors import InputError
-from articular.io.motion import TimeSeries, read_mot, read_sto
+from articular.io.motion import read_mot
 from articular.musculoskeletal.joint_reaction import body_weight_N, run_joint_reaction
-from articular.musculoskeletal.opensim_session import opensim_log
 from articular.musculoskeletal.static_optimization import (
     filtered_states,
     run_opensim_static_optimization,
@@ -38,44 +36,13 @@ JOINTS = ("hip_r", "knee_r")
 pytestmark = [pytest.mark.realdata, pytest.mark.usefixtures("nothing_written")]
 
 
-def _plain_opensim_jr(ref, model_path: Path, reserves: Path, out: Path) -> TimeSeries:
-    """OpenSim alone: AnalyzeTool + JointReaction on OpenSim's own SO force file."""
-    tool = osim.AnalyzeTool()
-    tool.setName("plain")
-    tool.setModelFilename(str(model_path))
-    files = osim.ArrayStr()
-    files.append(str(reserves))
-    tool.setForceSetFiles(files)
-    tool.setReplaceForceSet(False)
-    tool.setResultsDir(str(out))
-    dt = float(ref.time_s[1] - ref.time_s[0])
-    tool.setInitialTime(float(ref.time_s[0]) + dt / 4)
-    tool.setFinalTime(float(ref.time_s[-1]) + dt / 4)
-    tool.setCoordinatesFileName(str(ref.inputs.coordinates_file))
-    tool.setLowpassCutoffFrequency(6.0)
-    tool.setExternalLoadsFileName(str(ref.inputs.loads_file))
-    jr = osim.JointReaction()
-    jr.setName("JointReaction")
-    jr.setForcesFileName(ref.forces.source)  # the _force.sto OpenSim wrote
-    for setter, values in ((jr.setJointNames, JOINTS), (jr.setOnBody, ("child",)), (jr.setInFrame, ("child",))):
-        arr = osim.ArrayStr()
-        for v in values:
-            arr.append(v)
-        setter(arr)
-    tool.getAnalysisSet().cloneAndAppend(jr)
-    tool.printToXML(str(out / "plain_setup.xml"))
-    with opensim_log():
-        assert osim.AnalyzeTool(str(out / "plain_setup.xml")).run()
-    return read_sto(out / "plain_JointReaction_ReactionLoads.sto")
-
-
 @pytest.fixture(scope="module")
-def stance(trial: dict, reserves: Path, tmp_path_factory: pytest.TempPathFactory):
+def stance(trial: dict, reserves: Path, tmp_path_factory: pytest.TempPathFactory, plain_opensim_jr):
     tmp = tmp_path_factory.mktemp("jr")
     ours = run_static_optimization(**trial, out_dir=tmp / "so", reserves=reserves, time_range=STANCE_R)
     ref = run_opensim_static_optimization(**trial, out_dir=tmp / "osim_so", reserves=reserves, time_range=STANCE_R)
     (tmp / "plain").mkdir()
-    plain = _plain_opensim_jr(ref, trial["model_path"], reserves, tmp / "plain")
+    plain = plain_opensim_jr(ref, trial["model_path"], reserves, tmp / "plain", JOINTS)
     jr_ours = run_joint_reaction(trial["model_path"], trial["coordinates"], ours, trial["grf_mot_path"],
                                  trial["grf_xml_path"], out_dir=tmp / "jr_ours", joints=JOINTS)
     jr_ref = run_joint_reaction(trial["model_path"], trial["coordinates"], ref, trial["grf_mot_path"],

@@ -230,3 +230,30 @@ def test_bad_inputs(trial: dict, tmp_path: Path) -> None:
         muscle_cost_weights(("a", "b"), {"a": 1.0}, None)
     with pytest.raises(InputError, match="no such reserve"):
         run_static_optimization(**trial, out_dir=tmp_path, reserves=tmp_path / "none.xml")
+
+
+def test_degroote_fregly_muscles(trial: dict, reserves: Path, tmp_path: Path) -> None:
+    """The trial's muscles replaced by DeGrooteFregly2016Muscle (OpenSim's own converter): our SO
+    against OpenSim's over 0.8–1.0 s. Activations within 0.01 (IPOPT's 1e-4 convergence leaves
+    them loose by ≤ 0.005; measured 0.0039), forces within 1 % of each F_max (measured 0.44 %)."""
+    import opensim as osim
+
+    model = osim.Model(str(trial["model_path"]))
+    osim.DeGrooteFregly2016Muscle.replaceMuscles(model)
+    model.finalizeConnections()
+    path = tmp_path / "degroote.osim"
+    model.printToXML(str(path))
+    del model
+    case = {**trial, "model_path": path}
+    ours = run_static_optimization(**case, out_dir=tmp_path / "so", reserves=reserves, time_range=(0.8, 1.0))
+    ref = run_opensim_static_optimization(**case, out_dir=tmp_path / "osim", reserves=reserves, time_range=(0.8, 1.0))
+    work = working_model(path)
+    muscles = work.getMuscles()
+    assert {muscles.get(i).getConcreteClassName() for i in range(muscles.getSize())} == {"DeGrooteFregly2016Muscle"}
+    assert ours.success.all() and not ref.failed_times_s
+    names = list(ours.muscle_names)
+    a, a_ref = ours.controls.select(names).data, ref.controls.select(names).data
+    assert np.max(np.abs(a - a_ref)) < 0.01
+    f_max = np.array([muscles.get(n).getMaxIsometricForce() for n in names])
+    dF = np.abs(ours.forces.select(names).data - ref.forces.select(names).data).max(axis=0)
+    assert np.max(dF / f_max) < 0.01, dict(zip(names, (dF / f_max).round(4)))

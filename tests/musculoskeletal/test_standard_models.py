@@ -1,0 +1,207 @@
+"""Three standard OpenSim models beyond gait10dof18musc, run with their own setup files.
+
+Data: ``tests/data/opensim_models`` (OpenSim's example repository; see its README). Gait2354
+(54 Thelen2003Muscle muscles, stock IK setup with coordinate tasks), Gait2392 (92 Thelen muscles)
+and Hamner 2010 (another subject, running; arms, 8 locked coordinates).
+
+What is compared, and against what:
+
+* IK: articular's :func:`run_inverse_kinematics` against OpenSim's ``InverseKinematicsTool``
+  constructed from the same setup file and run directly, as a user of OpenSim would. Same engine
+  and inputs, so they agree to round-off (measured 0.0°); the issue's bound is 0.05° RMS. On
+  Gait2354 also against OpenSim's published result (made by an older OpenSim; measured ≤ 0.018°
+  RMS per coordinate, bound 0.05°).
+* SO + JR: articular's static optimisation (its own QP) and joint reaction against OpenSim's
+  ``StaticOptimization`` and a plain ``AnalyzeTool`` + ``JointReaction`` fed OpenSim's own force
+  file, on the same kinematics over the right stance. Peak resultant hip and knee reactions
+  measured within 0.015 %; bound 0.5 % (OpenSim's IPOPT stops at convergence 1e-4, loose by up
+  to 0.005 in activation — the issue asks for 2 %).
+
+The module takes ≈ 90 s (two SO runs per model dominate).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import opensim as osim
+from articular.errors import InputError
+from articular.io.motion import read_mot
+from articular.musculoskeletal.joint_reaction import run_joint_reaction
+from articular.musculoskeletal.opensim_ik import read_ik_setup, run_inverse_kinematics
+from articular.musculoskeletal.opensim_session import opensim_log
+from articular.musculoskeletal.so_inputs import compliant_tendon_muscles, locked_coordinates, working_model
+from articular.musculoskeletal.static_optimization import (
+    run_opensim_static_optimization,
+    run_static_optimization,
+)
+
+#: name → folder, model, IK setup, trial, GRF, loads XML, reserves, IK time range, right stance
+MODELS = {
+    "gait2354": dict(folder="gait2354", model="subject01_simbody.osim",
+                     setup="subject01_Setup_IK.xml", trc="subject01_walk1.trc", grf="subject01_walk1_grf.mot",
+                     loads="subject01_walk1_grf.xml", reserves="gait2354_CMC_Actuators.xml",
+                     ik_range=None, stance=(0.6183, 1.41)),
+    "gait2392": dict(folder="gait2392", model="subject01_simbody.osim",
+                     setup="subject01_Setup_IK.xml", trc="subject01_walk1.trc", grf="subject01_walk1_grf.mot",
+                     loads="subject01_walk1_grf.xml", reserves=None, ik_range=(0.5, 1.5), stance=(0.6183, 1.41)),
+    # the setup spans all 10 s of running; the tests solve the first right stance and its margins
+    "hamner2010": dict(folder="hamner2010", model="subject02_registered.osim", setup="Setup_IK.xml",
+                       trc="subject02_running.trc", grf="subject02_running_grf.mot", loads="External_Loads.xml",
+                       reserves="Actuators_CMC.xml", ik_range=(0.3, 0.75), stance=(0.39, 0.665)),
+}
+
+
+@pytest.fixture(scope="module", params=list(MODELS))
+def case(request, opensim_example) -> dict:
+    """One model's folder laid out as in OpenSim's Pipelines (setup beside model and trial)."""
+    spec = MODELS[request.param]
+    d = opensim_example(spec["folder"])
+    paths = {k: d / spec[k] for k in ("model", "setup", "trc", "grf", "loads")}
+    paths["reserves"] = d / spec["reserves"] if spec["reserves"] else None
+    return {"name": request.param, "dir": d, **paths, "ik_range": spec["ik_range"], "stance": spec["stance"]}
+
+
+def _opensim_ik(case: dict, out: Path) -> Path:
+    """OpenSim alone: the IK tool built from the user's setup file, run where the setup lies."""
+    tool = osim.InverseKinematicsTool(str(case["setup"]))
+    model = osim.Model(str(case["model"]))  # Hamner's setup names a model file it never shipped
+    tool.setModel(model)  # the tool does not own it: keep ``model`` alive until run() returns
+    if case["ik_range"] is not None:
+        tool.setStartTime(case["ik_range"][0])
+        tool.setEndTime(case["ik_range"][1])
+    tool.setResultsDir(str(out))
+    tool.setOutputMotionFileName(str(out / "opensim_ik.mot"))
+    with opensim_log():
+        assert tool.run()
+    del tool, model
+    return out / "opensim_ik.mot"
+
+
+@pytest.fixture(scope="module")
+def ik(case: dict, tmp_path_factory: pytest.TempPathFactory):
+    out = tmp_path_factory.mktemp(f"{case['name']}_ik")
+    ours = run_inverse_kinematics(case["model"], case["trc"], setup_xml=case["setup"], out_dir=out / "ours",
+                                  time_range=case["ik_range"])
+    (out / "osim").mkdir()
+    ref = read_mot(_opensim_ik(case, out / "osim"))
+    return ours, ref, out
+
+
+def test_ik_is_opensims_tool_on_the_setup_as_written(case: dict, ik) -> None:
+    ours, ref, out = ik
+    assert ours.n_frames == ref.n_frames
+    rms = {}
+    for name in ours.labels:
+        assert ours.unit(name) in ("deg", "m")
+        rms[name] = float(np.sqrt(np.mean((ours.column(name) - ref.column(name)) ** 2)))
+    rot = {k: v for k, v in rms.items() if ours.unit(k) == "deg"}
+    assert max(rot.values()) <= 0.05, sorted(rot.items(), key=lambda kv: -kv[1])[:3]  # measured 0.0
+    # the private setup OpenSim ran keeps the user's coordinate tasks and marker weights
+    setup = read_ik_setup(case["setup"])
+    ran = read_ik_setup(next((out / "ours").glob("*_ik_setup.xml")))
+    assert ran.coordinate_tasks == setup.coordinate_tasks and ran.marker_weights == setup.marker_weights
+
+
+def test_coordinate_tasks_hold_their_coordinates(case: dict, ik) -> None:
+    """Gait2354/2392 hold subtalar and MTP at their default (0) with weight 1000: IK keeps them
+    within a fraction of a degree, where markers alone would move them by degrees."""
+    ours, _, _ = ik
+    tasks = read_ik_setup(case["setup"]).coordinate_tasks
+    if not tasks:
+        pytest.skip(f"{case['name']}'s setup has no coordinate task")
+    assert {t.value_type for t in tasks} == {"default_value"}
+    for t in tasks:
+        assert np.max(np.abs(ours.column(t.name))) < 0.5, t.name
+
+
+def test_ik_matches_opensims_published_result(case: dict, ik) -> None:
+    if case["name"] != "gait2354":
+        pytest.skip("only Gait2354 ships its IK result made with this very setup")
+    ours, _, _ = ik
+    ref = read_mot(case["dir"] / "subject01_walk1_ik_reference.mot")
+    assert ref.n_frames == ours.n_frames
+    for name in ours.labels:
+        if ours.unit(name) == "deg":
+            rms = float(np.sqrt(np.mean((ours.column(name) - ref.column(name)) ** 2)))
+            assert rms <= 0.05, (name, rms)  # measured ≤ 0.018° (lumbar_rotation)
+
+
+def test_so_and_jr_match_opensim(case: dict, ik, tmp_path_factory: pytest.TempPathFactory,
+                                 plain_opensim_jr) -> None:
+    ours_ik, _, _ = ik
+    tmp = tmp_path_factory.mktemp(f"{case['name']}_so")
+    trial = dict(model_path=case["model"], coordinates=ours_ik, grf_mot_path=case["grf"], grf_xml_path=case["loads"])
+    reserves = case["reserves"]
+    if reserves is None:  # the pipeline's default: 1 N·m / N on every coordinate
+        model = working_model(case["model"])
+        cs = model.getCoordinateSet()
+        reserves = {cs.get(i).getName(): 1.0 for i in range(cs.getSize())}
+    ours = run_static_optimization(**trial, out_dir=tmp / "so", reserves=reserves, time_range=case["stance"])
+    ref = run_opensim_static_optimization(**trial, out_dir=tmp / "osim_so", reserves=reserves,
+                                          time_range=case["stance"])
+    assert not ref.failed_times_s
+    assert ours.success.all()
+    # locked coordinates are left out of the SO equality, exactly as OpenSim's SO leaves them out
+    locked = locked_coordinates(working_model(case["model"]))
+    assert not any(f"{c}_residual" in ours.residuals.labels for c in locked)
+    if case["name"] == "hamner2010":
+        assert len(locked) == 8
+    forces_file = reserves if isinstance(reserves, Path) else ref.inputs.reserves_file
+    (tmp / "plain").mkdir()
+    plain = plain_opensim_jr(ref, case["model"], forces_file, tmp / "plain", ("hip_r", "knee_r"))
+    jr = run_joint_reaction(case["model"], ours_ik, ours, case["grf"], case["loads"], out_dir=tmp / "jr",
+                            joints=("hip_r", "knee_r"))
+    for joint, body in (("hip_r", "femur_r"), ("knee_r", "tibia_r")):
+        F = np.column_stack([plain.column(f"{joint}_on_{body}_in_{body}_{c}") for c in ("fx", "fy", "fz")])
+        peak = float(np.linalg.norm(F, axis=1).max())
+        assert jr[joint].peak_N == pytest.approx(peak, rel=5e-3), joint  # measured ≤ 0.015 %
+
+
+def test_thelen_muscles_are_not_given_a_flag_they_reject(case: dict) -> None:
+    """Thelen2003Muscle rejects ignore_tendon_compliance = true; the working model leaves it."""
+    model = working_model(case["model"])
+    assert set(compliant_tendon_muscles(model).values()) == {"Thelen2003Muscle"}
+
+
+def test_unknown_coordinate_task_is_named(case: dict, tmp_path: Path) -> None:
+    text = case["setup"].read_text()
+    bad = case["dir"] / "bad_coordinate_task.xml"
+    task = ('<IKCoordinateTask name="knee_angle_x"><apply>true</apply><weight>1</weight>'
+            '<value_type>default_value</value_type></IKCoordinateTask>')
+    bad.write_text(text.replace("</objects>", task + "</objects>", 1))
+    with pytest.raises(InputError, match="knee_angle_x.*name no coordinate"):
+        run_inverse_kinematics(case["model"], case["trc"], setup_xml=bad, out_dir=tmp_path / "ik",
+                               time_range=case["ik_range"] or (0.5, 0.6))
+    from_file = case["dir"] / "from_file_task.xml"
+    task = ('<IKCoordinateTask name="knee_angle_r"><apply>true</apply><weight>1</weight>'
+            '<value_type>from_file</value_type></IKCoordinateTask>')
+    from_file.write_text(text.replace("</objects>", task + "</objects>", 1))
+    with pytest.raises(InputError, match="from_file.*coordinate_file"):
+        read_ik_setup(from_file)
+
+
+def test_task_set_in_its_own_file_is_read_and_run(case: dict, tmp_path: Path) -> None:
+    """``<IKTaskSet file="Tasks_IK.xml"/>`` (OpenSim's property-from-file) = the tasks inline."""
+    import re
+
+    text = case["setup"].read_text()
+    block = re.search(r"<IKTaskSet[^>]*>.*?</IKTaskSet>", text, flags=re.S)
+    (case["dir"] / "tasks_own_file.xml").write_text(f'<?xml version="1.0"?>\n{block.group(0)}\n')
+    split = case["dir"] / "setup_tasks_in_file.xml"
+    split.write_text(text.replace(block.group(0), '<IKTaskSet file="tasks_own_file.xml"/>'))
+    inline, from_file = read_ik_setup(case["setup"]), read_ik_setup(split)
+    assert from_file.marker_weights == inline.marker_weights and from_file.marker_weights
+    assert from_file.coordinate_tasks == inline.coordinate_tasks
+    t0 = (case["ik_range"] or (0.5, 0.6))[0]
+    a = run_inverse_kinematics(case["model"], case["trc"], setup_xml=case["setup"], out_dir=tmp_path / "a",
+                               time_range=(t0, t0 + 0.05))
+    b = run_inverse_kinematics(case["model"], case["trc"], setup_xml=split, out_dir=tmp_path / "b",
+                               time_range=(t0, t0 + 0.05))
+    np.testing.assert_array_equal(a.data, b.data)  # the same OpenSim solve: bit-identical
+    (case["dir"] / "tasks_own_file.xml").unlink()
+    with pytest.raises(InputError, match="tasks_own_file.xml.*does not exist"):
+        read_ik_setup(split)
