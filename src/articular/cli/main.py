@@ -426,7 +426,8 @@ def gait(
     grf_setup: Path = typer.Option(..., "--grf-setup", help="ExternalLoads XML: which body each force set applies to."),
     out: Path = typer.Option(..., "--out", help="Folder for results, pictures and the OpenSim tool files."),
     joint: str = typer.Option("hip_r", "--joint", help="Joint whose cartilage contact is solved (hip_r or hip_l)."),
-    ik_setup: Optional[Path] = typer.Option(None, "--ik-setup", help="OpenSim IK setup (marker weights); default weight 1 on every model marker in the TRC."),
+    ik_setup: Optional[Path] = typer.Option(None, "--ik-setup", help="OpenSim IK setup, run as written (marker and coordinate tasks, weights, time range); default weight 1 on every model marker in the TRC (stated in the output)."),
+    ik_motion: Optional[Path] = typer.Option(None, "--ik", help="Your own IK result (.mot/.sto, every model coordinate) instead of running IK; not with --ik-setup."),
     reserves: Optional[Path] = typer.Option(None, "--reserves", help="Reserve actuators (ForceSet XML); default 1 N·m / N on every coordinate."),
     cost: CostOpt = typer.Option(CostOpt.volume, "--cost", help="Static optimisation cost: volume-weighted Σ Vᵢaᵢ² (SPEC §4) or unweighted Σ aᵢ²."),
     frames: int = typer.Option(101, "--frames", help="Points over stance for the contact stage."),
@@ -472,7 +473,8 @@ def gait(
             surfaces = load_joint_surfaces(femoral_mesh, acetabular_mesh, landmarks, units=mesh_units.value,
                                            femoral_thickness_mm=femoral_thickness, acetabular_thickness_mm=acetabular_thickness)
         summary = run_gait(
-            model, trial, grf, grf_setup=grf_setup, out_dir=out, joint=joint, ik_setup=ik_setup, surfaces=surfaces,
+            model, trial, grf, grf_setup=grf_setup, out_dir=out, joint=joint, ik_setup=ik_setup, ik_motion=ik_motion,
+            surfaces=surfaces,
             reserves=reserves, cost=cost.value, n_frames=frames, head_radius_mm=head_radius,
             modulus_MPa=modulus, poisson=poisson, maps_at_percent=percents, series_every=series_every, iterations=iterate,
             progress=None if as_json else (lambda msg: typer.echo(f"… {msg}", err=True)),

@@ -177,6 +177,7 @@ def run_gait(
     out_dir: str | Path,
     joint: str = "hip_r",
     ik_setup: str | Path | None = None,
+    ik_motion: str | Path | None = None,
     reserves: str | Path | dict | None = None,
     cost: Literal["volume", "unweighted"] = "volume",
     n_frames: int = 101,
@@ -203,7 +204,13 @@ def run_gait(
     joint : str
         Joint whose contact is solved; the hip (``hip_r``/``hip_l``) with the parametric hip.
     ik_setup : path, optional
-        OpenSim IK setup (marker weights); default weight 1 on every model marker in the TRC.
+        OpenSim IK setup, run by OpenSim's InverseKinematicsTool as written (marker and
+        coordinate tasks, weights, time range, accuracy); default weight 1 on every model marker
+        in the TRC, stated in the summary's warnings and ``ik.marker_weights_source``.
+    ik_motion : path, optional
+        The user's own IK result (``.mot``/``.sto`` with every model coordinate, e.g. from
+        OpenSim's GUI) instead of running IK; ``trc_path`` is then only used to name the trial,
+        and the marker determinacy is not assessed (said in the summary). Not with ``ik_setup``.
     reserves : path or dict, optional
         Reserve actuators (ForceSet XML or {coordinate: optimal force}); default 1 N·m / N on
         every coordinate.
@@ -249,8 +256,11 @@ def run_gait(
     out = check_output_dir(out_dir)  # created once every input is checked
     tools = out / "opensim"
     model_path, trc_path, grf_mot, grf_setup = (Path(p) for p in (model_path, trc_path, grf_mot, grf_setup))
-    named = {"model": model_path, "trial (TRC)": trc_path, "GRF (.mot)": grf_mot, "--grf-setup": grf_setup,
-             "--ik-setup": ik_setup, "--reserves": reserves if isinstance(reserves, (str, Path)) else None}
+    if ik_setup is not None and ik_motion is not None:
+        raise InputError("give either --ik-setup (run IK) or --ik (use this IK result), not both")
+    named = {"model": model_path, "trial (TRC)": trc_path if ik_motion is None else None, "GRF (.mot)": grf_mot,
+             "--grf-setup": grf_setup, "--ik-setup": ik_setup, "--ik": ik_motion,
+             "--reserves": reserves if isinstance(reserves, (str, Path)) else None}
     missing = [f"{what}: {p} does not exist" for what, p in named.items() if p is not None and not Path(p).is_file()]
     if missing:  # before any OpenSim work starts
         raise InputError("gait inputs not found:\n" + "\n".join(missing))
@@ -267,21 +277,30 @@ def run_gait(
     hs, to, mid = stance_of_foot(grf_mot, grf_setup, _foot_body(joint))  # the GRF alone: before IK
     wall["events"] = time.perf_counter() - t0
 
+    if ik_motion is None:  # the span IK will solve, known before it runs
+        _check_stance_covered(hs, to, _ik_span(trc_path, ik_setup), joint, grf_mot)
     prepare_output_dir(out)
     t0 = time.perf_counter()
-    say("inverse kinematics")
-    ik = run_inverse_kinematics(model_path, trc_path, out_dir=tools / "ik", setup_xml=ik_setup)
+    if ik_motion is None:
+        say("inverse kinematics")
+        ik = run_inverse_kinematics(model_path, trc_path, out_dir=tools / "ik", setup_xml=ik_setup)
+        what = f"the IK time range of {Path(ik_setup).name if ik_setup else trc_path.name}"
+    else:
+        say("kinematics from --ik")
+        ik = _user_ik(model, Path(ik_motion))
+        what = f"the coordinates of {Path(ik_motion).name}"
     wall["ik"] = time.perf_counter() - t0
-    slack = 0.5 * float(np.min(np.diff(ik.time_s))) if ik.n_frames > 1 else 0.0
-    if hs < ik.time_s[0] - slack or to > ik.time_s[-1] + slack:  # never freeze frames past the motion
-        raise InputError(
-            f"the stance of {_foot_body(joint)} ({hs:.4g}–{to:.4g} s, from {grf_mot.name}) reaches past the "
-            f"kinematics ({ik.time_s[0]:.4g}–{ik.time_s[-1]:.4g} s, the IK time range of "
-            f"{Path(ik_setup).name if ik_setup else trc_path.name}); widen the IK setup's <time_range> to cover "
-            "the stance, or study the other leg or another trial")
+    _check_stance_covered(hs, to, (float(ik.time_s[0]), float(ik.time_s[-1]), what), joint, grf_mot,
+                          slack=0.5 * float(np.min(np.diff(ik.time_s))) if ik.n_frames > 1 else 0.0)
 
     t0 = time.perf_counter()
-    ik_info = _ik_determinacy(model, model_path, trc_path, ik_setup, ik, joint, mid)
+    if ik_motion is None:
+        ik_info = _ik_determinacy(model, model_path, trc_path, ik_setup, ik, joint, mid)
+    else:
+        ik_info = {"kinematics": str(Path(ik_motion).resolve()),
+                   "marker_weights_source": "none: kinematics given with --ik, no IK run",
+                   "warnings": [f"kinematics read from {Path(ik_motion).name} (--ik): how well the markers determine "
+                                "them was not assessed"]}
     for w in ik_info["warnings"]:
         say(f"warning: {w}")
     if reserves is None:
@@ -352,7 +371,8 @@ def run_gait(
     wall["total"] = time.perf_counter() - t_all
     prov = provenance(
         command="articular gait",
-        inputs={"model": model_path, "trial": trc_path, "grf": grf_mot, "grf_setup": grf_setup, "ik_setup": ik_setup,
+        inputs={"model": model_path, "trial": trc_path if ik_motion is None else None, "grf": grf_mot,
+                "grf_setup": grf_setup, "ik_setup": ik_setup, "ik_motion": ik_motion,
                 "reserves": reserves if isinstance(reserves, (str, Path)) else None},
         parameters={"joint": joint, "cost": cost, "frames": n_frames, "head_radius_mm": head_radius_mm,
                     "femoral_thickness_mm": femoral_thickness_mm, "acetabular_thickness_mm": acetabular_thickness_mm,
@@ -362,6 +382,44 @@ def run_gait(
     summary = _summary(out, contact, jr, bw, (hs, to, mid), wall, files, cost, history if iterations else None,
                        ik_info, prov)
     return summary
+
+
+def _ik_span(trc_path: Path, ik_setup) -> tuple[float, float, str]:
+    """(start, end, description) of the frames IK will solve: the setup's range, else the TRC."""
+    from articular.io.motion import read_trc
+    from articular.musculoskeletal.opensim_ik import read_ik_setup
+
+    if ik_setup is not None:
+        setup = read_ik_setup(ik_setup)
+        if setup.time_range is not None:
+            return setup.time_range[0], setup.time_range[1], f"the IK time range of {Path(ik_setup).name}"
+    t = read_trc(trc_path).time_s
+    return float(t[0]), float(t[-1]), f"the frames of {trc_path.name}"
+
+
+def _check_stance_covered(hs: float, to: float, span: tuple[float, float, str], joint: str, grf_mot: Path,
+                          slack: float = 1e-9) -> None:
+    """Refuse a stance that reaches past the kinematics: its frames would be frozen, not solved."""
+    t0, t1, what = span
+    if hs < t0 - slack or to > t1 + slack:
+        raise InputError(
+            f"the stance of {_foot_body(joint)} ({hs:.4g}–{to:.4g} s, from {grf_mot.name}) reaches past the "
+            f"kinematics ({t0:.4g}–{t1:.4g} s, {what}); widen the IK setup's <time_range> (or the --ik file) to "
+            "cover the stance, or study the other leg or another trial")
+
+
+def _user_ik(model, path: Path) -> TimeSeries:
+    """The user's IK result on the model's coordinates, exact uniform times, finite values."""
+    from articular.musculoskeletal.opensim_id import model_coordinates
+    from articular.musculoskeletal.opensim_session import coordinate_units
+
+    units = coordinate_units(model)
+    ts = model_coordinates(path, list(units), require_uniform=True)
+    if not ts.in_degrees:  # the rest of the pipeline reads IK as OpenSim writes it: degrees
+        data = np.column_stack([np.degrees(ts.column(n)) if units[n] == "deg" else ts.column(n) for n in units])
+    else:
+        data = ts.data
+    return TimeSeries(time_s=ts.time_s, data=data, labels=tuple(units), units=units, source=str(path), in_degrees=True)
 
 
 def _chain_coordinates(model, joint: str) -> set[str]:

@@ -1,0 +1,78 @@
+"""``articular gait`` on an OpenSim model it was not built with, driven by that model's own files.
+
+Gait2354 (tests/data/opensim_models): 23 DOF, 54 Thelen2003Muscle muscles, the stock IK setup
+with coordinate tasks and time range 0.4–1.6 s, the CMC actuators as reserves — the case that
+could not run at all before (coordinate tasks refused, then a muscle flag Thelen rejects).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from articular.errors import InputError
+from articular.pipelines.gait import run_gait
+
+
+@pytest.fixture(scope="module")
+def g2354(opensim_example) -> dict:
+    d = opensim_example("gait2354")
+    return {"model_path": d / "subject01_simbody.osim", "trc_path": d / "subject01_walk1.trc",
+            "grf_mot": d / "subject01_walk1_grf.mot", "grf_setup": d / "subject01_walk1_grf.xml",
+            "dir": d}
+
+
+def _cli(g: dict, out: Path, *extra: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, "-m", "articular.cli.main", "gait", str(g["model_path"]), str(g["trc_path"]),
+           str(g["grf_mot"]), "--grf-setup", str(g["grf_setup"]), "--out", str(out), "--frames", "51",
+           "--series-every", "0", "--json", *extra]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def stock_run(g2354, tmp_path_factory) -> dict:
+    out = tmp_path_factory.mktemp("g2354_stock")
+    proc = _cli(g2354, out, "--ik-setup", str(g2354["dir"] / "subject01_Setup_IK.xml"),
+                "--reserves", str(g2354["dir"] / "gait2354_CMC_Actuators.xml"))
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout)
+
+
+def test_stock_setup_runs_end_to_end(stock_run) -> None:
+    s = stock_run
+    assert s["frames"] == 51
+    assert s["stance_s"][0] == pytest.approx(0.6182, abs=1 / 600)  # the same force plate as gait10dof18musc
+    assert 2.0 < s["peak_jrf_BW"] < 4.0  # walking hip, volume-weighted SO (measured 3.38 BW)
+    assert s["ik"]["marker_weights_source"].endswith("(IKTaskSet)")
+    assert s["provenance"]["inputs"]["ik_setup"]["path"].endswith("subject01_Setup_IK.xml")
+
+
+def test_user_ik_file_gives_the_same_loads(g2354, stock_run, tmp_path) -> None:
+    """``--ik`` with OpenSim's published IK of the same setup (≤ 0.018° RMS from ours): the peak
+    hip reaction agrees within 1 % (measured 3.37755 vs 3.37751 BW, 0.001 %)."""
+    proc = _cli(g2354, tmp_path / "out", "--ik", str(g2354["dir"] / "subject01_walk1_ik_reference.mot"),
+                "--reserves", str(g2354["dir"] / "gait2354_CMC_Actuators.xml"))
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(proc.stdout)
+    assert s["peak_jrf_BW"] == pytest.approx(stock_run["peak_jrf_BW"], rel=0.01)
+    assert any("--ik" in w for w in s["warnings"])
+    assert s["ik"]["marker_weights_source"].startswith("none")
+    assert not (tmp_path / "out" / "opensim" / "ik").exists()  # no IK was run
+
+
+def test_left_stance_past_the_setup_range_fails_before_ik(g2354, tmp_path) -> None:
+    with pytest.raises(InputError, match=r"calcn_l \(1\.245–2\.017 s.*0\.4–1\.6 s, the IK time range of subject01_Setup_IK"):
+        run_gait(**{k: v for k, v in g2354.items() if k != "dir"}, out_dir=tmp_path / "out", joint="hip_l",
+                 ik_setup=g2354["dir"] / "subject01_Setup_IK.xml")
+    assert not (tmp_path / "out" / "opensim").exists()  # refused before OpenSim ran
+
+
+def test_ik_and_ik_setup_are_exclusive(g2354, tmp_path) -> None:
+    with pytest.raises(InputError, match="either --ik-setup.*or --ik"):
+        run_gait(**{k: v for k, v in g2354.items() if k != "dir"}, out_dir=tmp_path / "out",
+                 ik_setup=g2354["dir"] / "subject01_Setup_IK.xml",
+                 ik_motion=g2354["dir"] / "subject01_walk1_ik_reference.mot")
