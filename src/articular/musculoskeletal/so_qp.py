@@ -2,13 +2,14 @@
 
 Per frame: ``min Σ wᵢ xᵢ²`` subject to ``C x = d`` and ``lo ≤ x ≤ hi``. The Hessian is diagonal
 and positive, so ``x(λ) = clip(Cᵀλ / 2w, lo, hi)`` and the concave, piecewise-quadratic dual is
-maximised by a semismooth Newton method with backtracking (a few small solves per frame,
+maximised by a semismooth Newton method with an exact line search (a few small solves per frame,
 warm-started from the previous frame). KKT conditions hold to ≈ 1e-10; a frame whose
 constraint residual stays above the tolerance is reported as not converged (infeasible).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,7 +54,7 @@ def solve_activation_qp(C: np.ndarray, d: np.ndarray, weights: np.ndarray, lower
     Dual semismooth Newton: for multipliers λ the minimiser over the box is
     ``x(λ) = clip(Cᵀλ / (2w), lower, upper)``; the dual ``g(λ) = J(x(λ)) − λᵀ(C x(λ) − d)`` is
     concave with gradient ``d − C x(λ)``, maximised by Newton steps on the free variables
-    (generalised Hessian ``C_F diag(1/2w_F) C_Fᵀ``) with Armijo backtracking. At convergence
+    (generalised Hessian ``C_F diag(1/2w_F) C_Fᵀ``) with an exact line search. At convergence
     ``x(λ)`` satisfies every KKT condition.
 
     Parameters
@@ -93,13 +94,45 @@ def solve_activation_qp(C: np.ndarray, d: np.ndarray, weights: np.ndarray, lower
     lam = np.zeros(m) if multipliers0 is None else np.array(multipliers0, dtype=float)
     scale = max(1.0, float(np.max(np.abs(d), initial=0.0)))
     with np.errstate(over="ignore", invalid="ignore"):  # an infeasible frame diverges: caught below
-        x, lam, it, _ = _dual_newton(C, d, w, lo, hi, lam, min(tol, 1e-10 * scale), 1e-6 * scale, max_iter)
+        x, lam, it, _ = _dual_newton(C, d, w, lo, hi, lam, min(tol, 1e-10 * scale), max_iter)
     r = C @ x - d
     return QPSolution(x, lam, r, it, bool(np.all(np.isfinite(x)) and np.max(np.abs(r), initial=0.0) <= tol))
 
 
+def _exact_step(C: np.ndarray, d: np.ndarray, half_inv_w: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                lam: np.ndarray, p: np.ndarray) -> float:
+    """The step t > 0 that maximises the dual along ``λ + t·p`` (``inf``: unbounded above).
+
+    Along the line ``x(t) = clip(a + t·b, lo, hi)`` with ``a = Cᵀλ/2w``, ``b = Cᵀp/2w``; the
+    dual's derivative ``φ'(t) = pᵀ(d − C x(t))`` is piecewise linear and non-increasing, with
+    kinks where a component of ``x`` meets a bound. Its root is found exactly: φ' is evaluated
+    at every kink (one matrix product), the first sign change bracketed, the linear piece
+    solved. An exact step needs far fewer Newton iterations than Armijo backtracking when many
+    activations change bound at once (hundreds → tens on Gait2392's 92 muscles).
+    """
+    a = half_inv_w * (C.T @ lam)
+    b = half_inv_w * (C.T @ p)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kinks = np.concatenate([(lo - a) / b, (hi - a) / b])
+    kinks = np.unique(kinks[np.isfinite(kinks) & (kinks > 0.0)])
+    ts = np.concatenate([[0.0], kinks, [kinks[-1] + 1.0 if kinks.size else 1.0]])
+    X = np.clip(a[None, :] + ts[:, None] * b[None, :], lo, hi)
+    dphi = (d[None, :] - X @ C.T) @ p
+    down = np.flatnonzero(dphi <= 0.0)
+    if down.size == 0:  # still rising past the last kink, where φ' is linear: extrapolate
+        slope = dphi[-1] - dphi[-2]
+        if slope >= 0.0:
+            return math.inf
+        return float(ts[-1] - dphi[-1] / slope)
+    k = int(down[0])
+    if k == 0:
+        return 0.0  # not an ascent direction (round-off at the optimum)
+    t0, t1, f0, f1 = ts[k - 1], ts[k], dphi[k - 1], dphi[k]
+    return float(t0 + f0 * (t1 - t0) / (f0 - f1)) if f0 != f1 else float(t1)
+
+
 def _dual_newton(C: np.ndarray, d: np.ndarray, w: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                 lam: np.ndarray, target: float, polish: float, max_iter: int,
+                 lam: np.ndarray, target: float, max_iter: int,
                  ) -> tuple[np.ndarray, np.ndarray, int, bool]:
     """Iterations of :func:`solve_activation_qp`: (x, λ, iterations, residual ≤ target)."""
     m = C.shape[0]
@@ -107,9 +140,6 @@ def _dual_newton(C: np.ndarray, d: np.ndarray, w: np.ndarray, lo: np.ndarray, hi
 
     def primal(lmb: np.ndarray) -> np.ndarray:
         return np.clip(half_inv_w * (C.T @ lmb), lo, hi)
-
-    def dual(lmb: np.ndarray, x: np.ndarray) -> float:
-        return float(np.sum(w * x * x) - lmb @ (C @ x - d))
 
     x = primal(lam)
     for it in range(1, max_iter + 1):
@@ -125,17 +155,13 @@ def _dual_newton(C: np.ndarray, d: np.ndarray, w: np.ndarray, lo: np.ndarray, hi
             step_dir = np.linalg.solve(H, r)
         except np.linalg.LinAlgError:
             step_dir = np.linalg.lstsq(H, r, rcond=None)[0]
-        g0, slope, step = dual(lam, x), float(r @ step_dir), 1.0
-        while True:
-            lam_new = lam + step * step_dir
-            x_new = primal(lam_new)
-            # Armijo on the dual; close to the optimum its increase drowns in round-off, so
-            # there a step that halves the constraint residual is accepted too
-            if (dual(lam_new, x_new) >= g0 + 1e-4 * step * slope or step < 1e-12
-                    or (r_norm <= polish and float(np.max(np.abs(d - C @ x_new))) <= 0.5 * r_norm)):
-                break
-            step *= 0.5
-        if not np.all(np.isfinite(x_new)) or (step < 1e-12 and np.array_equal(x_new, x)):
+        step = _exact_step(C, d, half_inv_w, lo, hi, lam, step_dir)
+        if not math.isfinite(step):  # the dual rises without bound along the step: infeasible;
+            b = half_inv_w * (C.T @ step_dir)  # x(λ + t·p) for t → ∞: saturated along the step
+            return np.where(b > 0, hi, np.where(b < 0, lo, x)), lam, it, False
+        lam_new = lam + step * step_dir
+        x_new = primal(lam_new)
+        if not np.all(np.isfinite(x_new)) or (step <= 0.0 or np.array_equal(x_new, x)):
             return x, lam, it, False  # diverging or stalled: infeasible or degenerate
         lam, x = lam_new, x_new
     return x, lam, max_iter, False
