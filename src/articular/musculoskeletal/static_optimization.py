@@ -50,7 +50,6 @@ and reports infeasible frames (the constraint residual stays above ``residual_to
 from __future__ import annotations
 
 import logging
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -317,6 +316,7 @@ def run_static_optimization(
     res = np.zeros((nf, len(coord_names)))
     cost, ok = np.zeros(nf), np.zeros(nf, dtype=bool)
     lam = None
+    first_failed = None  # (C, d) of the first failed frame, for the diagnosis
     for k in range(nf):
         C = np.hstack([(terms.max_active_force_N[k][:, None] * terms.moment_arms[k][:, solved]).T,
                        terms.actuator_gen_forces[k][:, solved].T])
@@ -324,6 +324,8 @@ def run_static_optimization(
         sol = solve_activation_qp(C, d, w, lo, hi, tol=residual_tol, multipliers0=lam)
         if not sol.converged and lam is not None:  # a poor warm start: retry cold
             sol = solve_activation_qp(C, d, w, lo, hi, tol=residual_tol)
+        if not sol.converged and first_failed is None:
+            first_failed = (C, d)
         X[k], res[k], ok[k] = sol.x, sol.residual, sol.converged
         cost[k] = float(np.sum(w * sol.x ** 2))
         lam = sol.multipliers if sol.converged else None
@@ -351,13 +353,33 @@ def run_static_optimization(
         hint = (f"no muscle or actuator drives coordinate(s) {idle}: add reserve/residual actuators there "
                 f"(reserves=...)" if idle else "the muscles are too weak: add reserve actuators (reserves=...) "
                 "or widen activation_bounds")
-        worst = float(np.nanmax(np.abs(res[~ok]))) if np.isfinite(res[~ok]).any() else math.inf
+        short = _shortfall(*first_failed, lo, hi, coord_names, tau_cols)
         msg = (f"{src}: {len(failed)} of {nf} frame(s) could not reproduce the generalised forces "
-               f"within {residual_tol:g} (worst residual {worst:.4g}; first at t = {failed[0]:.6g} s); {hint}")
+               f"within {residual_tol:g} (first at t = {failed[0]:.6g} s, where {short}); {hint}")
         if len(failed) == nf or not allow_failed_frames:
             raise StaticOptimizationError(msg, failed_times_s=failed)
         _LOGGER.warning(msg)
     return result
+
+
+def _shortfall(C: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+               coord_names: Sequence[str], tau_cols: Sequence[str]) -> str:
+    """What the actuators cannot produce at one frame, even at their bounds.
+
+    Bounded least squares min ‖C·x − d‖ with lo ≤ x ≤ hi: the residual left is the part of the
+    generalised forces no admissible actuation reaches (the QP's own residual at failure is not
+    informative: an infeasible QP has no optimum). Names the worst coordinates.
+    """
+    from scipy.optimize import lsq_linear
+
+    fit = lsq_linear(C, d, bounds=(np.where(np.isfinite(lo), lo, -np.inf), np.where(np.isfinite(hi), hi, np.inf)))
+    gap = C @ fit.x - d
+    order = np.argsort(-np.abs(gap))[:3]
+    parts = [f"{coord_names[i]} {abs(gap[i]):.3g} {'N' if tau_cols[i].endswith('_force') else 'N·m'} of "
+             f"{abs(d[i]):.3g}" for i in order if abs(gap[i]) > 1e-6 * max(1.0, abs(d[i]))]
+    if not parts:
+        return "the actuators can reach every generalised force: the QP stopped short, report it as a bug"
+    return "the actuators at their bounds fall short on " + ", ".join(parts)
 
 
 __all__ = ["FrameTerms", "OpenSimStaticOptimization", "PreparedInputs", "QPSolution", "RESIDUAL_TOL", "ReserveSpec", "SPECIFIC_TENSION_PA", "STANDARD_GRAVITY", "StaticOptimizationError", "StaticOptimizationResult", "estimate_muscle_volumes", "filtered_states", "frame_terms", "muscle_cost_weights", "prepare_inputs", "read_coordinates", "run_analyze_tool", "run_opensim_static_optimization", "run_static_optimization", "solve_activation_qp", "working_model"]
