@@ -103,6 +103,21 @@ def test_qp_solver_reports_infeasible() -> None:
     assert not sol.converged and np.allclose(sol.x, 1.0)  # beyond the bounds: both saturate
 
 
+def test_qp_solver_converges_fast_when_many_activations_saturate() -> None:
+    """A real frame of Gait2392 (t = 0.65 s; 23 coordinates, 92 muscles + the stock SO setup's
+    weak residuals, ±1000 × 1 N) on which many activations change bound at once. Armijo
+    backtracking needed 727 Newton iterations (and gave up at 100, so the frame was reported
+    infeasible); the exact line search needs 6. Bound: 20."""
+    f = np.load(Path(__file__).resolve().parents[1] / "data" / "so_qp_gait2392_frame.npz")
+    sol = solve_activation_qp(f["C"], f["d"], f["w"], f["lo"], f["hi"])
+    assert sol.converged and sol.iterations <= 20, sol.iterations
+    assert np.max(np.abs(sol.residual)) <= 1e-6
+    assert np.all(sol.x >= f["lo"]) and np.all(sol.x <= f["hi"])
+    # KKT: x is the box-clipped minimiser of the Lagrangian at the multipliers found
+    np.testing.assert_allclose(sol.x, np.clip(f["C"].T @ sol.multipliers / (2 * f["w"]), f["lo"], f["hi"]),
+                               atol=1e-9)
+
+
 # --------------------------------------------------------------------------- against OpenSim
 def test_so_reproduces_opensim_static_optimization(whole_trial) -> None:
     """Ours against OpenSim's on the frames both solved.
@@ -200,7 +215,7 @@ def test_volume_weighted_cost(trial: dict, reserves: Path, tmp_path: Path) -> No
 def test_failed_frames_are_reported(trial: dict, tmp_path: Path) -> None:
     tr = (1.0, 1.05)
     # no actuator on the pelvis or the lumbar joint: every frame is infeasible
-    with pytest.raises(StaticOptimizationError, match=r"4 of 4 frame.*pelvis_tilt.*lumbar_extension") as exc:
+    with pytest.raises(StaticOptimizationError, match=r"4 of 4 frame.*fall short on .*(pelvis|lumbar).*pelvis_tilt.*lumbar_extension") as exc:
         run_static_optimization(**trial, out_dir=tmp_path / "a", time_range=tr, allow_failed_frames=True)
     assert len(exc.value.failed_times_s) == 4
     # OpenSim: run() returns true with every frame failed; caught from its log

@@ -76,3 +76,38 @@ def test_ik_and_ik_setup_are_exclusive(g2354, tmp_path) -> None:
         run_gait(**{k: v for k, v in g2354.items() if k != "dir"}, out_dir=tmp_path / "out",
                  ik_setup=g2354["dir"] / "subject01_Setup_IK.xml",
                  ik_motion=g2354["dir"] / "subject01_walk1_ik_reference.mot")
+
+
+def test_so_setup_drives_the_static_optimisation(opensim_example, tmp_path) -> None:
+    """Gait2392 with the lab's SO setup: its weak residual actuators (±1000 × 1 N) become the
+    reserves and its cut-off the filter. As written (no filter: -1) raw IK asks the lumbar
+    muscles for more than they have on some frames, and the error names the coordinates; with
+    the cut-off set to 6 Hz (a one-line edit of the setup) the run completes."""
+    d = opensim_example("gait2392")
+    g = {"model_path": d / "subject01_simbody.osim", "trc_path": d / "subject01_walk1.trc",
+         "grf_mot": d / "subject01_walk1_grf.mot", "grf_setup": d / "subject01_walk1_grf.xml"}
+    stock = d / "setup_static_optimization.xml"
+    with pytest.raises(InputError, match="either --so-setup.*or --reserves"):
+        run_gait(**g, out_dir=tmp_path / "x", so_setup=stock, reserves=stock)
+    text = stock.read_text()
+    old = "<lowpass_cutoff_frequency_for_coordinates>      -1.00000000 </lowpass_cutoff_frequency_for_coordinates>"
+    assert old in text
+    six = d / "setup_static_optimization_6Hz.xml"
+    six.write_text(text.replace(old, "<lowpass_cutoff_frequency_for_coordinates> 6 </lowpass_cutoff_frequency_for_coordinates>"))
+    proc = _cli(g, tmp_path / "out", "--ik-setup", str(d / "subject01_Setup_IK.xml"), "--so-setup", str(six))
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(proc.stdout)
+    assert s["so"]["lowpass_hz"] == 6.0 and s["so"]["reserves"].endswith("gait2392_SO_weak_Residual_Actuators.xml")
+    assert s["so"]["setup"]["time_range_s"] == [0.5, 2.0]
+    assert 2.0 < s["peak_jrf_BW"] < 4.0  # measured 3.29 BW
+    # as written: unfiltered raw IK at 0.7 s asks the lumbar joint for 118 N·m the muscles lack
+    from articular.musculoskeletal.opensim_ik import run_inverse_kinematics
+    from articular.musculoskeletal.so_setup import read_so_setup
+    from articular.musculoskeletal.static_optimization import StaticOptimizationError, run_static_optimization
+
+    setup = read_so_setup(stock)
+    ik = run_inverse_kinematics(g["model_path"], g["trc_path"], setup_xml=d / "subject01_Setup_IK.xml",
+                                out_dir=tmp_path / "ik", time_range=(0.6, 0.8))
+    with pytest.raises(StaticOptimizationError, match=r"fall short on lumbar_extension [0-9.]+ N·m of"):
+        run_static_optimization(g["model_path"], ik, g["grf_mot"], g["grf_setup"], out_dir=tmp_path / "so",
+                                reserves=setup.reserves, lowpass_hz=setup.lowpass_hz, time_range=(0.68, 0.72))

@@ -40,6 +40,7 @@ from articular.musculoskeletal.opensim_session import (
     prepare_out_dir,
     read_tool_output,
     run_tool,
+    setup_file_path,
 )
 
 #: Defaults of OpenSim's IK tool: solver accuracy and constraint weight (∞: constraints exact).
@@ -117,24 +118,6 @@ class CoordinateTask:
                 "value": self.value}
 
 
-def _setup_path(setup: Path, text: str | None) -> Path | None:
-    """A file named in a setup, relative to the setup's folder.
-
-    OpenSim's example setups sit one folder below their data (``../ExperimentalData/x.trc``);
-    when the resolved file does not exist but a file of the same name lies beside the setup,
-    that one is used.
-    """
-    text = (text or "").strip()
-    if not text or text.lower() == "unassigned":
-        return None
-    p = Path(text)
-    resolved = (p if p.is_absolute() else setup.parent / p).resolve()
-    beside = setup.parent / p.name
-    if not resolved.is_file() and beside.is_file():
-        return beside.resolve()
-    return resolved
-
-
 def _setup_number(setup: Path, tag: str, text: str | None) -> float | None:
     text = (text or "").strip()
     if not text:
@@ -162,7 +145,7 @@ def read_ik_setup(path: str | Path) -> IKSetup:
         apply = (task.findtext("apply") or "true").strip().lower() == "true"
         weight = _setup_number(p, f"IKMarkerTask name={name!r} weight", task.findtext("weight"))
         weights[name] = (1.0 if weight is None else weight) if apply else 0.0
-    coordinate_file = _setup_path(p, tool.findtext("coordinate_file"))
+    coordinate_file = setup_file_path(p, tool.findtext("coordinate_file"))
     coord_tasks = []
     for task in tool.iter("IKCoordinateTask"):
         if (task.findtext("apply") or "true").strip().lower() != "true":
@@ -187,8 +170,8 @@ def read_ik_setup(path: str | Path) -> IKSetup:
             raise InputError(f"{p}: <time_range>{' '.join(text)}</time_range> must be two numbers") from None
     return IKSetup(
         path=p,
-        model_file=_setup_path(p, tool.findtext("model_file")),
-        marker_file=_setup_path(p, tool.findtext("marker_file")),
+        model_file=setup_file_path(p, tool.findtext("model_file")),
+        marker_file=setup_file_path(p, tool.findtext("marker_file")),
         time_range=time_range,
         accuracy=_setup_number(p, "accuracy", tool.findtext("accuracy")),
         constraint_weight=_setup_number(p, "constraint_weight", tool.findtext("constraint_weight")),

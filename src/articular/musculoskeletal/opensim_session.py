@@ -405,6 +405,26 @@ def read_setup_tool(path: str | Path, tool: str, kind: str) -> tuple[Path, ET.El
     return p, element
 
 
+def setup_file_path(setup: Path, text: str | None) -> Path | None:
+    """A file named in a setup, relative to the setup's folder.
+
+    OpenSim's example setups sit one folder below their data (``../ExperimentalData/x.trc``),
+    or name a path on the machine that wrote them (``C:\\Users\\…\\x.sto``); when the resolved
+    file does not exist but a file of the same name lies beside the setup, that one is used.
+    """
+    from pathlib import PureWindowsPath
+
+    text = (text or "").strip()
+    if not text or text.lower() == "unassigned":
+        return None
+    p = Path(text)
+    resolved = (p if p.is_absolute() else setup.parent / p).resolve()
+    beside = setup.parent / (PureWindowsPath(text).name if "\\" in text else p.name)
+    if not resolved.is_file() and beside.is_file():
+        return beside.resolve()
+    return resolved
+
+
 def prepare_out_dir(out_dir: str | Path) -> Path:
     """``out_dir`` as an absolute path, created if needed and proven writable."""
     return prepare_output_dir(out_dir, what="out_dir")
@@ -413,5 +433,5 @@ def prepare_out_dir(out_dir: str | Path) -> Path:
 __all__ = [
     "LOG_LEVEL", "OpenSimToolError", "body_names", "check_time_range", "coordinate_units",
     "frames_in_range", "is_rotational", "load_model", "log_tail", "marker_names", "opensim_log", "opensim_module",
-    "prepare_out_dir", "read_setup_tool", "read_tool_output", "run_tool",
+    "prepare_out_dir", "read_setup_tool", "read_tool_output", "run_tool", "setup_file_path",
 ]

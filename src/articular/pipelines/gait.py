@@ -179,6 +179,7 @@ def run_gait(
     ik_setup: str | Path | None = None,
     ik_motion: str | Path | None = None,
     reserves: str | Path | dict | None = None,
+    so_setup: str | Path | None = None,
     cost: Literal["volume", "unweighted"] = "volume",
     n_frames: int = 101,
     head_radius_mm: float = 25.0,
@@ -214,6 +215,12 @@ def run_gait(
     reserves : path or dict, optional
         Reserve actuators (ForceSet XML or {coordinate: optimal force}); default 1 N·m / N on
         every coordinate.
+    so_setup : path, optional
+        The lab's OpenSim static-optimisation setup (AnalyzeTool + StaticOptimization): its
+        ``<force_set_files>`` are the reserves and its coordinate low-pass cut-off is used
+        (:func:`~articular.musculoskeletal.so_setup.read_so_setup`; settings articular cannot
+        honour are refused by name). Its time range is reported, not used: the stance is
+        solved. Not with ``reserves``.
     cost : {"volume", "unweighted"}
     n_frames : int
         Points over stance (101 = every 1 %).
@@ -235,6 +242,7 @@ def run_gait(
         Cartilage geometry (mm) and material (MPa).
     """
     from articular.musculoskeletal.joint_reaction import body_weight_N, run_joint_reaction
+    from articular.musculoskeletal.opensim_id import DEFAULT_LOWPASS_HZ
     from articular.musculoskeletal.opensim_ik import run_inverse_kinematics
     from articular.musculoskeletal.opensim_session import load_model
     from articular.musculoskeletal.static_optimization import run_static_optimization
@@ -258,12 +266,21 @@ def run_gait(
     model_path, trc_path, grf_mot, grf_setup = (Path(p) for p in (model_path, trc_path, grf_mot, grf_setup))
     if ik_setup is not None and ik_motion is not None:
         raise InputError("give either --ik-setup (run IK) or --ik (use this IK result), not both")
+    if so_setup is not None and reserves is not None:
+        raise InputError("give either --so-setup (its <force_set_files> are the reserves) or --reserves, not both")
     named = {"model": model_path, "trial (TRC)": trc_path if ik_motion is None else None, "GRF (.mot)": grf_mot,
-             "--grf-setup": grf_setup, "--ik-setup": ik_setup, "--ik": ik_motion,
+             "--grf-setup": grf_setup, "--ik-setup": ik_setup, "--ik": ik_motion, "--so-setup": so_setup,
              "--reserves": reserves if isinstance(reserves, (str, Path)) else None}
     missing = [f"{what}: {p} does not exist" for what, p in named.items() if p is not None and not Path(p).is_file()]
     if missing:  # before any OpenSim work starts
         raise InputError("gait inputs not found:\n" + "\n".join(missing))
+    so_settings = None
+    lowpass_hz = DEFAULT_LOWPASS_HZ
+    if so_setup is not None:
+        from articular.musculoskeletal.so_setup import read_so_setup
+
+        so_settings = read_so_setup(so_setup)
+        reserves, lowpass_hz = so_settings.reserves, so_settings.lowpass_hz
     wall: dict[str, float] = {}
     t_all = time.perf_counter()
     model = load_model(model_path)
@@ -303,6 +320,7 @@ def run_gait(
                                 "them was not assessed"]}
     for w in ik_info["warnings"]:
         say(f"warning: {w}")
+    reserves_default = reserves is None
     if reserves is None:
         cs = model.getCoordinateSet()
         reserves = {cs.get(i).getName(): 1.0 for i in range(cs.getSize())}
@@ -323,7 +341,7 @@ def run_gait(
         say("static optimisation" + (f" (iteration {it})" if it else ""))
         so = run_static_optimization(
             model_run, ik, grf_mot, grf_setup, out_dir=tools / f"so{it or ''}", reserves=reserves,
-            volumes="estimate" if cost == "volume" else None, time_range=(lo, hi),
+            volumes="estimate" if cost == "volume" else None, time_range=(lo, hi), lowpass_hz=lowpass_hz,
         )
         wall["so"] = wall.get("so", 0.0) + time.perf_counter() - t0
 
@@ -372,15 +390,19 @@ def run_gait(
     prov = provenance(
         command="articular gait",
         inputs={"model": model_path, "trial": trc_path if ik_motion is None else None, "grf": grf_mot,
-                "grf_setup": grf_setup, "ik_setup": ik_setup, "ik_motion": ik_motion,
+                "grf_setup": grf_setup, "ik_setup": ik_setup, "ik_motion": ik_motion, "so_setup": so_setup,
                 "reserves": reserves if isinstance(reserves, (str, Path)) else None},
         parameters={"joint": joint, "cost": cost, "frames": n_frames, "head_radius_mm": head_radius_mm,
                     "femoral_thickness_mm": femoral_thickness_mm, "acetabular_thickness_mm": acetabular_thickness_mm,
                     "modulus_MPa": modulus_MPa, "poisson": poisson, "translation_cutoff_hz": translation_cutoff_hz,
                     "iterations": iterations, "user_surfaces": surfaces is not None},
         engines=("opensim",))
+    so_info = {"setup": so_settings.to_dict() if so_settings else None, "lowpass_hz": lowpass_hz,
+               "reserves": str(reserves) if isinstance(reserves, (str, Path)) else
+               ("1 N·m / N on every coordinate" if reserves_default else "given as a mapping"),
+               "time_range_solved_s": [float(lo), float(hi)]}
     summary = _summary(out, contact, jr, bw, (hs, to, mid), wall, files, cost, history if iterations else None,
-                       ik_info, prov)
+                       ik_info, prov, so_info)
     return summary
 
 
@@ -597,7 +619,8 @@ def _figures(out: Path, contact: GaitContactResult, cols: dict, k: int) -> dict:
 
 
 def _summary(out: Path, contact: GaitContactResult, jr, bw: float, stance, wall: dict, files: dict, cost: str,
-             history: list | None = None, ik_info: dict | None = None, prov: dict | None = None) -> dict:
+             history: list | None = None, ik_info: dict | None = None, prov: dict | None = None,
+             so_info: dict | None = None) -> dict:
     from articular.io.tables import write_json
 
     c = contact.columns
@@ -630,6 +653,8 @@ def _summary(out: Path, contact: GaitContactResult, jr, bw: float, stance, wall:
     if ik_info is not None:
         summary["ik"] = {k: v for k, v in ik_info.items() if k != "warnings"}
         summary["warnings"] = list(ik_info["warnings"])
+    if so_info is not None:
+        summary["so"] = so_info
     if prov is not None:
         summary["provenance"] = prov
     write_json(out / "summary.json", summary)
