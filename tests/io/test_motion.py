@@ -17,6 +17,7 @@ from articular.io.motion import (
     MarkerSet,
     TimeSeries,
     estimate_rate,
+    external_force_identifiers,
     force_plates_from_mot,
     read_c3d,
     read_external_loads,
@@ -362,6 +363,39 @@ def test_grf_units_and_columns():
         force_plates_from_mot(_grf(drop="ground_torque_y"))
     with pytest.raises(InputError, match=r"no '\*ground_force_vx' column"):
         force_plates_from_mot(_grf(drop="ground_force_vx"))
+
+
+def test_grf_columns_named_by_the_external_loads(tmp_path):
+    """Rajagopal 2015's GRF names its plates ground_force_r_v / ground_force_l_v: the columns
+    are whatever the ExternalLoads XML's identifiers say, followed by x, y, z."""
+    cols = {f"{stem}{a}": v for stem, vals in (("ground_force_r_v", (1.0, 700.0, 0.0)), ("ground_force_r_p", (0.4, 0.0, 0.1)),
+                                                ("ground_torque_r_", (0.0, 2.0, 0.0))) for a, v in zip("xyz", vals)}
+    ts = TimeSeries(np.arange(3) / 100, np.tile(list(cols.values()), (3, 1)), tuple(cols), source="grf")
+    xml = tmp_path / "grf.xml"
+    xml.write_text("<OpenSimDocument><ExternalLoads><objects><ExternalForce name='right'>"
+                   "<applied_to_body>calcn_r</applied_to_body><force_identifier>ground_force_r_v</force_identifier>"
+                   "<point_identifier>ground_force_r_p</point_identifier><torque_identifier>ground_torque_r_"
+                   "</torque_identifier></ExternalForce></objects></ExternalLoads></OpenSimDocument>")
+    ids = external_force_identifiers(xml)
+    assert ids == [("ground_force_r_v", "ground_force_r_p", "ground_torque_r_")]
+    fp = force_plates_from_mot(ts, identifiers=ids)
+    assert fp.names == ("ground_force_r_v",) and fp.vertical_force(0)[0] == 700.0
+    assert fp.cop_mm[0, 0].tolist() == pytest.approx([400.0, 0.0, 100.0])
+    with pytest.raises(InputError, match=r"no '\*ground_force_vx' column.*ExternalLoads XML"):
+        force_plates_from_mot(ts)  # without the XML the convention of the other examples is assumed
+    xml.write_text(xml.read_text().replace("<point_identifier>ground_force_r_p</point_identifier>", ""))
+    with pytest.raises(InputError, match="no point_identifier or torque_identifier"):
+        external_force_identifiers(xml)
+
+
+def test_trc_header_values_padded_with_tabs(tmp_path):
+    """OpenSim's Rajagopal example writes line 3 as '100.0<TAB><TAB>  100.0<TAB><TAB>    238…'."""
+    text = _trc_text(["A", "B"], _rows()).splitlines()
+    text[2] = "\t\t".join(text[2].split("\t")[:4]) + "\t\t mm\t100.00\t1\t5"
+    p = tmp_path / "padded.trc"
+    p.write_text("\n".join(text) + "\n")
+    m = read_trc(p)
+    assert m.rate_hz == 100.0 and m.n_frames == 5 and m.names == ("A", "B") and m.units == "mm"
 
 
 # --- C3D -------------------------------------------------------------------------------------

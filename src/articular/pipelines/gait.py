@@ -34,7 +34,13 @@ from articular.io.provenance import provenance
 from articular.errors import InputError
 from articular.contact.laws import aggregate_modulus
 from articular.geometry.hip import check_hip_dimensions
-from articular.io.motion import TimeSeries, force_plates_from_mot, read_external_loads, write_sto
+from articular.io.motion import (
+    TimeSeries,
+    external_force_identifiers,
+    force_plates_from_mot,
+    read_external_loads,
+    write_sto,
+)
 from articular.musculoskeletal.body_poses import joint_motion
 from articular.musculoskeletal.events import stance_from_force
 from articular.pipelines.gait_contact import TRANSLATION_CUTOFF_HZ, GaitContactResult, JointSurfaces, hip_contact_over_motion
@@ -52,7 +58,7 @@ def stance_of_foot(grf_mot: Path, grf_xml: Path, foot_body: str) -> tuple[float,
     idents = [k for k, body in loads.items() if body == foot_body]
     if not idents:
         raise InputError(f"{grf_xml}: no ExternalForce is applied to {foot_body}; bodies there: {sorted(set(loads.values()))}")
-    plates = force_plates_from_mot(grf_mot)
+    plates = force_plates_from_mot(grf_mot, identifiers=external_force_identifiers(grf_xml))
     if idents[0] not in plates.names:
         raise InputError(f"{grf_mot}: no columns {idents[0]}x/y/z named by {grf_xml}; plates in the file: {list(plates.names)}")
     stances = stance_from_force(plates.time_s, plates.vertical_force(idents[0]))
@@ -67,14 +73,14 @@ def stance_of_foot(grf_mot: Path, grf_xml: Path, foot_body: str) -> tuple[float,
 GRF_PEAK_BW = (0.3, 15.0)
 
 
-def check_grf_scale(grf_mot: Path, body_weight_N: float, model_path: Path) -> float:
+def check_grf_scale(grf_mot: Path, body_weight_N: float, model_path: Path, grf_xml: Path | None = None) -> float:
     """Peak summed vertical GRF in body weights; refuse a scale that no human motion has.
 
     Walking peaks at ≈ 1.1–1.3 BW, running ≈ 2.5–3, a drop landing up to ≈ 10: outside
     :data:`GRF_PEAK_BW` the force unit or the model's mass is wrong, and every later stage
     (SO, JR, contact) would fail with a misleading message.
     """
-    plates = force_plates_from_mot(grf_mot)
+    plates = force_plates_from_mot(grf_mot, identifiers=external_force_identifiers(grf_xml) if grf_xml else None)
     total = np.nansum([plates.vertical_force(i) for i in range(len(plates.names))], axis=0)
     peak = float(np.nanmax(np.abs(total))) if total.size else 0.0
     ratio = peak / body_weight_N
@@ -289,7 +295,7 @@ def run_gait(
         names = [joints.get(i).getName() for i in range(joints.getSize())]
         raise InputError(f"--joint {joint!r}: {model_path.name} has no such joint; its joints: {', '.join(names)}")
     bw = body_weight_N(model)
-    check_grf_scale(grf_mot, bw, model_path)  # before IK: a wrong force unit fails here, by name
+    check_grf_scale(grf_mot, bw, model_path, grf_setup)  # before IK: a wrong force unit fails here, by name
     t0 = time.perf_counter()
     hs, to, mid = stance_of_foot(grf_mot, grf_setup, _foot_body(joint))  # the GRF alone: before IK
     wall["events"] = time.perf_counter() - t0

@@ -28,7 +28,7 @@ OpenSim ground reactions, :mod:`~articular.io.motion.c3d`), the containers in
 """
 
 from articular.io.motion.c3d import read_c3d
-from articular.io.motion.grf import force_plates_from_mot, read_external_loads
+from articular.io.motion.grf import external_force_identifiers, force_plates_from_mot, read_external_loads
 from articular.io.motion.series import (
     COP_MIN_FORCE_N,
     LENGTH_TO_MM,
@@ -49,6 +49,7 @@ __all__ = [
     "MarkerSet",
     "TimeSeries",
     "estimate_rate",
+    "external_force_identifiers",
     "force_plates_from_mot",
     "read_c3d",
     "read_external_loads",

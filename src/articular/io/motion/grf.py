@@ -18,6 +18,7 @@ _AXES = {"x": 0, "y": 1, "z": 2}
 def force_plates_from_mot(
     source: TimeSeries | str | Path,
     *,
+    identifiers: list[tuple[str, str, str]] | None = None,
     point_units: str | None = None,
     vertical_axis: str = "y",
     cop_min_force_N: float = COP_MIN_FORCE_N,
@@ -32,6 +33,11 @@ def force_plates_from_mot(
     ----------
     source : TimeSeries, str or Path
         The table or its file.
+    identifiers : list of (force, point, torque) identifiers, or None
+        The column stems of each plate as an ExternalLoads XML names them
+        (:func:`external_force_identifiers`), e.g. Rajagopal's ``("ground_force_r_v",
+        "ground_force_r_p", "ground_torque_r_")``. ``None``: the ``{prefix}ground_force_v``
+        convention of OpenSim's other examples.
     point_units : {"m", "mm"} or None
         Length unit of the points (torques are in N·that unit). ``None`` detects it: OpenSim
         writes metres, so loaded centres of pressure all within 5 of the origin mean ``"m"``
@@ -52,17 +58,20 @@ def force_plates_from_mot(
     axis = _AXES.get(str(vertical_axis).lower())
     if axis is None:
         raise InputError(f"vertical_axis must be 'x', 'y' or 'z', got {vertical_axis!r}")
-    prefixes = [lab[: -len("ground_force_vx")] for lab in ts.labels if lab.endswith("ground_force_vx")]
-    if not prefixes:
-        raise InputError(f"{src}: no '*ground_force_vx' column; an OpenSim GRF table has ground_force_v*, "
-                         f"ground_force_p*, ground_torque_* (prefix '1_' for the second plate)")
+    if identifiers is None:
+        prefixes = [lab[: -len("ground_force_vx")] for lab in ts.labels if lab.endswith("ground_force_vx")]
+        if not prefixes:
+            raise InputError(f"{src}: no '*ground_force_vx' column; an OpenSim GRF table has ground_force_v*, "
+                             f"ground_force_p*, ground_torque_* (prefix '1_' for the second plate), or give the "
+                             "ExternalLoads XML that names its columns")
+        identifiers = [(f"{pre}ground_force_v", f"{pre}ground_force_p", f"{pre}ground_torque_") for pre in prefixes]
     force, point, torque = [], [], []
-    for pre in prefixes:
-        want = {kind: [f"{pre}{stem}{a}" for a in "xyz"]
-                for kind, stem in (("v", "ground_force_v"), ("p", "ground_force_p"), ("t", "ground_torque_"))}
+    for ids in identifiers:
+        want = {kind: [f"{stem}{a}" for a in "xyz"] for kind, stem in zip("vpt", ids)}
         missing = [n for names in want.values() for n in names if n not in ts.labels]
         if missing:
-            raise InputError(f"{src}: plate '{pre}ground_force' lacks column(s) {missing}")
+            raise InputError(f"{src}: plate '{ids[0]}' lacks column(s) {missing} (columns are the ExternalLoads "
+                             "identifiers followed by x, y, z)")
         force.append(np.column_stack([ts.column(n) for n in want["v"]]))
         point.append(np.column_stack([ts.column(n) for n in want["p"]]))
         torque.append(np.column_stack([ts.column(n) for n in want["t"]]))
@@ -87,8 +96,18 @@ def force_plates_from_mot(
     free = np.where(loaded[..., None], T * scale, np.nan)
     uniform = ts.uniform_time()
     return ForcePlates(time_s=uniform.time_s, force_N=F, cop_mm=cop, free_moment_Nmm=free,
-                       names=tuple(f"{pre}ground_force_v" for pre in prefixes), rate_hz=uniform.rate_hz,
+                       names=tuple(ids[0] for ids in identifiers), rate_hz=uniform.rate_hz,
                        vertical_axis=axis, source=src)
+
+
+def _external_forces(path: str | Path) -> tuple[Path, list[ET.Element]]:
+    """The ``<ExternalForce>`` elements of an ExternalLoads XML (file checked, XML parsed)."""
+    p = _existing(path, "ExternalLoads XML")
+    try:
+        root = ET.parse(p).getroot()
+    except ET.ParseError as exc:
+        raise InputError(f"{p}: not well-formed XML ({exc})") from None
+    return p, list(root.iter("ExternalForce"))
 
 
 def read_external_loads(path: str | Path) -> dict[str, str]:
@@ -96,16 +115,35 @@ def read_external_loads(path: str | Path) -> dict[str, str]:
 
     For ``subject01_walk_grf.xml``: ``{"ground_force_v": "calcn_r", "1_ground_force_v": "calcn_l"}``.
     """
-    p = _existing(path, "ExternalLoads XML")
-    try:
-        root = ET.parse(p).getroot()
-    except ET.ParseError as exc:
-        raise InputError(f"{p}: not well-formed XML ({exc})") from None
+    p, forces = _external_forces(path)
     out = {}
-    for force in root.iter("ExternalForce"):
+    for force in forces:
         ident, body = force.findtext("force_identifier"), force.findtext("applied_to_body")
         if ident and body:
             out[ident.strip()] = body.strip()
     if not out:
         raise InputError(f"{p}: no <ExternalForce> with force_identifier and applied_to_body")
+    return out
+
+
+def external_force_identifiers(path: str | Path) -> list[tuple[str, str, str]]:
+    """``(force, point, torque)`` identifier of each ExternalForce of an ExternalLoads XML.
+
+    OpenSim's own examples name them differently (``ground_force_v`` / ``1_ground_force_v`` in
+    Gait2354, ``ground_force_r_v`` / ``ground_force_l_v`` in Rajagopal 2015); the GRF columns are
+    these stems followed by ``x``, ``y``, ``z``.
+    """
+    p, forces = _external_forces(path)
+    out = []
+    for force in forces:
+        ids = tuple((force.findtext(tag) or "").strip() for tag in ("force_identifier", "point_identifier",
+                                                                      "torque_identifier"))
+        if not ids[0]:
+            continue
+        if not ids[1] or not ids[2]:
+            raise InputError(f"{p}: ExternalForce {force.get('name')!r} names a force_identifier but no "
+                             "point_identifier or torque_identifier; give all three")
+        out.append(ids)
+    if not out:
+        raise InputError(f"{p}: no <ExternalForce> with a force_identifier")
     return out

@@ -52,6 +52,9 @@ def read_trc(path: str | Path) -> MarkerSet:
     values = [v.strip() for v in lines[2].split("\t")]
     while keys and not keys[-1]:
         keys.pop()
+    filled = [v for v in values if v]
+    if len(filled) == len(keys) and len(values) != len(keys):
+        values = filled  # values padded with extra tabs (OpenSim's Rajagopal example: "100.0\t\t  100.0")
     header = dict(zip(keys, values + [""] * (len(keys) - len(values))))
     missing = [k for k in ("DataRate", "NumFrames", "NumMarkers", "Units") if not header.get(k)]
     if missing:
