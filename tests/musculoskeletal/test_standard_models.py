@@ -1,8 +1,9 @@
-"""Three standard OpenSim models beyond gait10dof18musc, run with their own setup files.
+"""Four standard OpenSim models beyond gait10dof18musc, run with their own setup files.
 
 Data: ``tests/data/opensim_models`` (OpenSim's example repository; see its README). Gait2354
-(54 Thelen2003Muscle muscles, stock IK setup with coordinate tasks), Gait2392 (92 Thelen muscles)
-and Hamner 2010 (another subject, running; arms, 8 locked coordinates).
+(54 Thelen2003Muscle muscles, stock IK setup with coordinate tasks), Gait2392 (92 Thelen muscles),
+Hamner 2010 (another subject, running; arms, 8 locked coordinates) and Rajagopal 2015 (a third
+subject; 80 Millard muscles, a patella coupled to the knee by a CoordinateCouplerConstraint).
 
 What is compared, and against what:
 
@@ -15,9 +16,16 @@ What is compared, and against what:
   ``StaticOptimization`` and a plain ``AnalyzeTool`` + ``JointReaction`` fed OpenSim's own force
   file, on the same kinematics over the right stance. Peak resultant hip and knee reactions
   measured within 0.015 %; bound 0.5 % (OpenSim's IPOPT stops at convergence 1e-4, loose by up
-  to 0.005 in activation — the issue asks for 2 %).
+  to 0.005 in activation — the issue asks for 2 %). Rajagopal: 0.29 % (hip) and 0.33 % (knee),
+  bound 1 %. There OpenSim's ``computeMomentArm`` — and its dynamics, which its SO uses — give
+  the medial gastrocnemius generalised forces of up to 4e-4 m × tension on the hip and pelvis
+  coordinates although its path length does not depend on them (finite differences: 0.0);
+  articular takes moment arms only about the coordinates a path spans (exact zeros elsewhere,
+  6× faster), so it solves a slightly different problem: 173 N more medial gastrocnemius at
+  one frame, residual moments 0.4 N·m apart. With every coordinate's moment arm it matches
+  OpenSim to 0.02 %.
 
-The module takes ≈ 90 s (two SO runs per model dominate).
+The module takes ≈ 2 min (two SO runs per model dominate).
 """
 
 from __future__ import annotations
@@ -33,7 +41,12 @@ from articular.io.motion import read_mot
 from articular.musculoskeletal.joint_reaction import run_joint_reaction
 from articular.musculoskeletal.opensim_ik import read_ik_setup, run_inverse_kinematics
 from articular.musculoskeletal.opensim_session import opensim_log
-from articular.musculoskeletal.so_inputs import compliant_tendon_muscles, locked_coordinates, working_model
+from articular.musculoskeletal.so_inputs import (
+    compliant_tendon_muscles,
+    coupled_coordinates,
+    locked_coordinates,
+    working_model,
+)
 from articular.musculoskeletal.static_optimization import (
     run_opensim_static_optimization,
     run_static_optimization,
@@ -52,6 +65,11 @@ MODELS = {
     "hamner2010": dict(folder="hamner2010", model="subject02_registered.osim", setup="Setup_IK.xml",
                        trc="subject02_running.trc", grf="subject02_running_grf.mot", loads="External_Loads.xml",
                        reserves="Actuators_CMC.xml", ik_range=(0.3, 0.75), stance=(0.39, 0.665)),
+    # a patella driven by a CoordinateCouplerConstraint (knee_angle_r_beta), Millard muscles
+    "rajagopal2015": dict(folder="rajagopal2015", model="subject_scaled_walk.osim", setup="ik_setup_walk.xml",
+                          trc="motion_capture_walk.trc", grf="grf_walk.mot", loads="grf_walk.xml",
+                          reserves="cmc_actuators.xml", ik_range=(0.2, 1.1), stance=(0.27, 1.02),
+                          knee="walker_knee_r", jr_rtol=0.01),
 }
 
 
@@ -62,7 +80,8 @@ def case(request, opensim_example) -> dict:
     d = opensim_example(spec["folder"])
     paths = {k: d / spec[k] for k in ("model", "setup", "trc", "grf", "loads")}
     paths["reserves"] = d / spec["reserves"] if spec["reserves"] else None
-    return {"name": request.param, "dir": d, **paths, "ik_range": spec["ik_range"], "stance": spec["stance"]}
+    return {"name": request.param, "dir": d, **paths, "ik_range": spec["ik_range"], "stance": spec["stance"],
+            "knee": spec.get("knee", "knee_r"), "jr_rtol": spec.get("jr_rtol", 5e-3)}
 
 
 def _opensim_ik(case: dict, out: Path) -> Path:
@@ -70,6 +89,7 @@ def _opensim_ik(case: dict, out: Path) -> Path:
     tool = osim.InverseKinematicsTool(str(case["setup"]))
     model = osim.Model(str(case["model"]))  # Hamner's setup names a model file it never shipped
     tool.setModel(model)  # the tool does not own it: keep ``model`` alive until run() returns
+    tool.setMarkerDataFileName(str(case["trc"]))  # Rajagopal's names ../ExpData/ (flattened here)
     if case["ik_range"] is not None:
         tool.setStartTime(case["ik_range"][0])
         tool.setEndTime(case["ik_range"][1])
@@ -146,25 +166,33 @@ def test_so_and_jr_match_opensim(case: dict, ik, tmp_path_factory: pytest.TempPa
     assert not ref.failed_times_s
     assert ours.success.all()
     # locked coordinates are left out of the SO equality, exactly as OpenSim's SO leaves them out
-    locked = locked_coordinates(working_model(case["model"]))
+    model = working_model(case["model"])
+    locked = locked_coordinates(model)
     assert not any(f"{c}_residual" in ours.residuals.labels for c in locked)
     if case["name"] == "hamner2010":
         assert len(locked) == 8
+    if case["name"] == "rajagopal2015":  # the patella's coordinates are carried by the knee's equation
+        assert set(coupled_coordinates(model)) == {"knee_angle_r_beta", "knee_angle_l_beta"}
+        assert "knee_angle_r_beta_residual" not in ours.residuals.labels
     forces_file = reserves if isinstance(reserves, Path) else ref.inputs.reserves_file
     (tmp / "plain").mkdir()
-    plain = plain_opensim_jr(ref, case["model"], forces_file, tmp / "plain", ("hip_r", "knee_r"))
+    joints = ("hip_r", case["knee"])
+    plain = plain_opensim_jr(ref, case["model"], forces_file, tmp / "plain", joints)
     jr = run_joint_reaction(case["model"], ours_ik, ours, case["grf"], case["loads"], out_dir=tmp / "jr",
-                            joints=("hip_r", "knee_r"))
-    for joint, body in (("hip_r", "femur_r"), ("knee_r", "tibia_r")):
+                            joints=joints)
+    for joint, body in zip(joints, ("femur_r", "tibia_r")):
         F = np.column_stack([plain.column(f"{joint}_on_{body}_in_{body}_{c}") for c in ("fx", "fy", "fz")])
         peak = float(np.linalg.norm(F, axis=1).max())
-        assert jr[joint].peak_N == pytest.approx(peak, rel=5e-3), joint  # measured ≤ 0.015 %
+        # measured ≤ 0.015 % (Rajagopal 0.29 / 0.33 %: see the module docstring)
+        assert jr[joint].peak_N == pytest.approx(peak, rel=case["jr_rtol"]), joint
 
 
-def test_thelen_muscles_are_not_given_a_flag_they_reject(case: dict) -> None:
-    """Thelen2003Muscle rejects ignore_tendon_compliance = true; the working model leaves it."""
+def test_muscle_flags_only_where_the_class_takes_them(case: dict) -> None:
+    """Thelen2003Muscle rejects ignore_tendon_compliance = true: the working model leaves it
+    (those muscles keep a compliant tendon); Millard2012Equilibrium takes it (none left)."""
     model = working_model(case["model"])
-    assert set(compliant_tendon_muscles(model).values()) == {"Thelen2003Muscle"}
+    expected = set() if case["name"] == "rajagopal2015" else {"Thelen2003Muscle"}
+    assert set(compliant_tendon_muscles(model).values()) == expected
 
 
 def test_unknown_coordinate_task_is_named(case: dict, tmp_path: Path) -> None:
@@ -205,3 +233,42 @@ def test_task_set_in_its_own_file_is_read_and_run(case: dict, tmp_path: Path) ->
     (case["dir"] / "tasks_own_file.xml").unlink()
     with pytest.raises(InputError, match="tasks_own_file.xml.*does not exist"):
         read_ik_setup(split)
+
+
+def test_moment_arms_outside_the_span_are_zero(case: dict) -> None:
+    """Off the coordinates a path spans, the path length does not change (central differences,
+    h = 1e-6 rad/m: ≤ 1e-9 m/rad), in a random pose; OpenSim's computeMomentArm agrees to
+    1e-12 except on Rajagopal's medial gastrocnemius (≤ 4e-4 m about hip and pelvis)."""
+    from articular.musculoskeletal.so_inputs import spanned_coordinates
+
+    model = working_model(case["model"])
+    state = model.getWorkingState()
+    coords = [model.getCoordinateSet().get(i) for i in range(model.getCoordinateSet().getSize())]
+    rng = np.random.default_rng(11)
+    for c in coords:
+        if not c.isConstrained(state):
+            c.setValue(state, float(rng.uniform(max(c.getRangeMin(), -1.0), min(c.getRangeMax(), 1.0))), False)
+    model.assemble(state)
+    model.realizePosition(state)
+    couplers = coupled_coordinates(model, state)
+    muscles = model.getMuscles()
+    odd = []
+    for i in range(muscles.getSize()):
+        mus = muscles.get(i)
+        span = set(spanned_coordinates(model, mus, couplers))
+        assert span, mus.getName()
+        for j, c in enumerate(coords):
+            if j in span or c.isConstrained(state):
+                continue
+            if abs(mus.computeMomentArm(state, c)) > 1e-12:
+                q = c.getValue(state)
+                lengths = []
+                for dq in (1e-6, -1e-6):
+                    c.setValue(state, q + dq, False)
+                    model.realizePosition(state)
+                    lengths.append(mus.getLength(state))
+                c.setValue(state, q, False)
+                model.realizePosition(state)
+                assert abs(lengths[0] - lengths[1]) / 2e-6 <= 1e-9, (mus.getName(), c.getName())
+                odd.append(mus.getName())
+    assert set(odd) <= ({"gasmed_r", "gasmed_l", "gaslat_r", "gaslat_l"} if case["name"] == "rajagopal2015" else set())

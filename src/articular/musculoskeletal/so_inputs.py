@@ -187,15 +187,88 @@ def working_model(model_path: str | Path, reserves: ReserveSpec = None, *, rigid
             what = f"the reserve actuators of {reserves}" if reserves is not None else "no reserve actuators"
             raise InputError(f"{model_path}: OpenSim cannot initialise the model (with {what}): "
                              f"{_opensim_message(exc)}{log_tail(sink)}") from None
-    coords = model.getCoordinateSet()
-    bad = [coords.get(i).getName() for i in range(coords.getSize())
-           if coords.get(i).isConstrained(state) and not coords.get(i).getLocked(state)]
-    if bad:
-        raise InputError(f"{model_path}: coordinate(s) {bad} are driven by constraints (e.g. a "
-                         "CoordinateCouplerConstraint of a patella or a coupled knee); static optimisation here "
-                         "solves independent and locked coordinates only. Replace the coupling by a joint "
-                         "function (as Gait2392's knee does) or run OpenSim's StaticOptimization")
+    coupled_coordinates(model, state, source=str(model_path))  # refuses what the SO cannot project
     return model
+
+
+def coupled_coordinates(model: Any, state: Any = None, *, source: str = "model") -> dict[str, Any]:
+    """``{dependent coordinate: its CoordinateCouplerConstraint}`` of the model.
+
+    A coupler makes a coordinate a function of others (Rajagopal 2015's patella:
+    ``knee_angle_r_beta = f(knee_angle_r)``); static optimisation then solves the equations of
+    the independent coordinates only, with the dependent ones' generalised forces carried
+    over by ∂q_dep/∂q_indep (:func:`coupling_matrix`).
+
+    Raises
+    ------
+    InputError
+        A coordinate constrained by anything else (a weld, point or custom constraint; a
+        prescribed motion), or a coupler whose independent coordinate is itself dependent.
+    """
+    osim = opensim_module()
+    state = model.getWorkingState() if state is None else state
+    cons = model.getConstraintSet()
+    couplers: dict[str, Any] = {}
+    for i in range(cons.getSize()):
+        c = osim.CoordinateCouplerConstraint.safeDownCast(cons.get(i))
+        if c is not None and cons.get(i).isEnforced(state):
+            couplers[c.getDependentCoordinateName()] = c
+    coords = model.getCoordinateSet()
+    other = [coords.get(i).getName() for i in range(coords.getSize())
+             if coords.get(i).isConstrained(state) and not coords.get(i).getLocked(state)
+             and coords.get(i).getName() not in couplers]
+    kinds = sorted({cons.get(i).getConcreteClassName() for i in range(cons.getSize())
+                    if cons.get(i).isEnforced(state) and osim.CoordinateCouplerConstraint.safeDownCast(cons.get(i)) is None})
+    if other or kinds:
+        what = f"constraint(s) of class {', '.join(kinds)}" if kinds else "a prescribed motion"
+        raise InputError(f"{source}: the model has {what}{f' (constraining {other})' if other else ''}; static "
+                         "optimisation here projects CoordinateCouplerConstraints and locked coordinates only. "
+                         "Run OpenSim's StaticOptimization for this model")
+    for dep, c in couplers.items():
+        names = c.getIndependentCoordinateNames()
+        chained = [names.get(k) for k in range(names.getSize()) if names.get(k) in couplers]
+        if chained:
+            raise InputError(f"{source}: {c.getName()} couples {dep} to {chained}, which are themselves coupled; "
+                             "chains of couplers are not supported")
+    return couplers
+
+
+def coupling_matrix(model: Any, state: Any, couplers: dict[str, Any], independent: list[str]) -> np.ndarray:
+    """S = ∂q/∂q_indep at ``state``: (n_coordinates, n_independent), model coordinate order.
+
+    Row of an independent coordinate: its unit vector; of a coupled one: the scaled partial
+    derivatives of its coupler function; of a locked one: zeros. The SO equality of the
+    independent coordinates is Sᵀ(actuator generalised forces) = Sᵀτ (τ from inverse
+    dynamics, which ignores constraints); muscle moment arms need no projection, since
+    ``Muscle.computeMomentArm`` already differentiates along the constraints (checked on
+    Rajagopal's quadriceps, which insert on the patella: −0.0667 = −0.0694 + 0.0027 m).
+    """
+    osim = opensim_module()
+    coords = model.getCoordinateSet()
+    names = [coords.get(i).getName() for i in range(coords.getSize())]
+    col = {n: k for k, n in enumerate(independent)}
+    S = np.zeros((len(names), len(independent)))
+    for n, k in col.items():
+        S[names.index(n), k] = 1.0
+    for dep, c in couplers.items():
+        ind = c.getIndependentCoordinateNames()
+        ind_names = [ind.get(k) for k in range(ind.getSize())]
+        x = osim.Vector(len(ind_names), 0.0)
+        for k, n in enumerate(ind_names):
+            x.set(k, coords.get(n).getValue(state))
+        scale = float(c.getPropertyByName("scale_factor").toString()) if c.hasProperty("scale_factor") else 1.0
+        f = c.getFunction()
+        for k, n in enumerate(ind_names):
+            if n in col:  # central difference: Function.calcDerivative needs a SWIG std::vector<int>,
+                # whose proxy then shadows ezc3d's own in the same process (its C3D writer breaks)
+                x0, h = x.get(k), 1e-6
+                x.set(k, x0 + h)
+                up = f.calcValue(x)
+                x.set(k, x0 - h)
+                down = f.calcValue(x)
+                x.set(k, x0)
+                S[names.index(dep), col[n]] = scale * (up - down) / (2 * h)
+    return S
 
 
 def locked_coordinates(model: Any) -> list[str]:
@@ -295,12 +368,16 @@ class FrameTerms:
         Rᵢq (m for rotations, m/m for translations).
     actuator_gen_forces : (n_frames, n_actuators, n_coords) float
         Fⱼ·Gⱼq: generalised force at unit control (N·m or N).
+    coupling : (n_frames, n_coords, n_independent) float
+        S = ∂q/∂q_indep (:func:`coupling_matrix`): identity columns of the unconstrained
+        coordinates, coupler derivatives, zeros for locked coordinates.
     """
 
     max_active_force_N: np.ndarray
     passive_force_N: np.ndarray
     moment_arms: np.ndarray
     actuator_gen_forces: np.ndarray
+    coupling: np.ndarray
 
 
 def _speed_indices(model: Any, state: Any) -> list[int]:
@@ -315,6 +392,79 @@ def _speed_indices(model: Any, state: Any) -> list[int]:
         out.append(int(np.argmax(np.abs(state.getU().to_numpy()))))
     state.setU(opensim_module().Vector.createFromMat(saved))
     return out
+
+
+def spanned_coordinates(model: Any, muscle: Any, couplers: dict[str, Any] | None = None) -> list[int]:
+    """Indices (model coordinate order) of the coordinates a muscle's path can have a moment arm about.
+
+    The joints on the kinematic-tree paths between consecutive bodies of its path points and
+    from each wrap object's body to the path, their coordinates, the coordinates that move
+    (MovingPathPoint) or switch (ConditionalPathPoint) its points, and both sides of any
+    coupler touching those (OpenSim's moment arm about either is the derivative along the
+    constraint). The path length depends on no other coordinate, so −∂L/∂q is exactly zero
+    there: OpenSim's ``computeMomentArm`` agrees to 1e-15 in random poses of gait10dof18musc,
+    Gait2392 and Hamner 2010; on Rajagopal 2015 it returns up to 4e-4 m for the medial
+    gastrocnemius about the hip and pelvis coordinates, where finite differences of the
+    length give 0.0. Skipping them makes the per-frame terms ≈ 6× faster on full-body models
+    (Rajagopal: 80 muscles, 39 coordinates). A path that is not a GeometryPath gets every
+    coordinate.
+    """
+    osim = opensim_module()
+    coords = model.getCoordinateSet()
+    every = list(range(coords.getSize()))
+    path = osim.GeometryPath.safeDownCast(muscle.getPath())
+    if path is None:
+        return every
+    points = path.getPathPointSet()
+    bodies = [points.get(j).getParentFrame().findBaseFrame().getName() for j in range(points.getSize())]
+    driving: set[str] = set()  # coordinates that move or switch path points directly
+    for j in range(points.getSize()):
+        moving = osim.MovingPathPoint.safeDownCast(points.get(j))
+        if moving is not None:
+            for has, get in (("hasXCoordinate", "getXCoordinate"), ("hasYCoordinate", "getYCoordinate"),
+                             ("hasZCoordinate", "getZCoordinate")):
+                if getattr(moving, has)():
+                    driving.add(getattr(moving, get)().getName())
+        conditional = osim.ConditionalPathPoint.safeDownCast(points.get(j))
+        if conditional is not None and conditional.hasCoordinate():
+            driving.add(conditional.getCoordinate().getName())
+    wraps = path.getWrapSet()
+    wrap_bodies = [wraps.get(j).getWrapObject().getFrame().findBaseFrame().getName() for j in range(wraps.getSize())]
+    joints = model.getJointSet()
+    up: dict[str, tuple[str, Any]] = {}
+    for j in range(joints.getSize()):
+        jt = joints.get(j)
+        up[jt.getChildFrame().findBaseFrame().getName()] = (jt.getParentFrame().findBaseFrame().getName(), jt)
+
+    def chain(body: str) -> list[str]:
+        out = [body]
+        while out[-1] in up and len(out) <= joints.getSize():
+            out.append(up[out[-1]][0])
+        return out
+
+    crossed: set[str] = set()
+    pairs = list(zip(bodies, bodies[1:])) + [(w, bodies[0]) for w in wrap_bodies if bodies]
+    for a, b in pairs:
+        if a == b:
+            continue
+        ca, cb = chain(a), chain(b)
+        common = next((x for x in ca if x in set(cb)), None)
+        for c in (ca, cb):
+            for body in c[: c.index(common) if common in c else len(c)]:
+                if body in up:
+                    crossed.add(up[body][1].getName())
+    names = set(driving)
+    for jname in crossed:
+        jt = joints.get(jname)
+        for k in range(jt.numCoordinates()):
+            names.add(jt.get_coordinates(k).getName())
+    for dep, c in (couplers or {}).items():  # a coupled pair moves together: both, or neither
+        ind = c.getIndependentCoordinateNames()
+        ind_names = {ind.get(k) for k in range(ind.getSize())}
+        if dep in names or names & ind_names:
+            names.update(ind_names | {dep})
+    index = {coords.get(i).getName(): i for i in every}
+    return sorted(index[n] for n in names if n in index)
 
 
 def frame_terms(model: Any, times: np.ndarray, q: np.ndarray, u: np.ndarray, *,
@@ -355,10 +505,14 @@ def frame_terms(model: Any, times: np.ndarray, q: np.ndarray, u: np.ndarray, *,
         sa.setOverrideActuation(state, 0.0)
     uidx = _speed_indices(model, state)
     coord_index = {c.getName(): k for k, c in enumerate(coord_list)}
+    couplers = coupled_coordinates(model, state)
+    independent = [c.getName() for c in coord_list if not c.isConstrained(state)]
+    spans = [spanned_coordinates(model, mus, couplers) for mus in muscles]
     matter = model.getMatterSubsystem()
     nf, nm, nq, na = len(times), len(muscles), len(coord_list), len(others)
     fbar, passive = np.zeros((nf, nm)), np.zeros((nf, nm))
     R, G = np.zeros((nf, nm, nq)), np.zeros((nf, na, nq))
+    S = np.zeros((nf, nq, len(independent)))
     with opensim_log():
         for k, t in enumerate(times):
             state.setTime(float(t))
@@ -366,6 +520,7 @@ def frame_terms(model: Any, times: np.ndarray, q: np.ndarray, u: np.ndarray, *,
                 c.setValue(state, float(q[k, j]), False)
                 c.setSpeedValue(state, float(u[k, j]))
             model.realizeVelocity(state)
+            S[k] = coupling_matrix(model, state, couplers, independent)
             for i, mus in enumerate(muscles):
                 if force_model == "opensim":
                     fbar[k, i] = mus.calcInextensibleTendonActiveFiberForce(state, 1.0)
@@ -375,8 +530,8 @@ def frame_terms(model: Any, times: np.ndarray, q: np.ndarray, u: np.ndarray, *,
                 if include_passive:
                     passive[k, i] = (mus.getMaxIsometricForce() * mus.getPassiveForceMultiplier(state)
                                      * mus.getCosPennationAngle(state))
-                for j, c in enumerate(coord_list):
-                    R[k, i, j] = mus.computeMomentArm(state, c)
+                for j in spans[i]:
+                    R[k, i, j] = mus.computeMomentArm(state, coord_list[j])
             generic = []
             for a, act in enumerate(others):
                 ca = osim.CoordinateActuator.safeDownCast(act)
@@ -395,7 +550,7 @@ def frame_terms(model: Any, times: np.ndarray, q: np.ndarray, u: np.ndarray, *,
                     matter.multiplyByM(state, du, f)
                     G[k, a] = f.to_numpy()[uidx]
                     others[a].setOverrideActuation(state, 0.0)
-    return FrameTerms(fbar, passive, R, G)
+    return FrameTerms(fbar, passive, R, G, S)
 
 
 def estimate_muscle_volumes(model: Any, specific_tension_pa: float = SPECIFIC_TENSION_PA) -> dict[str, float]:
@@ -493,4 +648,4 @@ def _scalar(actuator: Any) -> Any:
     return opensim_module().ScalarActuator.safeDownCast(actuator)
 
 
-__all__ = ["FrameTerms", "PreparedInputs", "RIGID_TENDON_CLASSES", "RIGID_TENDON_FLAG_CLASSES", "ReserveSpec", "SPECIFIC_TENSION_PA", "compliant_tendon_muscles", "locked_coordinates", "estimate_muscle_volumes", "filtered_states", "frame_terms", "muscle_cost_weights", "prepare_inputs", "read_coordinates", "working_model"]
+__all__ = ["FrameTerms", "PreparedInputs", "RIGID_TENDON_CLASSES", "RIGID_TENDON_FLAG_CLASSES", "ReserveSpec", "SPECIFIC_TENSION_PA", "compliant_tendon_muscles", "coupled_coordinates", "coupling_matrix", "locked_coordinates", "spanned_coordinates", "estimate_muscle_volumes", "filtered_states", "frame_terms", "muscle_cost_weights", "prepare_inputs", "read_coordinates", "working_model"]

@@ -40,6 +40,15 @@ What OpenSim's SO does (read from its source, reproduced here to 5e-7 of F̄):
   (``Restoration failed`` with a tighter tolerance) — :func:`run_opensim_static_optimization`
   reads the log and raises.
 
+Constraints: the equality holds for the *independent* coordinates only (OpenSim's SO likewise
+sets acceleration targets for unconstrained coordinates). A locked coordinate's load is carried
+by its lock; a coordinate driven by a ``CoordinateCouplerConstraint`` (Rajagopal 2015's patella,
+``knee_angle_r_beta = f(knee_angle_r)``) passes its ID generalised force, and its actuators'
+generalised forces, to its independent coordinate through ∂q_dep/∂q_indep (``Sᵀτ``); muscle
+moment arms need no projection (OpenSim differentiates along the constraint). Other constraint
+classes are refused. Moment arms are evaluated only about the coordinates a muscle's path spans
+(exactly zero elsewhere).
+
 Solver: the QP has a diagonal positive Hessian, linear equalities and box bounds, so it is
 solved exactly through its dual — ``x(λ) = clip(Cᵀλ / 2w, lo, hi)``, concave piecewise-quadratic
 dual maximised by a semismooth Newton method with backtracking (a few 10×10 solves per frame,
@@ -85,7 +94,6 @@ from articular.musculoskeletal.so_inputs import (
     _trial_name,
     estimate_muscle_volumes,
     filtered_states,
-    locked_coordinates,
     frame_terms,
     muscle_cost_weights,
     prepare_inputs,
@@ -305,11 +313,15 @@ def run_static_optimization(
     coord_names = [coords.get(i).getName() for i in range(coords.getSize())]
     tau_cols = [f"{c}_{'moment' if is_rotational(coords.get(i)) else 'force'}"
                 for i, c in enumerate(coord_names)]
-    locked = set(locked_coordinates(model))
-    solved = [i for i, c in enumerate(coord_names) if c not in locked]  # rows of the SO equality
+    # rows of the SO equality: the independent coordinates (not locked, not coupled), as in
+    # OpenSim's SO, which sets acceleration targets for unconstrained coordinates only
+    state = model.getWorkingState()
+    solved = [i for i, c in enumerate(coord_names) if not coords.get(c).isConstrained(state)]
+    tau_all = tau.select(tau_cols).data
+    S = terms.coupling  # (nf, n_coords, n_solved): dependent generalised forces carried over
     coord_names = [coord_names[i] for i in solved]
     tau_cols = [tau_cols[i] for i in solved]
-    tau_data = tau.select(tau_cols).data
+    tau_data = np.einsum("kcs,kc->ks", S, tau_all)
 
     nf, nm = len(times), len(muscle_names)
     X = np.zeros((nf, len(names)))
@@ -319,7 +331,7 @@ def run_static_optimization(
     first_failed = None  # (C, d) of the first failed frame, for the diagnosis
     for k in range(nf):
         C = np.hstack([(terms.max_active_force_N[k][:, None] * terms.moment_arms[k][:, solved]).T,
-                       terms.actuator_gen_forces[k][:, solved].T])
+                       (terms.actuator_gen_forces[k] @ S[k]).T])
         d = tau_data[k] - terms.passive_force_N[k] @ terms.moment_arms[k][:, solved]
         sol = solve_activation_qp(C, d, w, lo, hi, tol=residual_tol, multipliers0=lam)
         if not sol.converged and lam is not None:  # a poor warm start: retry cold
@@ -348,7 +360,7 @@ def run_static_optimization(
     failed = result.failed_times_s
     if failed:
         reach = (np.abs(terms.moment_arms[:, :, solved]).sum(axis=(0, 1))
-                 + np.abs(terms.actuator_gen_forces[:, :, solved]).sum(axis=(0, 1)))
+                 + np.abs(np.einsum("kac,kcs->kas", terms.actuator_gen_forces, S)).sum(axis=(0, 1)))
         idle = [c for c, v in zip(coord_names, reach) if v < 1e-9]
         hint = (f"no muscle or actuator drives coordinate(s) {idle}: add reserve/residual actuators there "
                 f"(reserves=...)" if idle else "the muscles are too weak: add reserve actuators (reserves=...) "
