@@ -163,7 +163,9 @@ def test_so_and_jr_match_opensim(case: dict, ik, tmp_path_factory: pytest.TempPa
     ours = run_static_optimization(**trial, out_dir=tmp / "so", reserves=reserves, time_range=case["stance"])
     ref = run_opensim_static_optimization(**trial, out_dir=tmp / "osim_so", reserves=reserves,
                                           time_range=case["stance"])
-    assert not ref.failed_times_s
+    # OpenSim's IPOPT fails a machine- and order-dependent frame now and then ("Restoration
+    # failed"; Hamner at 0.533 s in one run of four): compare on the frames both solved
+    assert len(ref.failed_times_s) <= 0.1 * ref.time_s.size, ref.failed_times_s
     assert ours.success.all()
     # locked coordinates are left out of the SO equality, exactly as OpenSim's SO leaves them out
     model = working_model(case["model"])
@@ -180,11 +182,14 @@ def test_so_and_jr_match_opensim(case: dict, ik, tmp_path_factory: pytest.TempPa
     plain = plain_opensim_jr(ref, case["model"], forces_file, tmp / "plain", joints)
     jr = run_joint_reaction(case["model"], ours_ik, ours, case["grf"], case["loads"], out_dir=tmp / "jr",
                             joints=joints)
+    solved = ~np.isin(np.round(plain.time_s, 6), np.round(ref.failed_times_s, 6))
     for joint, body in zip(joints, ("femur_r", "tibia_r")):
         F = np.column_stack([plain.column(f"{joint}_on_{body}_in_{body}_{c}") for c in ("fx", "fy", "fz")])
-        peak = float(np.linalg.norm(F, axis=1).max())
+        peak = float(np.linalg.norm(F, axis=1)[solved].max())
+        np.testing.assert_allclose(jr[joint].loads.time_s, plain.time_s, atol=1e-9)
+        mine = float(jr[joint].resultant_N[solved].max())
         # measured ≤ 0.015 % (Rajagopal 0.29 / 0.33 %: see the module docstring)
-        assert jr[joint].peak_N == pytest.approx(peak, rel=case["jr_rtol"]), joint
+        assert mine == pytest.approx(peak, rel=case["jr_rtol"]), joint
 
 
 def test_muscle_flags_only_where_the_class_takes_them(case: dict) -> None:

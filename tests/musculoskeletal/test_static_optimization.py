@@ -265,10 +265,12 @@ def test_degroote_fregly_muscles(trial: dict, reserves: Path, tmp_path: Path) ->
     work = working_model(path)
     muscles = work.getMuscles()
     assert {muscles.get(i).getConcreteClassName() for i in range(muscles.getSize())} == {"DeGrooteFregly2016Muscle"}
-    assert ours.success.all() and not ref.failed_times_s
+    assert ours.success.all()
+    both = ref.success  # OpenSim's IPOPT may fail a machine-dependent frame: compare the others
+    assert both.sum() >= 0.9 * both.size, ref.failed_times_s
     names = list(ours.muscle_names)
-    a, a_ref = ours.controls.select(names).data, ref.controls.select(names).data
+    a, a_ref = ours.controls.select(names).data[both], ref.controls.select(names).data[both]
     assert np.max(np.abs(a - a_ref)) < 0.01
     f_max = np.array([muscles.get(n).getMaxIsometricForce() for n in names])
-    dF = np.abs(ours.forces.select(names).data - ref.forces.select(names).data).max(axis=0)
+    dF = np.abs(ours.forces.select(names).data[both] - ref.forces.select(names).data[both]).max(axis=0)
     assert np.max(dF / f_max) < 0.01, dict(zip(names, (dF / f_max).round(4)))
