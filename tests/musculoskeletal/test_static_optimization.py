@@ -274,3 +274,15 @@ def test_degroote_fregly_muscles(trial: dict, reserves: Path, tmp_path: Path) ->
     f_max = np.array([muscles.get(n).getMaxIsometricForce() for n in names])
     dF = np.abs(ours.forces.select(names).data[both] - ref.forces.select(names).data[both]).max(axis=0)
     assert np.max(dF / f_max) < 0.01, dict(zip(names, (dF / f_max).round(4)))
+
+
+def test_a_range_holding_one_frame(trial: dict, reserves: Path, tmp_path: Path) -> None:
+    """0.995–1.005 s holds the one frame at 1.0 s (60 Hz): it is solved (inverse dynamics was
+    asked for the range t0 = t1 and refused it), with the forces of the same frame solved in a
+    longer range (the states come from the whole trial's filter: equal to the QP tolerance)."""
+    one = run_static_optimization(**trial, out_dir=tmp_path / "one", reserves=reserves, time_range=(0.995, 1.005))
+    many = run_static_optimization(**trial, out_dir=tmp_path / "many", reserves=reserves, time_range=(0.95, 1.05))
+    assert one.forces.n_frames == 1 and one.success.all()
+    k = int(np.argmin(np.abs(many.time_s - one.time_s[0])))
+    assert abs(many.time_s[k] - one.time_s[0]) < 1e-9
+    np.testing.assert_allclose(one.forces.data[0], many.forces.data[k], rtol=1e-6, atol=1e-6)

@@ -290,7 +290,7 @@ def run_static_optimization(
     times = _frames(inputs, time_range)
     tau = run_inverse_dynamics(model_path, inputs.coordinates, inputs.grf_file, grf_xml_path,
                                out_dir=out / "inverse_dynamics", lowpass_hz=lowpass_hz,
-                               time_range=(float(times[0]), float(times[-1])), exclude_forces=("Actuators",))
+                               time_range=_id_range(times), exclude_forces=("Actuators",))
     if tau.n_frames != times.size or np.max(np.abs(tau.time_s - times)) > 1e-9:
         raise OpenSimToolError(f"inverse dynamics returned {tau.n_frames} frames, {times.size} were asked for")
     q, u = filtered_states(model, inputs.coordinates_file, bool(inputs.coordinates.in_degrees), lowpass_hz, times)
@@ -372,6 +372,14 @@ def run_static_optimization(
             raise StaticOptimizationError(msg, failed_times_s=failed)
         _LOGGER.warning(msg)
     return result
+
+
+def _id_range(times: np.ndarray) -> tuple[float, float]:
+    """The inverse-dynamics time range of the SO frames; a single frame gets ±1 µs around it
+    (a range needs t0 < t1; ID then solves that one frame)."""
+    if times.size > 1:
+        return float(times[0]), float(times[-1])
+    return float(times[0]) - 1e-6, float(times[0]) + 1e-6
 
 
 def _shortfall(C: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray,
