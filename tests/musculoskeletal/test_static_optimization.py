@@ -247,24 +247,46 @@ def test_bad_inputs(trial: dict, tmp_path: Path) -> None:
         run_static_optimization(**trial, out_dir=tmp_path, reserves=tmp_path / "none.xml")
 
 
-def test_degroote_fregly_muscles(trial: dict, reserves: Path, tmp_path: Path) -> None:
-    """The trial's muscles replaced by DeGrooteFregly2016Muscle (OpenSim's own converter): our SO
-    against OpenSim's over 0.8–1.0 s. Activations within 0.01 (IPOPT's 1e-4 convergence leaves
-    them loose by ≤ 0.005; measured 0.0039), forces within 1 % of each F_max (measured 0.44 %)."""
+def _with_muscle_class(trial: dict, tmp_path: Path, cls: str) -> Path:
+    """The trial's model with every muscle converted to ``cls``: DeGrooteFregly2016Muscle by
+    OpenSim's own converter; RigidTendonMuscle by renaming the XML element and keeping the
+    properties the two classes share (its force curves are the class defaults)."""
+    import xml.etree.ElementTree as ET
+
     import opensim as osim
 
-    model = osim.Model(str(trial["model_path"]))
-    osim.DeGrooteFregly2016Muscle.replaceMuscles(model)
-    model.finalizeConnections()
-    path = tmp_path / "degroote.osim"
-    model.printToXML(str(path))
-    del model
+    path = tmp_path / f"{cls}.osim"
+    if cls == "DeGrooteFregly2016Muscle":
+        model = osim.Model(str(trial["model_path"]))
+        osim.DeGrooteFregly2016Muscle.replaceMuscles(model)
+        model.finalizeConnections()
+        model.printToXML(str(path))
+        del model
+        return path
+    shared = {"appliesForce", "isDisabled", "min_control", "max_control", "GeometryPath", "optimal_force",
+              "max_isometric_force", "optimal_fiber_length", "tendon_slack_length", "pennation_angle_at_optimal",
+              "max_contraction_velocity"}
+    tree = ET.parse(trial["model_path"])
+    for el in tree.getroot().iter("Millard2012EquilibriumMuscle"):
+        el.tag = cls
+        for child in [c for c in el if c.tag not in shared]:
+            el.remove(child)
+    tree.write(path)
+    return path
+
+
+@pytest.mark.parametrize("cls", ["DeGrooteFregly2016Muscle", "RigidTendonMuscle"])
+def test_other_muscle_classes(trial: dict, reserves: Path, tmp_path: Path, cls: str) -> None:
+    """The trial's muscles converted to another class OpenSim ships: our SO against OpenSim's
+    over 0.8–1.0 s. Activations within 0.01 (IPOPT's 1e-4 convergence leaves them loose by
+    ≤ 0.005; measured 0.0039 for DeGroote), forces within 1 % of each F_max (measured 0.44 %)."""
+    path = _with_muscle_class(trial, tmp_path, cls)
     case = {**trial, "model_path": path}
     ours = run_static_optimization(**case, out_dir=tmp_path / "so", reserves=reserves, time_range=(0.8, 1.0))
     ref = run_opensim_static_optimization(**case, out_dir=tmp_path / "osim", reserves=reserves, time_range=(0.8, 1.0))
     work = working_model(path)
     muscles = work.getMuscles()
-    assert {muscles.get(i).getConcreteClassName() for i in range(muscles.getSize())} == {"DeGrooteFregly2016Muscle"}
+    assert {muscles.get(i).getConcreteClassName() for i in range(muscles.getSize())} == {cls}
     assert ours.success.all()
     both = ref.success  # OpenSim's IPOPT may fail a machine-dependent frame: compare the others
     assert both.sum() >= 0.9 * both.size, ref.failed_times_s
