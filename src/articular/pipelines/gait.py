@@ -223,7 +223,8 @@ def run_gait(
         every coordinate.
     so_setup : path, optional
         The lab's OpenSim static-optimisation setup (AnalyzeTool + StaticOptimization): its
-        ``<force_set_files>`` are the reserves and its coordinate low-pass cut-off is used
+        ``<force_set_files>`` are the reserves (none if it names none, as in OpenSim) and its
+        coordinate low-pass cut-off is used
         (:func:`~articular.musculoskeletal.so_setup.read_so_setup`; settings articular cannot
         honour are refused by name). Its time range is reported, not used: the stance is
         solved. Not with ``reserves``.
@@ -326,8 +327,8 @@ def run_gait(
                                 "them was not assessed"]}
     for w in ik_info["warnings"]:
         say(f"warning: {w}")
-    reserves_default = reserves is None
-    if reserves is None:
+    reserves_default = reserves is None and so_settings is None  # a setup without actuator files: none
+    if reserves_default:
         cs = model.getCoordinateSet()
         reserves = {cs.get(i).getName(): 1.0 for i in range(cs.getSize())}
     # SO/JR on the IK frames that cover stance (one frame of margin either side).
@@ -405,7 +406,8 @@ def run_gait(
         engines=("opensim",))
     so_info = {"setup": so_settings.to_dict() if so_settings else None, "lowpass_hz": lowpass_hz,
                "reserves": str(reserves) if isinstance(reserves, (str, Path)) else
-               ("1 N·m / N on every coordinate" if reserves_default else "given as a mapping"),
+               "1 N·m / N on every coordinate" if reserves_default else
+               "none (the SO setup names no actuator file)" if reserves is None else "given as a mapping",
                "time_range_solved_s": [float(lo), float(hi)]}
     summary = _summary(out, contact, jr, bw, (hs, to, mid), wall, files, cost, history if iterations else None,
                        ik_info, prov, so_info)
