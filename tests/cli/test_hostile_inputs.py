@@ -9,6 +9,7 @@ is covered in ``tests/studies/test_registry.py``; orphaned workers after ``kill 
 
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 
@@ -127,6 +128,20 @@ def test_gait_options_are_checked_before_opensim_runs(shared_data, tmp_path, opt
                      "--grf-setup", g / "subject01_walk_grf.xml", "--out", tmp_path / "out", option, value)
     assert code == 2 and match in text, text
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("make,option,match", [
+    (lambda d: d / "subject01_walk_grf.mot", "--ik", r"kinematics lack model coordinate\(s\)"),  # a GRF as IK
+    (lambda d: d / "subject01_walk.trc", "--ik", "subject01_walk.trc"),  # markers as IK
+    (lambda d: d / "walk_Setup_IK.xml", "--so-setup", "no <AnalyzeTool> element"),  # an IK setup as SO setup
+])
+def test_gait_user_kinematics_and_so_setup_are_checked(shared_data, tmp_path, make, option, match):
+    """--ik and --so-setup files of the wrong kind: exit 2, a message naming the file, no traceback."""
+    g = shared_data / GAIT
+    code, text = cli("gait", g / "subject01.osim", g / "subject01_walk.trc", g / "subject01_walk_grf.mot",
+                     "--grf-setup", g / "subject01_walk_grf.xml", "--out", tmp_path / "out", option, make(g))
+    assert code == 2 and re.search(match, text), text
+    assert "Traceback" not in text
 
 
 def test_background_label_is_refused(surfaces, tmp_path):
