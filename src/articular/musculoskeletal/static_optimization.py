@@ -138,7 +138,7 @@ class StaticOptimizationResult:
         reserves (N or N·m) — the input of :func:`~articular.musculoskeletal.joint_reaction.run_joint_reaction`.
     residuals : TimeSeries
         ``<coordinate>_residual`` = Σ actuator generalised forces − τ (N·m or N), for every
-        coordinate the SO equality holds (all but the locked ones).
+        coordinate the SO equality holds (the independent ones: not locked, not coupled).
     generalized_forces : TimeSeries
         τ from inverse dynamics (N·m or N).
     cost : (n,) float
