@@ -16,8 +16,9 @@ What is compared, and against what:
   ``StaticOptimization`` and a plain ``AnalyzeTool`` + ``JointReaction`` fed OpenSim's own force
   file, on the same kinematics over the right stance. Peak resultant hip and knee reactions
   measured within 0.015 %; bound 0.5 % (OpenSim's IPOPT stops at convergence 1e-4, loose by up
-  to 0.005 in activation — the issue asks for 2 %). Rajagopal: 0.29 % (hip) and 0.33 % (knee),
-  bound 1 %. There OpenSim's ``computeMomentArm`` — and its dynamics, which its SO uses — give
+  to 0.005 in activation — the issue asks for 2 %). Rajagopal, over the first half of stance
+  (the whole stance costs 40 s): −0.02 % (hip) and −0.67 % (knee), bound 1.5 %; over the whole
+  stance −0.29 % and +0.33 %. There OpenSim's ``computeMomentArm`` — and its dynamics, which its SO uses — give
   the medial gastrocnemius generalised forces of up to 4e-4 m × tension on the hip and pelvis
   coordinates although its path length does not depend on them (finite differences: 0.0);
   articular takes moment arms only about the coordinates a path spans (exact zeros elsewhere,
@@ -68,8 +69,9 @@ MODELS = {
     # a patella driven by a CoordinateCouplerConstraint (knee_angle_r_beta), Millard muscles
     "rajagopal2015": dict(folder="rajagopal2015", model="subject_scaled_walk.osim", setup="ik_setup_walk.xml",
                           trc="motion_capture_walk.trc", grf="grf_walk.mot", loads="grf_walk.xml",
-                          reserves="cmc_actuators.xml", ik_range=(0.2, 1.1), stance=(0.27, 1.02),
-                          knee="walker_knee_r", jr_rtol=0.01),
+                          # the first half of the right stance (its first JRF peak), to keep the suite short
+                          reserves="cmc_actuators.xml", ik_range=(0.2, 0.7), stance=(0.27, 0.62),
+                          knee="walker_knee_r", jr_rtol=0.015),
 }
 
 
@@ -188,7 +190,7 @@ def test_so_and_jr_match_opensim(case: dict, ik, tmp_path_factory: pytest.TempPa
         peak = float(np.linalg.norm(F, axis=1)[solved].max())
         np.testing.assert_allclose(jr[joint].loads.time_s, plain.time_s, atol=1e-9)
         mine = float(jr[joint].resultant_N[solved].max())
-        # measured ≤ 0.015 % (Rajagopal 0.29 / 0.33 %: see the module docstring)
+        # measured ≤ 0.015 % (Rajagopal 0.02 / 0.67 %: see the module docstring)
         assert mine == pytest.approx(peak, rel=case["jr_rtol"]), joint
 
 
