@@ -2,7 +2,8 @@
 
     python3 benchmarks/so_models.py [--models gait2354,gait2392,hamner2010,rajagopal2015] [--json FILE]
 
-For each model of tests/data/opensim_models (decompressed to a private folder): IK with the
+For each model of tests/data/opensim_models (laid out by the tests' own helper, the models and
+ranges of ``tests/musculoskeletal/test_standard_models.py``): IK with the
 model's own setup (OpenSim's tool, through articular), then over the right stance articular's
 ``run_static_optimization`` (its ID, filtered states, per-frame terms and QP) and OpenSim's
 ``StaticOptimization`` (AnalyzeTool, IPOPT), on the same kinematics and actuators; the ratio of
@@ -19,14 +20,18 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import argparse  # noqa: E402
-import gzip  # noqa: E402
 import json  # noqa: E402
-import shutil  # noqa: E402
+import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
+
+TESTS = Path(__file__).resolve().parents[1] / "tests"
+sys.path[:0] = [str(TESTS), str(TESTS / "musculoskeletal")]  # the tests' layout of the examples and their table
+from conftest import unpack_opensim_example  # noqa: E402
+from test_standard_models import MODELS  # noqa: E402
 
 from articular.musculoskeletal.joint_reaction import run_joint_reaction  # noqa: E402
 from articular.musculoskeletal.opensim_ik import run_inverse_kinematics  # noqa: E402
@@ -35,40 +40,18 @@ from articular.musculoskeletal.static_optimization import (  # noqa: E402
     run_static_optimization,
 )
 
-DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "opensim_models"
-#: model → (folder, shared trial folder, model, IK setup, TRC, GRF, loads XML, reserves, IK range, stance, knee joint)
-MODELS = {
-    "gait2354": ("gait2354", "subject01_walk1", "subject01_simbody.osim", "subject01_Setup_IK.xml",
-                 "subject01_walk1.trc", "subject01_walk1_grf.mot", "subject01_walk1_grf.xml",
-                 "gait2354_CMC_Actuators.xml", None, (0.6183, 1.41), "knee_r"),
-    "gait2392": ("gait2392", "subject01_walk1", "subject01_simbody.osim", "subject01_Setup_IK.xml",
-                 "subject01_walk1.trc", "subject01_walk1_grf.mot", "subject01_walk1_grf.xml",
-                 "gait2392_SO_weak_Residual_Actuators.xml", (0.5, 1.5), (0.6183, 1.41), "knee_r"),
-    "hamner2010": ("hamner2010", None, "subject02_registered.osim", "Setup_IK.xml", "subject02_running.trc",
-                   "subject02_running_grf.mot", "External_Loads.xml", "Actuators_CMC.xml", (0.3, 0.75),
-                   (0.39, 0.665), "knee_r"),
-    "rajagopal2015": ("rajagopal2015", None, "subject_scaled_walk.osim", "ik_setup_walk.xml",
-                      "motion_capture_walk.trc", "grf_walk.mot", "grf_walk.xml", "cmc_actuators.xml", (0.2, 1.1),
-                      (0.27, 1.02), "walker_knee_r"),
-}
-
-
-def _unpack(src: Path, dst: Path) -> None:
-    for f in src.iterdir():
-        if f.name.endswith(".gz"):
-            with gzip.open(f, "rb") as fin, open(dst / f.name[:-3], "wb") as fout:
-                shutil.copyfileobj(fin, fout)
-        else:
-            shutil.copy(f, dst / f.name)
+#: Gait2392's comparison uses its stock SO actuators here (the tests use default reserves).
+RESERVES = {"gait2392": "gait2392_SO_weak_Residual_Actuators.xml"}
 
 
 def run_model(name: str, tmp: Path) -> dict:
-    folder, shared, model, setup, trc, grf, loads, reserves, ik_range, stance, knee = MODELS[name]
+    spec = MODELS[name]
     d = tmp / name
     d.mkdir()
-    _unpack(DATA / folder, d)
-    if shared:
-        _unpack(DATA / shared, d)
+    unpack_opensim_example(spec["folder"], d)
+    model, setup, trc, grf, loads = (spec[k] for k in ("model", "setup", "trc", "grf", "loads"))
+    reserves = RESERVES.get(name, spec["reserves"])
+    ik_range, stance, knee = spec["ik_range"], spec["stance"], spec.get("knee", "knee_r")
     t0 = time.perf_counter()
     ik = run_inverse_kinematics(d / model, d / trc, setup_xml=d / setup, out_dir=d / "ik", time_range=ik_range)
     t_ik = time.perf_counter() - t0

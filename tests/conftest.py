@@ -20,37 +20,60 @@ def shared_data() -> Path:
 
 #: OpenSim's example models and trials kept in the repository (see its README).
 OPENSIM_MODELS = REPO / "tests" / "data" / "opensim_models"
-#: Model folder → folder of the trial it shares (Gait2354 and Gait2392 walk the same trial).
-_SHARED_TRIAL = {"gait2354": "subject01_walk1", "gait2392": "subject01_walk1"}
+#: Gait2354 and Gait2392 walk the trial of ../shared/data/opensim_gait10dof18musc (byte for byte:
+#: subject01_walk.trc, subject01_walk_grf.mot), under the names their setups use.
+_SHARED_TRIAL = {"subject01_walk1.trc": "subject01_walk.trc", "subject01_walk1_grf.mot": "subject01_walk_grf.mot"}
+_USES_SHARED_TRIAL = ("gait2354", "gait2392")
 
 
-def _unpack(src: Path, dst: Path) -> None:
+def unpack_opensim_example(name: str, dst: Path) -> Path:
+    """Lay out OpenSim example ``name`` in ``dst`` as its Pipelines folder is: model, setups and
+    trial side by side (gzipped files decompressed; the shared trial copied from ../shared/data)."""
     import gzip
     import shutil
 
+    src = OPENSIM_MODELS / name
     for f in src.iterdir():
         if f.name.endswith(".gz"):
             with gzip.open(f, "rb") as fin, open(dst / f.name[:-3], "wb") as fout:
                 shutil.copyfileobj(fin, fout)
-        else:
+        elif f.is_file():
             shutil.copy(f, dst / f.name)
+    if name in _USES_SHARED_TRIAL:
+        for ours, shared in _SHARED_TRIAL.items():
+            shutil.copy(SHARED_DATA / "opensim_gait10dof18musc" / shared, dst / ours)
+        # Gait2392 applies the trial's plates with Gait2354's ExternalLoads file (both Pipelines' own)
+        shutil.copy(OPENSIM_MODELS / "gait2354" / "subject01_walk1_grf.xml", dst / "subject01_walk1_grf.xml")
+    return dst
 
 
 @pytest.fixture(scope="session")
 def opensim_example(tmp_path_factory: pytest.TempPathFactory):
-    """``f(name)`` → a private folder holding that model, its setups and its trial side by side
-    (decompressed), laid out as OpenSim's Pipelines folders; skips when the data are absent."""
+    """``f(name)`` → a private folder holding that model, its setups and its trial side by side,
+    laid out as OpenSim's Pipelines folders; skips when the data are absent."""
     made: dict[str, Path] = {}
 
     def unpack(name: str) -> Path:
         if name not in made:
             if not (OPENSIM_MODELS / name).is_dir():
                 pytest.skip(f"{OPENSIM_MODELS / name} is absent (see tests/data/opensim_models/README.md)")
-            d = tmp_path_factory.mktemp(name)
-            _unpack(OPENSIM_MODELS / name, d)
-            if name in _SHARED_TRIAL:
-                _unpack(OPENSIM_MODELS / _SHARED_TRIAL[name], d)
-            made[name] = d
+            if name in _USES_SHARED_TRIAL and not SHARED_DATA.is_dir():
+                pytest.skip(f"real data not found at {SHARED_DATA}")
+            made[name] = unpack_opensim_example(name, tmp_path_factory.mktemp(name))
         return made[name]
 
     return unpack
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _no_opensim_log_file():
+    """Remove OpenSim's ``opensim.log`` file sink before any test runs: tests that import
+    ``opensim`` themselves would otherwise have it opened by their first message, in whatever
+    folder OpenSim is working in then — a model's own folder while it loads, i.e. the data."""
+    try:
+        from articular.musculoskeletal.opensim_session import opensim_module
+
+        opensim_module()
+    except ImportError:  # OpenSim (or articular's extra) absent: nothing to remove
+        pass
+    yield
