@@ -17,7 +17,7 @@ What is compared, and against what:
   file, on the same kinematics over the right stance. Peak resultant hip and knee reactions
   measured within 0.015 %; bound 0.5 % (OpenSim's IPOPT stops at convergence 1e-4, loose by up
   to 0.005 in activation — the issue asks for 2 %). Rajagopal, over the first half of stance
-  (the whole stance costs 40 s): −0.02 % (hip) and −0.67 % (knee), bound 1.5 %; over the whole
+  (the whole stance costs 40 s): −0.02 % (hip) and −0.67 % (knee), bound 1 %; over the whole
   stance −0.29 % and +0.33 %. There OpenSim's ``computeMomentArm`` — and its dynamics, which its SO uses — give
   the medial gastrocnemius generalised forces of up to 4e-4 m × tension on the hip and pelvis
   coordinates although its path length does not depend on them (finite differences: 0.0);
@@ -71,7 +71,7 @@ MODELS = {
                           trc="motion_capture_walk.trc", grf="grf_walk.mot", loads="grf_walk.xml",
                           # the first half of the right stance (its first JRF peak), to keep the suite short
                           reserves="cmc_actuators.xml", ik_range=(0.2, 0.7), stance=(0.27, 0.62),
-                          knee="walker_knee_r", jr_rtol=0.015),
+                          knee="walker_knee_r", jr_rtol=0.01),
 }
 
 

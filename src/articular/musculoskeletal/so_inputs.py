@@ -371,6 +371,8 @@ class FrameTerms:
     coupling : (n_frames, n_coords, n_independent) float
         S = ∂q/∂q_indep (:func:`coupling_matrix`): identity columns of the unconstrained
         coordinates, coupler derivatives, zeros for locked coordinates.
+    independent : tuple of int
+        Model-order indices of the independent coordinates (the columns of ``coupling``).
     """
 
     max_active_force_N: np.ndarray
@@ -378,6 +380,7 @@ class FrameTerms:
     moment_arms: np.ndarray
     actuator_gen_forces: np.ndarray
     coupling: np.ndarray
+    independent: tuple[int, ...]
 
 
 def _speed_indices(model: Any, state: Any) -> list[int]:
@@ -550,7 +553,7 @@ def frame_terms(model: Any, times: np.ndarray, q: np.ndarray, u: np.ndarray, *,
                     matter.multiplyByM(state, du, f)
                     G[k, a] = f.to_numpy()[uidx]
                     others[a].setOverrideActuation(state, 0.0)
-    return FrameTerms(fbar, passive, R, G, S)
+    return FrameTerms(fbar, passive, R, G, S, tuple(coord_index[n] for n in independent))
 
 
 def estimate_muscle_volumes(model: Any, specific_tension_pa: float = SPECIFIC_TENSION_PA) -> dict[str, float]:

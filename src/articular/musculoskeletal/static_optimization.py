@@ -315,8 +315,7 @@ def run_static_optimization(
                 for i, c in enumerate(coord_names)]
     # rows of the SO equality: the independent coordinates (not locked, not coupled), as in
     # OpenSim's SO, which sets acceleration targets for unconstrained coordinates only
-    state = model.getWorkingState()
-    solved = [i for i, c in enumerate(coord_names) if not coords.get(c).isConstrained(state)]
+    solved = list(terms.independent)
     tau_all = tau.select(tau_cols).data
     S = terms.coupling  # (nf, n_coords, n_solved): dependent generalised forces carried over
     coord_names = [coord_names[i] for i in solved]
