@@ -203,6 +203,7 @@ def coarse_yeoh_cax8():
     return run_calculix(spec_problem(), element="CAX8")
 
 
+@pytest.mark.slow
 def test_coarse_spec_case_reaches_full_depth_with_a_monotonic_curve(coarse_yeoh_cax8):
     """SPEC Yeoh case on the coarsened mesh, 20 steps to 1.0 mm.
 
@@ -223,6 +224,7 @@ def test_coarse_spec_case_reaches_full_depth_with_a_monotonic_curve(coarse_yeoh_
 
 
 # --------------------------------------------------------------------------- own vs CalculiX
+@pytest.mark.slow
 def test_own_solver_matches_calculix_yeoh_whole_curve(coarse_yeoh_cax8):
     """Yeoh (SPEC §5.3): the two engines on the same mesh, every step to 1.0 mm, within 2 %.
 
@@ -264,6 +266,7 @@ def test_own_solver_matches_calculix_neo_hookean_whole_curve():
     np.testing.assert_allclose(cc.peak_pressure_MPa[-1], own.peak_pressure_MPa[-1], rtol=0.05)
 
 
+@pytest.mark.slow
 def test_own_solver_matches_calculix_neo_hookean_to_full_depth_with_node_to_surface_contact():
     """Neo-Hookean G = 2.8, K = 280 MPa (both layers), 1.0 mm in 20 steps, CAX8R: within 2 %.
 
@@ -295,6 +298,7 @@ def test_own_solver_matches_calculix_neo_hookean_to_full_depth_with_node_to_surf
     assert np.all(np.isnan(cc.peak_pressure_MPa))
 
 
+@pytest.mark.slow
 def test_own_solver_matches_calculix_with_coulomb_friction():
     """SPEC Yeoh case with μ = 0.3, coarse mesh, CAX8, 0.5 mm in 5 steps (ccx ≈ 30 s).
 
