@@ -67,6 +67,8 @@ SHAFT_WINDOW_START_WIDTHS = 0.75
 MIN_SHAFT_MM = 15.0
 #: Cross-section spacing along the shaft (mm).
 SECTION_STEP_MM = 1.0
+#: Source points used by the ICP check of a registration (a regular subset of the faces).
+ICP_SOURCE_POINTS = 6000
 
 
 @dataclass(frozen=True, eq=False)
@@ -240,6 +242,7 @@ def femur_frame(
         "condyle_points": [spheres[medial].n_points, spheres[lateral].n_points],
         "intercondylar_distance_mm": width,
         "shaft_angle_to_y_deg": float(np.degrees(np.arccos(np.clip(abs(shaft_dir @ y), -1, 1)))),
+        "shaft_direction": shaft_dir.tolist(),
         **shaft_fit,
     }
     landmarks = {"medial_condyle_center": spheres[medial].center_mm,
@@ -422,23 +425,58 @@ def frame_registration(
     scale = float(target.fit[key] / source.fit[key])
     if source_surface is None or target_surface is None:
         return FrameRegistration(T, scale, float("nan"), float("nan"), float("nan"))
-    # the source in the target frame, scaled about the common origin
-    S = np.eye(4)
-    S[:3, :3] *= scale
-    to_frame = np.linalg.inv(target.pose)
+    angle, shift, rms = surface_disagreement(source_surface, target_surface, target.pose @ np.linalg.inv(source.pose),
+                                             target.pose, scale=scale, trim_mm=trim_mm)
+    return FrameRegistration(T, scale, angle, shift, rms)
+
+
+def surface_disagreement(
+    source_surface: Surface,
+    target_surface: Surface,
+    pose: np.ndarray,
+    frame_pose: np.ndarray,
+    *,
+    scale: float = 1.0,
+    trim_mm: float = 5.0,
+) -> tuple[float, float, float]:
+    """How far a trimmed ICP moves a registered surface onto another: an independent check.
+
+    Parameters
+    ----------
+    source_surface, target_surface : Surface
+        The registered bone (source coordinates, mm) and the bone it should lie on (target
+        coordinates, mm), e.g. an MRI femur and a model's femur mesh.
+    pose : (4, 4) float
+        The registration being checked: source → target coordinates.
+    frame_pose : (4, 4) float
+        A frame in target coordinates (its y along the bone) about whose origin the source is
+        scaled and within whose y extent of the source the target is cut (a whole model femur
+        against the distal end an MRI shows).
+    scale : float
+        Size ratio target/source (1 for the same subject).
+
+    Returns
+    -------
+    rotation_deg, translation_mm, rms_mm : float
+        The ICP correction (rotation angle, translation of the frame origin) and the RMS
+        distance of the point pairs kept (within ``trim_mm``).
+    """
+    to_frame = np.linalg.inv(frame_pose)
     src = _fine(source_surface)
-    pts = (np.c_[src.centroids, np.ones(src.n_faces)] @ (to_frame @ T).T)[:, :3] * scale
+    every = max(1, src.n_faces // ICP_SOURCE_POINTS)  # a regular subset: the pose needs thousands, not 10⁵
+    pts = (np.c_[src.centroids[::every], np.ones(len(src.centroids[::every]))] @ (to_frame @ pose).T)[:, :3] * scale
     tgt = _fine(target_surface)
     tgt_pts = (np.c_[tgt.centroids, np.ones(tgt.n_faces)] @ to_frame.T)[:, :3]
-    # the target is cut to the source's extent along y (a whole model femur vs an MRI's end)
     lo, hi = pts[:, 1].min() - trim_mm, pts[:, 1].max() + trim_mm
     tgt_pts = tgt_pts[(tgt_pts[:, 1] >= lo) & (tgt_pts[:, 1] <= hi)]
-    D, _ = rigid_icp(pts, tgt_pts, np.eye(4), weights=src.areas, trim_mm=trim_mm)
+    if len(tgt_pts) < 20:
+        raise InputError(f"{target_surface.name}: fewer than 20 faces lie where the registered "
+                         f"{source_surface.name} is; the two do not overlap")
+    D, _ = rigid_icp(pts, tgt_pts, np.eye(4), weights=src.areas[::every], trim_mm=trim_mm)
     dist, _ = cKDTree(tgt_pts).query(pts @ D[:3, :3].T + D[:3, 3])
     kept = dist[dist <= trim_mm] if np.any(dist <= trim_mm) else dist
     angle = float(np.degrees(np.arccos(np.clip((np.trace(D[:3, :3]) - 1) / 2, -1.0, 1.0))))
-    return FrameRegistration(T, scale, angle, float(np.linalg.norm(D[:3, 3])),
-                             float(np.sqrt(np.mean(kept**2))))
+    return angle, float(np.linalg.norm(D[:3, 3])), float(np.sqrt(np.mean(kept**2)))
 
 
 # --- helpers ----------------------------------------------------------------------------------

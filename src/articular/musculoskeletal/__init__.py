@@ -23,6 +23,10 @@ _EXPORTS = {
     "time_normalise": "articular.musculoskeletal.signals",
     "JointMotion": "articular.musculoskeletal.body_poses",
     "joint_motion": "articular.musculoskeletal.body_poses",
+    "ModelKnee": "articular.musculoskeletal.model_knee",
+    "model_knee": "articular.musculoskeletal.model_knee",
+    "KneeRegistration": "articular.musculoskeletal.knee_registration",
+    "register_knee": "articular.musculoskeletal.knee_registration",
 }
 __all__ = sorted(_EXPORTS)
 
