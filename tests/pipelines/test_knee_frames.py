@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 CLI = [sys.executable, "-m", "articular.cli.main", "knee-frames"]
@@ -11,8 +12,10 @@ MRI = ("knee_mri", "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd")
 
 
 def test_knee_frames_cli_writes_frames_angles_and_figure(shared_data, tmp_path):
-    p = subprocess.run([*CLI, str(shared_data.joinpath(*MRI)), "--side", "right", "--out", str(tmp_path), "--json"],
-                       capture_output=True, text=True, timeout=300, check=False)
+    """With ``--model`` (subject01, whose Geometry folder holds its femur and tibia meshes)."""
+    model = shared_data / "opensim_gait10dof18musc" / "subject01.osim"
+    p = subprocess.run([*CLI, str(shared_data.joinpath(*MRI)), "--side", "right", "--out", str(tmp_path), "--json",
+                        "--model", str(model)], capture_output=True, text=True, timeout=300, check=False)
     assert p.returncode == 0, p.stderr
     summary = json.loads(p.stdout)
     assert summary == json.loads((tmp_path / "knee_frames.json").read_text())
@@ -24,14 +27,33 @@ def test_knee_frames_cli_writes_frames_angles_and_figure(shared_data, tmp_path):
     assert tib["landmarks_mm"]["medial_plateau_center"][0] > tib["landmarks_mm"]["lateral_plateau_center"][0]
     assert summary["femur"]["right"][0] < -0.9      # subject's right is −x in LPS
     assert -5 < summary["knee_angles"]["flexion_deg"] < 15
+    # the model block: the knee read from knee_r, the registration and its check on the meshes
+    m = summary["model"]
+    assert m["knee"]["joint"] == "knee_r" and m["knee"]["coordinate"] == "knee_angle_r"
+    assert 5 < m["registration"]["femur_frontal_deg"] < 7.5
+    assert {"icp_rotation_deg", "surface_rms_mm"} <= set(m["mesh_checks"]["femur"])
+    assert (tmp_path / "knee_in_model.png").stat().st_size > 20_000
+    # the bones in the body frames, in metres (OpenSim's unit), where the registration puts them
+    from articular.io.surfaces import read_surface
+
+    femur = read_surface(tmp_path / "mri_femur_in_femur_r.vtp", units="m")
+    assert np.ptp(femur.vertices, axis=0).max() < 150           # mm after conversion: a distal femur
+    centre = np.asarray(m["knee"]["center_mm"])
+    assert np.linalg.norm(femur.vertices.mean(0) - centre) < 40  # around the model's knee centre
+    tibia = read_surface(tmp_path / "mri_tibia_in_tibia_r.vtp", units="m")
+    assert tibia.vertices[:, 1].max() < 0 < femur.vertices[:, 1].max() - centre[1]  # below its body's origin
 
 
 @pytest.mark.parametrize("args, message", [
     (["--side", "left"], "left leg|right knee"),
+    (["--side", "right", "--model", "MODEL", "--joint", "knee_l"], "knee_l is a left knee, not a right one"),
+    (["--side", "right", "--model", "missing.osim"], "no such OpenSim model file"),
     (["--side", "right", "--tibia", "11"], "label"),
     (["--side", "right", "--tibial-cartilage", "2"], "two labels"),
 ])
 def test_knee_frames_bad_input(shared_data, tmp_path, args, message):
+    model = shared_data / "opensim_gait10dof18musc" / "subject01.osim"
+    args = [str(model) if a == "MODEL" else a for a in args]
     p = subprocess.run([*CLI, str(shared_data.joinpath(*MRI)), *args], capture_output=True, text=True, timeout=300, check=False)
     assert p.returncode == 2
     assert "Traceback" not in p.stderr

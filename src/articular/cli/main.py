@@ -277,7 +277,14 @@ def knee_frames_cmd(
     tibial_cartilage: Optional[str] = typer.Option("2,3", help="The two tibial cartilage labels for the plateau "
                                                    "centres ('' to find them on the bone)."),
     fibula: int = typer.Option(8, help="Fibula label (decides which tibial compartment is lateral)."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Folder for knee_frames.json and knee_frames.png."),
+    model: Optional[Path] = typer.Option(None, "--model", help="OpenSim model: also register the knee into its femur "
+                                         "and tibia by its knee joint (needs articular[opensim])."),
+    joint: Optional[str] = typer.Option(None, "--joint", help="The model's knee joint (default: knee_r/knee_l or the "
+                                        "one *knee*_r/_l joint)."),
+    coordinate: Optional[str] = typer.Option(None, "--coordinate", help="Its flexion coordinate (default: its one "
+                                             "rotation, or the one named *flex* or *angle*)."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Folder for knee_frames.json and knee_frames.png (and "
+                                       "knee_in_model.png and the bones in the model's frames, in m)."),
     as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
 ) -> None:
     """Anatomical frames of the femur and tibia found on the bones (no landmarks), and the knee's angles."""
@@ -292,7 +299,8 @@ def knee_frames_cmd(
         raise typer.BadParameter(f"--tibial-cartilage: expected two labels like 2,3, got {tibial_cartilage!r}")
     try:
         summary = knee_frames(label_map, side=side, femur=femur, tibia=tibia,
-                              tibial_cartilage=tuple(labels) if labels else None, fibula=fibula, out=out)
+                              tibial_cartilage=tuple(labels) if labels else None, fibula=fibula, model=model,
+                              joint=joint, coordinate=coordinate, out=out)
     except ArticularError as exc:
         _fail(exc)
     if as_json:
@@ -305,6 +313,22 @@ def knee_frames_cmd(
     a = summary["knee_angles"]
     typer.echo(f"knee ({summary['side']}): flexion {a['flexion_deg']:.1f}°, adduction {a['adduction_deg']:.1f}°, "
                f"internal rotation {a['internal_rotation_deg']:.1f}° (Grood & Suntay)")
+    if "model" in summary:
+        k, r = summary["model"]["knee"], summary["model"]["registration"]
+        typer.echo(f"model {k['joint']} ({k['femur_body']} → {k['tibia_body']}, {k['coordinate']}): flexion axis "
+                   f"{_fmt_vec(k['flexion_axis'], '.3f')}, knee centre {_fmt_vec(k['center_mm'])} mm in "
+                   f"{k['femur_body']} (helical axes within {k['axis_spread_deg']:.1f}°, {k['axis_offset_mm']:.1f} mm)")
+        typer.echo(f"registered: MRI shaft {r['femur_frontal_deg']:+.1f}° from the model's mechanical axis (frontal, "
+                   f"+ lateral; anatomical 5–7°); tibia at {k['coordinate']} = {r['coordinate_deg']:.1f}° (scan flexion "
+                   f"{r['scan_flexion_deg']:.1f}°), its long axis {r['tibia_axis_deg']:.1f}° from {k['tibia_body']} y, "
+                   f"rotated {r['tibia_rotation_deg']:+.1f}° about it")
+        for bone, c in summary["model"]["mesh_checks"].items():
+            if "icp_rotation_deg" in c:
+                typer.echo(f"check against the model's {bone} mesh: ICP moves the MRI {bone} {c['icp_rotation_deg']:.1f}° "
+                           f"and {c['icp_translation_mm']:.1f} mm, surface RMS {c['surface_rms_mm']:.1f} mm "
+                           f"(size ratio model/MRI {c['size_ratio_model_to_mri']:.2f})")
+            else:
+                typer.echo(f"check against the model's {bone} mesh: not made — {c['not_checked']}")
     for key, path in summary["files"].items():
         typer.echo(f"{key}: {path}")
 

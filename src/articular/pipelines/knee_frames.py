@@ -48,6 +48,9 @@ def knee_frames(
     tibia: int = TIBIA,
     tibial_cartilage: tuple[int, int] | None = TIBIAL_CARTILAGE,
     fibula: int | None = FIBULA,
+    model: str | Path | None = None,
+    joint: str | None = None,
+    coordinate: str | None = None,
     out: str | Path | None = None,
 ) -> dict:
     """Find the femoral and tibial frames of a segmented knee and their relative pose.
@@ -65,15 +68,25 @@ def knee_frames(
         them on the bone. Which is medial is decided by the fibula (lateral).
     fibula : int or None
         Fibula label (needed with ``tibial_cartilage``).
+    model : str, Path or None
+        An OpenSim model (needs the ``opensim`` extra): the knee is also registered into its
+        femur and tibia bodies (:func:`~articular.musculoskeletal.knee_registration.register_knee`),
+        checked against the model's bone meshes where they are found, and the bones are
+        written in the body frames (metres, for OpenSim).
+    joint, coordinate : str or None
+        The model's knee joint and flexion coordinate (found by name when not given).
     out : str, Path or None
-        Folder for ``knee_frames.json`` and ``knee_frames.png``; checked before computing.
+        Folder for ``knee_frames.json`` and ``knee_frames.png`` (and, with a model,
+        ``knee_in_model.png`` and the bones in the model's body frames); checked before
+        computing.
 
     Returns
     -------
     dict
         ``femur``, ``tibia`` (:meth:`AnatomicalFrame.to_dict`), ``knee_angles``
         (:class:`~articular.geometry.anatomical_frames.KneeAngles` as a dict), ``frame``
-        (the image's patient frame), ``timings_s`` and ``files``.
+        (the image's patient frame), ``timings_s`` and ``files``; with a model, ``model``
+        (the model's knee, the registration and its check against the model's meshes).
     """
     from articular.io.labelmap import read_label_map
     from articular.io.output import check_output_dir, prepare_output_dir
@@ -81,6 +94,11 @@ def knee_frames(
     if out is not None:
         check_output_dir(out)
     t0 = time.perf_counter()
+    knee = None
+    if model is not None:  # a bad model or joint is refused before the surfaces are built
+        from articular.musculoskeletal.model_knee import model_knee
+
+        knee = model_knee(model, side=side, joint=joint, coordinate=coordinate)
     lm = read_label_map(label_map_path)
     needed = [femur, tibia] + (list(tibial_cartilage) + [fibula] if tibial_cartilage else [])
     if tibial_cartilage and fibula is None:
@@ -111,8 +129,23 @@ def knee_frames(
         "timings_s": {"surfaces": t_surf - t0, "frames": t_fit - t_surf},
         "files": {},
     }
+    registration = model_meshes = None
+    if knee is not None:
+        from articular.pipelines.knee_in_model import check_against_model_meshes, knee_registration_summary
+        from articular.musculoskeletal.knee_registration import register_knee
+
+        registration = register_knee(F, T, knee)
+        model_meshes, checks = check_against_model_meshes(knee, registration, bones[femur], bones[tibia])
+        summary["model"] = knee_registration_summary(knee, registration, checks)
+        summary["timings_s"]["model"] = time.perf_counter() - t_fit
     if out is not None:
         folder = prepare_output_dir(out)
+        if knee is not None:
+            from articular.pipelines.knee_in_model import plot_knee_in_model, write_bones_in_model
+
+            summary["files"].update(write_bones_in_model(folder, knee, registration, bones[femur], bones[tibia]))
+            summary["files"]["model_figure"] = str(plot_knee_in_model(
+                folder / "knee_in_model.png", knee, registration, bones[femur], bones[tibia], model_meshes))
         summary["files"]["figure"] = str(plot_knee_frames(folder / "knee_frames.png", bones[femur], bones[tibia], F, T,
                                                           angles.to_dict()))
         path = folder / "knee_frames.json"
