@@ -1,6 +1,7 @@
 """The CLI end to end, in a subprocess, as users run it."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -66,6 +67,57 @@ def test_contact_errors_are_messages_not_tracebacks(files):
     assert p.returncode == 2 and "looks like millimetres" in p.stderr
 
 
+def _frame_json(path, axes, origin, side="right"):
+    d = {"bone": "tibia", "side": side, "origin_mm": list(origin), "anterior": list(axes[:, 0]),
+         "superior": list(axes[:, 1]), "right": list(axes[:, 2])}
+    path.write_text(json.dumps({"tibia": d, "femur": {**d, "bone": "femur"}}))
+    return path
+
+
+def test_contact_in_an_anatomical_frame_is_the_same_physics(files, tmp_path):
+    """The scene solve (load −z, z free) seen in a frame whose superior is +z and whose anterior
+    is turned 30° in the plane: same force, area and peak; vectors rotated into the frame."""
+    c, s_ = np.cos(np.radians(30)), np.sin(np.radians(30))
+    axes = np.array([[c, 0.0, s_], [s_, 0.0, -c], [0.0, 1.0, 0.0]])  # columns: anterior, superior, right
+    assert np.allclose(np.cross(axes[:, 0], axes[:, 1]), axes[:, 2])
+    origin = np.array([3.0, -2.0, 1.0])
+    frame = _frame_json(tmp_path / "knee_frames.json", axes, origin)
+    common = ["contact", files / "ball.stl", files / "plane.ply", "--rigid-a", "--thickness-b", "2"]
+    scene = json.loads(run(*common, "--load-a", "0,0,-300", "--free", "z", "--json").stdout)
+    named = json.loads(run(*common, "--frame", frame, "--load-a", "inferior=300", "--free", "superior",
+                           "--json").stdout)
+    # solver tolerance: both converge to |residual| < 1e-3 of the load
+    np.testing.assert_allclose(named["force_N"], axes.T @ np.asarray(scene["force_N"]), atol=0.3)
+    assert named["contact_area_mm2"] == pytest.approx(scene["contact_area_mm2"], rel=1e-3)
+    assert named["peak_pressure_MPa"] == pytest.approx(scene["peak_pressure_MPa"], rel=1e-3)
+    np.testing.assert_allclose(named["center_of_pressure_mm"],
+                               axes.T @ (np.asarray(scene["center_of_pressure_mm"]) - origin), atol=0.05)
+    # the same with the frame's letters: y is superior
+    letters = json.loads(run(*common, "--frame", f"{frame}:tibia", "--load-a", "0,-300,0", "--free", "y",
+                             "--json").stdout)
+    assert letters["peak_pressure_MPa"] == pytest.approx(named["peak_pressure_MPa"], rel=1e-9)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--load-a", "inferior=300"], "names anatomical directions: give --frame"),
+    (["--load-a", "0,0,-300", "--free", "superior"], "need --frame"),
+    (["--frame", "FRAME", "--load-a", "upward=300"], "expected one of anterior, posterior, superior"),
+    (["--frame", "FRAME", "--load-a", "inferior=300,superior=20"], "lie on one axis"),
+    (["--frame", "FRAME", "--load-a", "inferior"], "DIRECTION=VALUE"),
+    (["--frame", "missing.json", "--load-a", "inferior=300"], "no such file"),
+    (["--frame", "FRAME:patella", "--load-a", "inferior=300"], "no such file"),
+    (["--frame", "BADFRAME", "--load-a", "inferior=300"], "orthonormal"),
+])
+def test_anatomical_terms_bad_input(files, tmp_path, args, message):
+    frame = _frame_json(tmp_path / "kf.json", np.eye(3), np.zeros(3))
+    bad = _frame_json(tmp_path / "bad.json", np.diag([1.0, 1.0, 2.0]), np.zeros(3))
+    args = [str(a).replace("BADFRAME", str(bad)).replace("FRAME", str(frame)) for a in args]
+    p = run("contact", files / "ball.stl", files / "plane.ply", "--rigid-a", "--thickness-b", "2", *args, check=False)
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    flat = " ".join(re.sub("[│╭╮╰╯─]", " ", p.stderr).split())  # typer's box wraps long messages
+    assert message in flat, p.stderr
+
+
 def test_example_json(tmp_path):
     p = run("example", "--out", tmp_path / "hip", "--frames", "5", "--json")
     r = json.loads(p.stdout)
@@ -85,14 +137,34 @@ def test_segment_real_label_map(shared_data, tmp_path):
 
 
 def test_contact_from_segmented_knee_with_bones(shared_data, tmp_path):
-    """Closed cartilage volumes + bones from the MRI: split, per-face thickness, axial solve."""
+    """Closed cartilage volumes + bones from the MRI: split, per-face thickness, a solve along the tibia's axis.
+
+    The load and the free axis are named anatomically in the tibia's frame (knee-frames):
+    the medial tibial cartilage (label 2) must then carry its centre of pressure on the medial
+    side (−z of a right tibia), the lateral (label 3) on the lateral side, within the plateau
+    (|x| < 20 mm of the plateau centres). Measured: medial 6.19 MPa, 296 mm², centre of
+    pressure 18.6 mm medial; lateral 7.31 MPa, 193 mm². The lateral case failed before the
+    orientation check looked only where the surfaces meet: over the whole femoral cartilage
+    the lateral compartment "saw" reversed normals, flipped them, and no equilibrium was found."""
     nrrd = shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
-    run("segment", nrrd, "-l", "1", "-l", "2", "--target-faces", "20000", "--out", tmp_path)
+    run("segment", nrrd, "-l", "1", "-l", "2", "-l", "3", "--target-faces", "20000", "--out", tmp_path)
     run("segment", nrrd, "-l", "5", "-l", "6", "--target-faces", "100000", "--out", tmp_path)
+    run("knee-frames", nrrd, "--side", "right", "--out", tmp_path / "frames")
     p = run("contact", tmp_path / "label1.ply", tmp_path / "label2.ply", "--bone-a", tmp_path / "label5.ply",
-            "--bone-b", tmp_path / "label6.ply", "--load-a", "0,0,-700", "--free", "z", "--json")
+            "--bone-b", tmp_path / "label6.ply", "--frame", f"{tmp_path / 'frames' / 'knee_frames.json'}:tibia",
+            "--load-a", "inferior=700", "--free", "superior", "--json")
     r = json.loads(p.stdout)
-    assert r["force_N"][2] == pytest.approx(-700.0, rel=2e-3)
+    assert r["coordinates"]["frame"].startswith("right tibia's anatomical frame")
+    assert r["force_N"][1] == pytest.approx(-700.0, rel=2e-3)
+    cop = r["center_of_pressure_mm"]
+    assert cop[2] < -5.0 and abs(cop[0]) < 20.0
+    p = run("contact", tmp_path / "label1.ply", tmp_path / "label3.ply", "--bone-a", tmp_path / "label5.ply",
+            "--bone-b", tmp_path / "label6.ply", "--frame", f"{tmp_path / 'frames' / 'knee_frames.json'}:tibia",
+            "--load-a", "inferior=700", "--free", "superior", "--json")
+    lat = json.loads(p.stdout)
+    assert not lat["surfaces"]["a"]["normals_flipped"] and not lat["surfaces"]["b"]["normals_flipped"]
+    assert lat["force_N"][1] == pytest.approx(-700.0, rel=2e-3)
+    assert lat["center_of_pressure_mm"][2] > 5.0 and abs(lat["center_of_pressure_mm"][0]) < 20.0
     a = r["surfaces"]["a"]
     assert a["split_from_closed_volume"] and 1.5 < a["thickness_mean_mm"] < 3.0
     assert a["faces_without_thickness"] < 0.05 * a["faces"]

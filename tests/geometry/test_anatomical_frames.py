@@ -1,6 +1,8 @@
 """Anatomical frames of femur and tibia: synthetic bones with known axes, Grood–Suntay angles,
 the knee MRI and OpenSim's generic bones against their model frames, bad input."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -208,3 +210,29 @@ def test_frame_registration_of_a_moved_copy(synthetic_femur):
     assert reg.icp_rotation_deg < 0.01 and reg.icp_translation_mm < 0.01 and reg.surface_rms_mm < 0.05
     with pytest.raises(InputError, match="cannot be registered"):
         frame_registration(src, _frame(np.eye(3), bone="tibia"))
+
+
+def test_anatomical_directions_in_a_frames_own_coordinates():
+    """Names → the frame's axes (x anterior, y superior, z right); medial flips with the side."""
+    from articular.geometry.anatomical_frames import anatomical_axes, anatomical_direction, anatomical_vector
+
+    assert np.array_equal(anatomical_direction("medial", "right"), [0, 0, -1])
+    assert np.array_equal(anatomical_direction("Medial", "left"), [0, 0, 1])
+    assert np.array_equal(anatomical_vector({"inferior": 700, "anterior": 50}, "right"), [50, -700, 0])
+    assert np.array_equal(anatomical_vector({"lateral": 10}, "left"), [0, 0, -10])
+    assert anatomical_axes(["superior", "medial"], "right") == (False, True, True)
+    with pytest.raises(InputError, match="one axis"):
+        anatomical_vector({"medial": 1, "left": 2}, "right")
+    with pytest.raises(InputError, match="expected one of"):
+        anatomical_direction("up", "right")
+
+
+def test_frame_round_trips_through_its_dict(synthetic_femur):
+    bone = synthetic_femur[0]
+    F = femur_frame(bone, side="left", superior_hint=[0, 1, 0], right_hint=[0, 0, 1])
+    G = AnatomicalFrame.from_dict(json.loads(json.dumps(F.to_dict(), default=float)))
+    assert np.allclose(G.pose, F.pose, atol=1e-12) and G.side == "left" and G.bone == "femur"
+    with pytest.raises(InputError, match="not an anatomical frame"):
+        AnatomicalFrame.from_dict({"bone": "femur"})
+    with pytest.raises(InputError, match="right-handed"):
+        AnatomicalFrame.from_dict({**F.to_dict(), "right": (-F.right).tolist()})

@@ -61,6 +61,49 @@ def _vec3(text: Optional[str], name: str):
     return v
 
 
+def _anatomical_or_vec3(text: Optional[str], name: str, frame):
+    """``X,Y,Z`` or, with ``--frame``, also ``inferior=700[,anterior=50]`` → a vector (frame coordinates)."""
+    if text is None or not any(c.isalpha() for c in text.replace("e", "").replace("E", "")):
+        return _vec3(text, name)
+    from articular.errors import InputError
+    from articular.geometry.anatomical_frames import anatomical_vector
+
+    if frame is None:
+        raise typer.BadParameter(f"{name} {text!r} names anatomical directions: give --frame knee_frames.json[:tibia] "
+                                 "(written by articular knee-frames), or X,Y,Z in the files' coordinates")
+    parts = {}
+    for item in text.split(","):
+        key, eq, value = item.partition("=")
+        try:
+            parts[key.strip()] = float(value)
+        except ValueError:
+            raise typer.BadParameter(f"{name}: expected DIRECTION=VALUE[,DIRECTION=VALUE] like inferior=700, got "
+                                     f"{item!r}") from None
+        if not eq:
+            raise typer.BadParameter(f"{name}: expected DIRECTION=VALUE like inferior=700, got {item!r}")
+    try:
+        return anatomical_vector(parts, frame.side).tolist()
+    except InputError as exc:
+        raise typer.BadParameter(f"{name}: {exc}") from None
+
+
+def _free_axes(free: str, frame) -> tuple[bool, bool, bool]:
+    """``--free``: letters of xyz, or (with ``--frame``) anatomical names like superior,anterior."""
+    if free and not set(free) - set("xyz"):
+        return tuple(c in free for c in "xyz")  # type: ignore[return-value]
+    if frame is None:
+        raise typer.BadParameter(f"--free: use letters from 'xyz', got {free!r} (anatomical names such as "
+                                 "superior,anterior need --frame knee_frames.json[:tibia])")
+    from articular.errors import InputError
+    from articular.geometry.anatomical_frames import anatomical_axes
+
+    try:
+        return anatomical_axes([n for n in free.split(",") if n.strip()], frame.side)
+    except InputError as exc:
+        raise typer.BadParameter(f"--free: {exc}; or letters from 'xyz' (the frame's x anterior, y superior, "
+                                 "z right)") from None
+
+
 def _fail(exc: Exception) -> None:
     typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
     raise typer.Exit(code=2)
@@ -165,9 +208,15 @@ def contact(
     poisson_b: Optional[float] = typer.Option(None, help="Poisson's ratio of B's layer."),
     law: LawOpt = typer.Option(LawOpt.linear, help="linear: p = K d/h; log: p = -K ln(1 - d/h)."),
     layers: LayersOpt = typer.Option(LayersOpt.series, help="Two deformable layers: in series or lumped."),
-    translate_a: Optional[str] = typer.Option(None, help="X,Y,Z (mm): move A rigidly, then evaluate (no solve)."),
-    load_a: Optional[str] = typer.Option(None, help="FX,FY,FZ (N): load on A; solve A's translation for equilibrium."),
-    free: str = typer.Option("xyz", help="Free translations of A when solving (any of x, y, z)."),
+    translate_a: Optional[str] = typer.Option(None, help="X,Y,Z (mm): move A rigidly, then evaluate (no solve). "
+                                              "With --frame also e.g. inferior=0.5."),
+    load_a: Optional[str] = typer.Option(None, help="FX,FY,FZ (N): load on A; solve A's translation for equilibrium. "
+                                         "With --frame also e.g. inferior=700,anterior=50."),
+    free: str = typer.Option("xyz", help="Free translations of A when solving (any of x, y, z; with --frame also "
+                             "names, e.g. superior or superior,anterior,medial)."),
+    frame: Optional[str] = typer.Option(None, "--frame", help="FILE[:tibia|femur]: a knee_frames.json (articular "
+                                        "knee-frames, same image): analyse in that bone's frame, x anterior, "
+                                        "y superior, z right; default tibia."),
     max_proximity: Optional[float] = typer.Option(None, help="Largest accepted overlap depth (mm)."),
     region_plane: Optional[str] = typer.Option(None, help="PX,PY,PZ,NX,NY,NZ: split B's metrics by this plane (mm)."),
     orient: bool = typer.Option(True, help="Flip normals of open surfaces that face away from the other surface."),
@@ -190,9 +239,20 @@ def contact(
         except (ValueError, AssertionError):
             raise typer.BadParameter(f"--region-plane: expected six numbers PX,PY,PZ,NX,NY,NZ, got {region_plane!r}")
         plane = (vals[:3], vals[3:])
-    bad = set(free) - set("xyz")
-    if bad or not free:
-        raise typer.BadParameter(f"--free: use letters from 'xyz', got {free!r}")
+    bone_frame = None
+    if frame is not None:
+        from articular.pipelines.knee_frames import read_knee_frame
+
+        path, colon, bone = frame.rpartition(":")
+        if not colon or bone not in ("tibia", "femur"):
+            path, bone = frame, "tibia"
+        try:
+            bone_frame = read_knee_frame(path, bone)
+        except ArticularError as exc:
+            _fail(exc)
+    free_mask = _free_axes(free, bone_frame)
+    translate_vec = _anatomical_or_vec3(translate_a, "--translate-a", bone_frame)
+    load_vec = _anatomical_or_vec3(load_a, "--load-a", bone_frame)
     try:
         report = analyse_contact(
             surface_a, surface_b, units=units.value, rigid_a=rigid_a, rigid_b=rigid_b,
@@ -202,9 +262,9 @@ def contact(
             poisson_a=poisson_a if poisson_a is not None else poisson,
             poisson_b=poisson_b if poisson_b is not None else poisson,
             law=law.value, layering=layers.value,
-            translate_a_mm=_vec3(translate_a, "--translate-a"), load_a_N=_vec3(load_a, "--load-a"),
-            free_translations=tuple(c in free for c in "xyz"), max_proximity_mm=max_proximity,
-            region_plane=plane, orient=orient, out_dir=out,
+            translate_a_mm=translate_vec, load_a_N=load_vec,
+            free_translations=free_mask, max_proximity_mm=max_proximity,
+            region_plane=plane, orient=orient, frame=bone_frame, out_dir=out,
         )
     except ArticularError as exc:
         _fail(exc)
@@ -216,6 +276,8 @@ def contact(
         typer.echo(json.dumps(json_ready(report), indent=2))
         return
     f = report["force_N"]
+    if bone_frame is not None:
+        typer.echo(f"in the {report['coordinates']['frame']}: {report['coordinates']['axes']}")
     typer.echo(
         f"force on B: ({f[0]:.1f}, {f[1]:.1f}, {f[2]:.1f}) N; contact area {report['contact_area_mm2']:.1f} mm² "
         f"({report['contact_area_percent']:.1f} %); peak pressure {report['peak_pressure_MPa']:.3f} MPa; "

@@ -144,6 +144,28 @@ class AnatomicalFrame:
             raise InputError(f"direction: expected one of {', '.join(table)}, got {name!r}")
         return table[name].copy()
 
+    @classmethod
+    def from_dict(cls, d: dict, *, name: str = "frame") -> "AnatomicalFrame":
+        """The inverse of :meth:`to_dict` (e.g. a bone of ``knee_frames.json``); checks the axes.
+
+        Raises
+        ------
+        InputError
+            A key is missing, or the axes are not orthonormal and right-handed (to 1e-6).
+        """
+        try:
+            axes = np.c_[d["anterior"], d["superior"], d["right"]].astype(float)
+            origin = np.asarray(d["origin_mm"], float).reshape(3)
+            bone, side = str(d["bone"]), str(d["side"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"{name}: not an anatomical frame (needs bone, side, origin_mm, anterior, superior, "
+                             f"right): {exc!r}") from None
+        _check_side(side)
+        if axes.shape != (3, 3) or not np.allclose(axes.T @ axes, np.eye(3), atol=1e-6) or np.linalg.det(axes) < 0:
+            raise InputError(f"{name}: anterior, superior and right must be orthonormal unit vectors, right-handed")
+        return cls(bone, side, origin, axes, {k: np.asarray(v, float) for k, v in d.get("landmarks_mm", {}).items()},
+                   dict(d.get("fit", {})), str(d.get("source", name)))
+
     def to_dict(self) -> dict:
         return {
             "bone": self.bone, "side": self.side, "source": self.source,
@@ -153,6 +175,57 @@ class AnatomicalFrame:
             "landmarks_mm": {k: np.asarray(v).tolist() for k, v in self.landmarks_mm.items()},
             "fit": self.fit,
         }
+
+
+#: Anatomical directions → (frame axis index, sign) in a frame's own coordinates (x anterior,
+#: y superior, z right); medial and lateral depend on the side (:func:`anatomical_direction`).
+ANATOMICAL_DIRECTIONS = {"anterior": (0, 1.0), "posterior": (0, -1.0), "superior": (1, 1.0), "inferior": (1, -1.0),
+                         "right": (2, 1.0), "left": (2, -1.0), "medial": (2, None), "lateral": (2, None)}
+
+
+def anatomical_direction(name: str, side: str) -> np.ndarray:
+    """Unit vector of an anatomical direction in a frame's own coordinates (x anterior, y superior, z right).
+
+    ``name`` is one of superior, inferior, anterior, posterior, medial, lateral, right, left;
+    medial is −z for a right leg and +z for a left one.
+    """
+    _check_side(side)
+    key = name.strip().lower()
+    if key not in ANATOMICAL_DIRECTIONS:
+        raise InputError(f"direction {name!r}: expected one of {', '.join(ANATOMICAL_DIRECTIONS)}")
+    axis, sign = ANATOMICAL_DIRECTIONS[key]
+    if sign is None:
+        lateral = 1.0 if side == "right" else -1.0
+        sign = lateral if key == "lateral" else -lateral
+    v = np.zeros(3)
+    v[axis] = sign
+    return v
+
+
+def anatomical_vector(components: dict[str, float], side: str) -> np.ndarray:
+    """Sum of magnitudes along named anatomical directions, in a frame's own coordinates.
+
+    ``{"inferior": 700, "anterior": 50}`` is (50, −700, 0). Two names on one axis (superior
+    and inferior) are refused: say the net value once.
+    """
+    v = np.zeros(3)
+    used: dict[int, str] = {}
+    for name, value in components.items():
+        d = anatomical_direction(name, side)
+        axis = int(np.flatnonzero(d)[0])
+        if axis in used:
+            raise InputError(f"directions {used[axis]!r} and {name!r} lie on one axis; give their net value once")
+        used[axis] = name
+        v += float(value) * d
+    return v
+
+
+def anatomical_axes(names, side: str) -> tuple[bool, bool, bool]:
+    """Which of a frame's axes (x anterior–posterior, y superior–inferior, z medial–lateral) are named."""
+    mask = [False, False, False]
+    for name in names:
+        mask[int(np.flatnonzero(anatomical_direction(name, side))[0])] = True
+    return tuple(mask)  # type: ignore[return-value]
 
 
 def patient_frame_hints(frame: str) -> tuple[np.ndarray, np.ndarray]:

@@ -19,13 +19,15 @@ from articular.contact.metrics import plane_regions, regional_metrics, surface_m
 from articular.contact.orientation import oriented_towards
 from articular._validate import as_array
 from articular.errors import InputError, NoContactError
+from articular.geometry.anatomical_frames import AnatomicalFrame
 from articular.geometry.surface import Surface
 from articular.geometry.transforms import translation
 
 log = logging.getLogger(__name__)
 
 
-def _thickness(surface: Surface, bone_path, uniform_mm, units, what: str) -> tuple[Surface, np.ndarray | float, dict]:
+def _thickness(surface: Surface, bone_path, uniform_mm, units, what: str, to_frame: np.ndarray | None = None
+               ) -> tuple[Surface, np.ndarray | float, dict]:
     """Articular surface and its thickness (per face from a bone, or uniform)."""
     info: dict = {}
     if bone_path is not None:
@@ -33,6 +35,8 @@ def _thickness(surface: Surface, bone_path, uniform_mm, units, what: str) -> tup
         from articular.io.surfaces import read_surface
 
         bone = read_surface(bone_path, units=units)
+        if to_frame is not None:
+            bone = bone.transformed(to_frame)
         if surface.is_closed:
             surface = split_layers(surface, bone).articular
             info["split_from_closed_volume"] = True
@@ -78,6 +82,7 @@ def analyse_contact(
     max_proximity_mm: float | None = None,
     region_plane=None,
     orient: bool = True,
+    frame: AnatomicalFrame | None = None,
     out_dir: str | Path | None = None,
 ) -> dict:
     """Analyse the EF contact of two surface files; see :mod:`articular.cli.main` for the keys.
@@ -108,6 +113,12 @@ def analyse_contact(
         Split B's metrics into the two half-spaces of this plane.
     orient : bool
         Flip open surfaces whose normals face away from the other surface.
+    frame : AnatomicalFrame, optional
+        A bone's anatomical frame in the files' coordinates (e.g. the tibia of
+        ``knee_frames.json``). The surfaces are then analysed in that frame's own coordinates
+        — x anterior, y superior, z right — and ``translate_a_mm``, ``load_a_N``,
+        ``free_translations``, ``region_plane`` and every output vector (forces, centres of
+        pressure, VTP files) are in them; ``report["coordinates"]`` says so.
     out_dir : path, optional
         Write VTP, CSV, JSON and PNG here.
     """
@@ -132,13 +143,20 @@ def analyse_contact(
         raise InputError("--rigid-a and --rigid-b together: at least one surface needs a deformable layer")
     sa = read_surface(path_a, units=units)  # type: ignore[arg-type]
     sb = read_surface(path_b, units=units)  # type: ignore[arg-type]
+    to_frame = None
+    if frame is not None:  # everything from here on in the bone's anatomical coordinates
+        to_frame = np.linalg.inv(frame.pose)
+        sa, sb = sa.transformed(to_frame), sb.transformed(to_frame)
+        if region_plane is not None:
+            region_plane = (to_frame[:3, :3] @ np.asarray(region_plane[0], float) + to_frame[:3, 3],
+                            to_frame[:3, :3] @ np.asarray(region_plane[1], float))
     info: dict = {"a": {"file": str(path_a)}, "b": {"file": str(path_b)}}
     layer_a = layer_b = None
     if not rigid_a:
-        sa, ha, extra = _thickness(sa, bone_a, thickness_a_mm, units, "a")
+        sa, ha, extra = _thickness(sa, bone_a, thickness_a_mm, units, "a", to_frame)
         info["a"].update(extra)
     if not rigid_b:
-        sb, hb, extra = _thickness(sb, bone_b, thickness_b_mm, units, "b")
+        sb, hb, extra = _thickness(sb, bone_b, thickness_b_mm, units, "b", to_frame)
         info["b"].update(extra)
     if orient:
         sa, fa = oriented_towards(sa, sb)
@@ -150,7 +168,7 @@ def analyse_contact(
         layer_b = Layer(hb, modulus_b_MPa, poisson_b)
     info["a"]["faces"], info["b"]["faces"] = sa.n_faces, sb.n_faces
     model = ElasticFoundation(sa, sb, layer_a=layer_a, layer_b=layer_b, law=law, layering=layering, max_proximity_mm=max_proximity_mm)
-    report: dict = {}
+    report: dict = {"coordinates": _coordinates(frame)}
     warnings_out: list[str] = []
     for tag in "ab":
         missing = info[tag].get("faces_without_thickness", 0)
@@ -209,13 +227,24 @@ def analyse_contact(
                     "thickness_b_mm": thickness_b_mm, "modulus_a_MPa": modulus_a_MPa, "modulus_b_MPa": modulus_b_MPa,
                     "poisson_a": poisson_a, "poisson_b": poisson_b, "law": law, "layering": layering,
                     "translate_a_mm": translate_a_mm, "load_a_N": load_a_N, "free_translations": free_translations,
-                    "max_proximity_mm": max_proximity_mm, "region_plane": region_plane, "orient": orient})
+                    "max_proximity_mm": max_proximity_mm, "region_plane": region_plane, "orient": orient,
+                    "frame": None if frame is None else frame.to_dict()})
     for w in warnings_out:
         log.warning(w)
     if out_dir is not None:
         report["files"] = write_contact_outputs(Path(out_dir), state, report)
     report["wall_s"] = time.perf_counter() - t0
     return report
+
+
+def _coordinates(frame: AnatomicalFrame | None) -> dict:
+    """What the report's vectors are expressed in."""
+    if frame is None:
+        return {"frame": "the input files' coordinates", "units": "mm, N"}
+    lateral = "+z" if frame.side == "right" else "-z"
+    return {"frame": f"{frame.side} {frame.bone}'s anatomical frame ({frame.source})",
+            "axes": f"x anterior, y superior, z right (lateral is {lateral})", "units": "mm, N",
+            "frame_pose_in_files": frame.pose.tolist()}
 
 
 def write_contact_outputs(out: Path, state, report: dict) -> dict:

@@ -154,6 +154,28 @@ def knee_frames(
     return summary
 
 
+def read_knee_frame(path: str | Path, bone: str = "tibia") -> AnatomicalFrame:
+    """One bone's frame from a ``knee_frames.json`` written by :func:`knee_frames`.
+
+    Raises
+    ------
+    InputError
+        The file is missing or not JSON, or holds no such bone, or its axes are not a frame.
+    """
+    p = Path(path)
+    if bone not in ("femur", "tibia"):
+        raise InputError(f"{p}: the frame is the femur's or the tibia's, not {bone!r} (write FILE:femur or FILE:tibia)")
+    try:
+        data = json.loads(p.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{p}: no such file; write it with articular knee-frames LABELMAP --side … --out DIR") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p}: not a knee_frames.json (not JSON: {exc})") from None
+    if not isinstance(data, dict) or not isinstance(data.get(bone), dict):
+        raise InputError(f"{p}: no {bone!r} frame in this file; is it a knee_frames.json of articular knee-frames?")
+    return AnatomicalFrame.from_dict(data[bone], name=f"{p} [{bone}]")
+
+
 def _check_side_by_fibula(lm, fibula: int, T: AnatomicalFrame, path) -> None:
     """The fibula is lateral: on the right of a right tibia, on the left of a left one."""
     offset = float((label_centroid(lm, fibula) - T.origin_mm) @ T.lateral)
