@@ -18,6 +18,13 @@ from articular.contact.ef import FaceResults
 from articular.errors import InputError
 
 
+#: Area (mm²) of the disc over which ``peak_pressure_2mm2_MPa`` averages: a pressure sensor's
+#: element (Tekscan K-Scan sensels 1.6 mm², pressure-film analyses 1–2 mm²), and on the knee MRI
+#: the smallest disc whose peak changed < 5 % between Taubin 30 and 60 and < 2 % between 60 k and
+#: 120 k femoral faces (docs/knee_surface_reconstruction.md).
+PEAK_DISC_MM2 = 2.0
+
+
 @dataclass(frozen=True)
 class ContactMetrics:
     """Summary of the contact on one surface (or one region of it), scene frame.
@@ -36,6 +43,10 @@ class ContactMetrics:
     mean_pressure_MPa, mean_pressure_arithmetic_MPa : float, MPa
         See module docstring (0 without contact).
     peak_pressure_MPa : float, MPa
+        The largest face pressure.
+    peak_pressure_2mm2_MPa : float, MPa
+        The largest pressure averaged over a 2 mm² disc (:func:`neighbourhood_peak`): less
+        mesh-dependent than one face's value (docs/knee_surface_reconstruction.md).
     peak_location_mm : (3,) float, mm
         Centroid of the face with the peak pressure (NaN without contact).
     center_of_pressure_mm : (3,) float, mm
@@ -54,6 +65,7 @@ class ContactMetrics:
     mean_pressure_MPa: float
     mean_pressure_arithmetic_MPa: float
     peak_pressure_MPa: float
+    peak_pressure_2mm2_MPa: float
     peak_location_mm: np.ndarray
     center_of_pressure_mm: np.ndarray
     max_depth_mm: float
@@ -108,12 +120,77 @@ def surface_metrics(res: FaceResults, *, about_mm=None, mask: np.ndarray | None 
         mean_pressure_MPa=mean_w,
         mean_pressure_arithmetic_MPa=mean_a,
         peak_pressure_MPa=peak,
+        peak_pressure_2mm2_MPa=neighbourhood_peak(c, a, p, PEAK_DISC_MM2)[0],
         peak_location_mm=where,
         center_of_pressure_mm=cop,
         max_depth_mm=float(np.where(sel, res.depth_mm, 0.0).max()),
         contact_faces=int(contact.sum()),
         crushed_faces=int((res.crushed & sel).sum()),
     )
+
+
+def neighbourhood_peak(
+    centroids_mm: np.ndarray,
+    areas_mm2: np.ndarray,
+    pressure_MPa: np.ndarray,
+    disc_area_mm2: float,
+) -> tuple[float, np.ndarray]:
+    """Largest pressure averaged over a disc of given area around each contacting face.
+
+    The raw peak is one face's value, so it depends on the mesh: halve the faces and it
+    moves. A pressure sensor reports the mean over one sensing element (≈ 1–2 mm² for
+    pressure-film grains and Tekscan sensels), and so does this: for every face in contact,
+    the area-weighted mean pressure of the faces whose centroids lie within the disc's radius
+    √(A/π) — contact-free faces inside it count with p = 0, as on a sensor.
+
+    Parameters
+    ----------
+    centroids_mm : (m, 3) float, mm
+    areas_mm2 : (m,) float, mm²
+    pressure_MPa : (m,) float, MPa
+    disc_area_mm2 : float, mm²
+        Area of the averaging disc (> 0).
+
+    Returns
+    -------
+    peak_MPa : float
+        0 without contact.
+    location_mm : (3,) float
+        Centroid of the face whose disc holds that mean (NaN without contact).
+    """
+    from scipy.spatial import cKDTree
+
+    if not disc_area_mm2 > 0:
+        raise InputError(f"peak disc area: must be > 0 mm², got {disc_area_mm2}")
+    p = np.asarray(pressure_MPa, float)
+    a = np.asarray(areas_mm2, float)
+    c = np.asarray(centroids_mm, float)
+    hot = np.flatnonzero(p > 0)
+    if hot.size == 0:
+        return 0.0, np.full(3, np.nan)
+    radius = float(np.sqrt(disc_area_mm2 / np.pi))
+    pa = p * a
+    # The disc at the raw peak gives a lower bound; a disc's mean cannot exceed the largest
+    # pressure inside it, so only discs reaching a face above that bound can beat it — all of
+    # them lie within 2 radii of such a face. Evaluate exactly those (a few, not every face).
+    first = hot[np.argmax(p[hot])]
+    inside = np.sum((c - c[first]) ** 2, axis=1) <= radius**2
+    bound = float(pa[inside].sum() / a[inside].sum())
+    above = np.flatnonzero(p > bound)
+    if above.size == 0:
+        return bound, c[first].copy()
+    lo, hi = c[above].min(axis=0) - 2 * radius, c[above].max(axis=0) + 2 * radius
+    region = np.flatnonzero(np.all((c >= lo) & (c <= hi), axis=1))
+    tree = cKDTree(c[region])
+    reach = region[np.unique(np.concatenate(tree.query_ball_point(c[above], r=radius)))]
+    candidates = np.union1d(reach[p[reach] > 0], [first])
+    # every (candidate, face within the radius) pair, the face itself included (distance 0 is kept)
+    pairs = cKDTree(c[candidates]).sparse_distance_matrix(tree, radius, output_type="coo_matrix")
+    cols = region[pairs.col]
+    means = (np.bincount(pairs.row, weights=pa[cols], minlength=candidates.size)
+             / np.bincount(pairs.row, weights=a[cols], minlength=candidates.size))
+    k = int(np.argmax(means))
+    return float(means[k]), c[candidates[k]].copy()
 
 
 def plane_regions(centroids_mm: np.ndarray, point_mm, normal) -> np.ndarray:

@@ -126,6 +126,7 @@ def run_hip_gait(
         columns[f"{tag}_mean_pressure_MPa"] = np.array([m.mean_pressure_MPa for m in ms])
         columns[f"{tag}_mean_pressure_arithmetic_MPa"] = np.array([m.mean_pressure_arithmetic_MPa for m in ms])
         columns[f"{tag}_peak_pressure_MPa"] = np.array([m.peak_pressure_MPa for m in ms])
+        columns[f"{tag}_peak_pressure_2mm2_MPa"] = np.array([m.peak_pressure_2mm2_MPa for m in ms])
         for i, ax in enumerate("xyz"):
             columns[f"{tag}_cop_{ax}_mm"] = np.array([m.center_of_pressure_mm[i] for m in ms])
     for i, ax in enumerate("xyz"):

@@ -45,6 +45,11 @@ log = logging.getLogger(__name__)
 FEMORAL_CARTILAGE, TIBIAL_CARTILAGE, FEMUR, TIBIA, FIBULA = 1, (2, 3), 5, 6, 8
 #: Bone is extracted only this far (mm) around its cartilage: enough for the split.
 BONE_MARGIN_MM = 5.0
+#: Default femoral cartilage faces and Taubin iterations (docs/knee_surface_reconstruction.md:
+#: 30 → 60 iterations moved the 2 mm² peak −0.4 % / −4.1 % (medial / lateral), 60 k → 120 k faces
+#: −1.5 % / −1.2 %; the former 30 k faces and 10 iterations gave −7 % on doubling the iterations).
+KNEE_TARGET_FACES = 60_000
+KNEE_SMOOTHING_ITERATIONS = 30
 
 
 @dataclass(frozen=True, eq=False)
@@ -108,8 +113,8 @@ class KneeGeometry:
 def knee_from_label_map(
     path_or_map: str | Path | LabelMap,
     *,
-    target_faces: int | None = 30_000,
-    smoothing_iterations: int = 10,
+    target_faces: int | None = KNEE_TARGET_FACES,
+    smoothing_iterations: int = KNEE_SMOOTHING_ITERATIONS,
     femoral_cartilage: int = FEMORAL_CARTILAGE,
     tibial_cartilage: tuple[int, int] = TIBIAL_CARTILAGE,
     femur: int = FEMUR,
@@ -130,7 +135,9 @@ def knee_from_label_map(
         keeps about half). The tibial compartments are decimated to the same mean face
         area, so all surfaces share one resolution. ``None``: no decimation.
     smoothing_iterations : int
-        Taubin iterations for every surface.
+        Taubin iterations for every surface. The defaults (60,000 faces, 30 iterations) are
+        where, on the shared knee MRI, the peak pressure changed < 5 % on doubling either
+        (docs/knee_surface_reconstruction.md).
     femoral_cartilage, tibial_cartilage, femur, tibia, fibula : int
         Label values (defaults: the public knee MRI, see ``../shared/data/README.md``).
     medial_label : int or None

@@ -208,7 +208,8 @@ def analyse_contact(
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     mb, ma = surface_metrics(state.b), surface_metrics(state.a)
     top = mb.to_dict()
-    for k in ("force_N", "contact_area_mm2", "contact_area_percent", "peak_pressure_MPa", "peak_location_mm",
+    for k in ("force_N", "contact_area_mm2", "contact_area_percent", "peak_pressure_MPa", "peak_pressure_2mm2_MPa",
+              "peak_location_mm",
               "mean_pressure_MPa", "mean_pressure_arithmetic_MPa", "center_of_pressure_mm", "max_depth_mm"):
         report[k] = top[k]
     report["surfaces"] = {"a": {**info["a"], **ma.to_dict()}, "b": {**info["b"], **mb.to_dict()}}
@@ -274,7 +275,7 @@ def write_contact_outputs(out: Path, state, report: dict) -> dict:
         files["thickness_png"] = surface_maps_png(out / "thickness.png", thick, title="Layer thickness")
     rows = {"surface": np.array(["a", "b"])}
     for key in ("contact_area_mm2", "contact_area_percent", "mean_pressure_MPa", "mean_pressure_arithmetic_MPa",
-                "peak_pressure_MPa", "max_depth_mm", "contact_faces"):
+                "peak_pressure_MPa", "peak_pressure_2mm2_MPa", "max_depth_mm", "contact_faces"):
         rows[key] = np.array([report["surfaces"][s][key] for s in "ab"])
     for i, ax in enumerate("xyz"):
         rows[f"force_{ax}_N"] = np.array([report["surfaces"][s]["force_N"][i] for s in "ab"])

@@ -202,6 +202,7 @@ def hip_contact_over_motion(
         cols[f"{tag}_contact_area_percent"] = np.array([m.contact_area_percent for m in ms])
         cols[f"{tag}_mean_pressure_MPa"] = np.array([m.mean_pressure_MPa for m in ms])
         cols[f"{tag}_peak_pressure_MPa"] = np.array([m.peak_pressure_MPa for m in ms])
+        cols[f"{tag}_peak_pressure_2mm2_MPa"] = np.array([m.peak_pressure_2mm2_MPa for m in ms])
         for i, ax in enumerate("xyz"):
             cols[f"{tag}_peak_location_{ax}_mm"] = np.array([m.peak_location_mm[i] for m in ms])
             cols[f"{tag}_cop_{ax}_mm"] = np.array([m.center_of_pressure_mm[i] for m in ms])
