@@ -42,6 +42,19 @@ def test_knee_frames_cli_writes_frames_angles_and_figure(shared_data, tmp_path):
     assert np.linalg.norm(femur.vertices.mean(0) - centre) < 40  # around the model's knee centre
     tibia = read_surface(tmp_path / "mri_tibia_in_tibia_r.vtp", units="m")
     assert tibia.vertices[:, 1].max() < 0 < femur.vertices[:, 1].max() - centre[1]  # below its body's origin
+    # the articular cartilage in the body frames, with thickness; the tibial one on top of its bone
+    from articular.io.surfaces import read_vtp_fields
+
+    tib_cart, fields = read_vtp_fields(tmp_path / "mri_tibial_cartilage_in_tibia_r.vtp")
+    assert set(fields) >= {"thickness_mm", "medial"} and 1.5 < np.median(fields["thickness_mm"]) < 3.5
+    from scipy.spatial import cKDTree
+
+    gap, _ = cKDTree(tibia.vertices).query(tib_cart.centroids * 1000)  # the cartilage lies on its bone (mm)
+    assert np.median(gap) < 4.0 and tib_cart.centroids[:, 1].mean() * 1000 > tibia.vertices[:, 1].mean()
+    medial = fields["medial"] == 1
+    assert tib_cart.centroids[medial, 2].mean() < tib_cart.centroids[~medial, 2].mean()  # medial is −z (right knee)
+    fem_cart, fields = read_vtp_fields(tmp_path / "mri_femoral_cartilage_in_femur_r.vtp")
+    assert 1.5 < np.median(fields["thickness_mm"]) < 3.5 and fem_cart.n_faces > 10_000
 
 
 @pytest.mark.parametrize("args, message", [

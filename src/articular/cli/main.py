@@ -339,6 +339,8 @@ def knee_frames_cmd(
     tibial_cartilage: Optional[str] = typer.Option("2,3", help="The two tibial cartilage labels for the plateau "
                                                    "centres ('' to find them on the bone)."),
     fibula: int = typer.Option(8, help="Fibula label (decides which tibial compartment is lateral)."),
+    femoral_cartilage: int = typer.Option(1, help="Femoral cartilage label: with --model and --out the cartilage "
+                                          "surfaces (with thickness) are written in the model's frames too."),
     model: Optional[Path] = typer.Option(None, "--model", help="OpenSim model: also register the knee into its femur "
                                          "and tibia by its knee joint (needs articular[opensim])."),
     joint: Optional[str] = typer.Option(None, "--joint", help="The model's knee joint (default: knee_r/knee_l or the "
@@ -361,7 +363,8 @@ def knee_frames_cmd(
         raise typer.BadParameter(f"--tibial-cartilage: expected two labels like 2,3, got {tibial_cartilage!r}")
     try:
         summary = knee_frames(label_map, side=side, femur=femur, tibia=tibia,
-                              tibial_cartilage=tuple(labels) if labels else None, fibula=fibula, model=model,
+                              tibial_cartilage=tuple(labels) if labels else None, fibula=fibula,
+                              femoral_cartilage=femoral_cartilage, model=model,
                               joint=joint, coordinate=coordinate, out=out)
     except ArticularError as exc:
         _fail(exc)

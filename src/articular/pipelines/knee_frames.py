@@ -25,6 +25,7 @@ from articular.geometry.anatomical_frames import (
     tibia_frame,
 )
 from articular.geometry.knee import (
+    FEMORAL_CARTILAGE,
     FEMUR,
     FIBULA,
     TIBIA,
@@ -48,6 +49,7 @@ def knee_frames(
     tibia: int = TIBIA,
     tibial_cartilage: tuple[int, int] | None = TIBIAL_CARTILAGE,
     fibula: int | None = FIBULA,
+    femoral_cartilage: int | None = FEMORAL_CARTILAGE,
     model: str | Path | None = None,
     joint: str | None = None,
     coordinate: str | None = None,
@@ -68,6 +70,11 @@ def knee_frames(
         them on the bone. Which is medial is decided by the fibula (lateral).
     fibula : int or None
         Fibula label (needed with ``tibial_cartilage``).
+    femoral_cartilage : int or None
+        Femoral cartilage label: with a model and ``out``, the articular cartilage surfaces
+        (:func:`~articular.geometry.knee.knee_from_label_map`, with per-face thickness) are
+        written in the model's body frames too; ``None`` (or no tibial cartilage labels)
+        skips them.
     model : str, Path or None
         An OpenSim model (needs the ``opensim`` extra): the knee is also registered into its
         femur and tibia bodies (:func:`~articular.musculoskeletal.knee_registration.register_knee`),
@@ -101,6 +108,9 @@ def knee_frames(
         knee = model_knee(model, side=side, joint=joint, coordinate=coordinate)
     lm = read_label_map(label_map_path)
     needed = [femur, tibia] + (list(tibial_cartilage) + [fibula] if tibial_cartilage else [])
+    with_cartilage = model is not None and out is not None and femoral_cartilage is not None and bool(tibial_cartilage)
+    if with_cartilage:
+        needed.append(femoral_cartilage)
     if tibial_cartilage and fibula is None:
         raise InputError("fibula: the medial tibial compartment is decided by the fibula; give its label, "
                          "or no tibial cartilage labels (plateau centres from the bone)")
@@ -144,6 +154,16 @@ def knee_frames(
             from articular.pipelines.knee_in_model import plot_knee_in_model, write_bones_in_model
 
             summary["files"].update(write_bones_in_model(folder, knee, registration, bones[femur], bones[tibia]))
+            if with_cartilage:
+                from articular.geometry.knee import knee_from_label_map
+                from articular.pipelines.knee_in_model import write_cartilage_in_model
+
+                t_cart = time.perf_counter()
+                geometry = knee_from_label_map(lm, femoral_cartilage=femoral_cartilage,
+                                               tibial_cartilage=tuple(tibial_cartilage), femur=femur, tibia=tibia,
+                                               fibula=fibula)
+                summary["files"].update(write_cartilage_in_model(folder, knee, registration, geometry))
+                summary["timings_s"]["cartilage"] = time.perf_counter() - t_cart
             summary["files"]["model_figure"] = str(plot_knee_in_model(
                 folder / "knee_in_model.png", knee, registration, bones[femur], bones[tibia], model_meshes))
         summary["files"]["figure"] = str(plot_knee_frames(folder / "knee_frames.png", bones[femur], bones[tibia], F, T,

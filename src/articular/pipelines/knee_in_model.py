@@ -150,6 +150,32 @@ def write_bones_in_model(folder: Path, knee: ModelKnee, registration: KneeRegist
     return files
 
 
+def write_cartilage_in_model(folder: Path, knee: ModelKnee, registration: KneeRegistration, geometry) -> dict:
+    """Write the MRI's articular cartilage surfaces in the model's body frames (VTP, metres).
+
+    ``geometry`` is a :class:`~articular.geometry.knee.KneeGeometry` of the same label map.
+    The femoral surface goes into the femur body, the tibial one (both compartments) into the
+    tibia body; each face carries ``thickness_mm`` (cartilage thickness, mm) and the tibial
+    faces ``medial`` (1 medial, 0 lateral) — what a contact model of the knee needs.
+    """
+    from articular.io.surfaces import write_vtp
+
+    files = {}
+    for key, body, surface, fields, pose in (
+        ("femoral_cartilage", knee.femur_body, geometry.femoral,
+         {"thickness_mm": geometry.femoral_thickness.thickness_mm}, registration.femur_to_model),
+        ("tibial_cartilage", knee.tibia_body, geometry.tibial,
+         {"thickness_mm": geometry.tibial_thickness.thickness_mm,
+          "medial": (geometry.tibial_compartment == "medial").astype(np.int32)}, registration.tibia_to_model),
+    ):
+        moved = surface.transformed(pose)
+        in_m = Surface(moved.vertices * MM_TO_M, moved.faces, moved.name, check=False)
+        path = folder / f"mri_{key}_in_{body}.vtp"
+        write_vtp(path, in_m, fields)
+        files[f"{key}_in_model"] = str(path)
+    return files
+
+
 def plot_knee_in_model(path: Path, knee: ModelKnee, registration: KneeRegistration, femur: Surface,
                        tibia: Surface, meshes: dict | None) -> Path:
     """Sagittal and frontal views of the registered MRI bones over the model's, in the femur body frame."""
