@@ -97,6 +97,17 @@ def test_tibia_frame_recovers_known_axes(synthetic_tibia):
     # a flat top on a shaft leaning forwards: the plateau falls 5° posteriorly in the shaft frame
     assert T.fit["posterior_slope_deg"] == pytest.approx(5.0, abs=0.5)
     assert np.allclose(T.medial, [0, 0, 1], atol=0.01)                    # a left leg: medial is right
+    assert T.fit["long_axis_from"] == "shaft"                             # 120 mm of shaft
+    # from the plateau instead: its normal (+y, a flat top) tilted back by the population slopes,
+    # anteriorly (+x) by 5° and laterally (−z for a left leg) by 3°: closed form
+    P = tibia_frame(bone, side="left", superior_hint=[0, 1, 0], right_hint=[0, 0, 1], long_axis="plateau")
+    expected = np.array([np.tan(np.radians(5)), 1.0, -np.tan(np.radians(3))])
+    expected /= np.linalg.norm(expected)
+    assert np.degrees(np.arccos(np.clip(P.superior @ expected, -1, 1))) < 0.3  # the voxelised top's normal
+    assert P.fit["long_axis_from"].startswith("plateau normal")
+    assert P.fit["shaft_to_plateau_axis_deg"] == pytest.approx(np.degrees(np.arccos(expected @ -shaft_dir)), abs=0.4)
+    with pytest.raises(InputError, match="long_axis"):
+        tibia_frame(bone, side="left", superior_hint=[0, 1, 0], right_hint=[0, 0, 1], long_axis="bone")
 
 
 def _frame(R, origin=(0, 0, 0), bone="femur", side="right", fit=None):
@@ -138,8 +149,13 @@ def test_mri_knee_frames_are_anatomical(mri_bones):
     # (81–85° lateral distal femoral angle); measured 6.2°
     assert 3 < F.fit["shaft_angle_to_y_deg"] < 10
     a = knee_angles(F, T)
-    # the image is of an extended, unloaded knee (data README): measured 4.8° flexion
-    assert -5 < a.flexion_deg < 15 and abs(a.adduction_deg) < 12
+    # the image is of an extended, unloaded knee (data README). Only 59 mm of tibia is imaged
+    # (a 30 mm shaft window whose halves disagree by 15°), so the tibia's y is the plateau's:
+    # measured flexion 1.6°, adduction 3.3° (from the 30 mm of shaft: 4.8° and 9.3°); the two
+    # axes lie 6.8° apart
+    assert T.fit["long_axis_from"].startswith("plateau normal") and T.fit["shaft_halves_angle_deg"] > 10
+    assert 4 < T.fit["shaft_to_plateau_axis_deg"] < 10
+    assert -5 < a.flexion_deg < 15 and abs(a.adduction_deg) < 6
     assert -30 < a.superior_mm < -15   # tibial origin (plateau) below the condyle centres
 
 

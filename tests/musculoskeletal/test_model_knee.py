@@ -166,8 +166,9 @@ def mri_frames(shared_data):
 @pytest.mark.realdata
 def test_mri_knee_into_opensim_models(mri_frames, shared_data, opensim_example):
     """Measured: MRI shaft +6.2° lateral of the mechanical axis in Delp's models (anatomical 5–7°);
-    the tibia's long axis 9.6° from the model's, which is the scan's adduction (Delp's knee has
-    none); Rajagopal's tilted mean axis adds 4° to the femur and 5° to the tibia."""
+    the tibia's long axis (from the plateau: a knee MRI's tibial shaft is too short) 4.0° from
+    the model's, which is the scan's adduction (Delp's knee has none); Rajagopal's tilted mean
+    axis adds 4° to the femur (10.5°) and 4.5° to the tibia (8.5°)."""
     F, T, angles = mri_frames
     for path in (shared_data / "opensim_gait10dof18musc" / "subject01.osim",
                  opensim_example("gait2392") / "subject01_simbody.osim",
@@ -181,7 +182,7 @@ def test_mri_knee_into_opensim_models(mri_frames, shared_data, opensim_example):
         Mf = model_knee(path, side="right").femoral_frame
         assert np.allclose(r.femur_to_model[:3, :3] @ F.origin_mm + r.femur_to_model[:3, 3], Mf.origin_mm, atol=1e-9)
     r = register_knee(F, T, model_knee(opensim_example("rajagopal2015") / "subject_scaled_walk.osim", side="right"))
-    assert 8.0 < r.femur_frontal_deg < 12.0 and 12.0 < r.tibia_axis_deg < 17.0
+    assert 8.0 < r.femur_frontal_deg < 12.0 and 6.0 < r.tibia_axis_deg < 11.0
 
 
 @pytest.mark.realdata

@@ -67,6 +67,18 @@ SHAFT_WINDOW_START_WIDTHS = 0.75
 MIN_SHAFT_MM = 15.0
 #: Cross-section spacing along the shaft (mm).
 SECTION_STEP_MM = 1.0
+#: A tibial shaft window shorter than this (mm) is too short to give the long axis: a knee MRI
+#: shows 5–10 cm of tibia, and axes measured on it depend on the length imaged (Lipps et al.
+#: 2012, Am J Sports Med 40: 2731). On the shared MRI the window is 30 mm and its two halves
+#: disagree by 19°; on OpenSim's whole generic tibia it is 120 mm (halves 5.8°, axis 1.5° from
+#: the model's). ``long_axis="auto"`` then takes the plateau normal with population slopes.
+TIBIA_MIN_SHAFT_WINDOW_MM = 60.0
+#: Population slopes of the tibial plateau relative to the tibia's long axis (degrees): posterior
+#: (MRI, medial and lateral plateaus: 4–7°, SD ≈ 3.5°; Hudek et al. 2009 Clin Orthop 467: 2066,
+#: Hashemi et al. 2008 JBJS 90-A: 2724) and coronal (medial side lower: medial proximal tibial
+#: angle 87° ± 2°, Paley 2002). A plateau-based long axis inherits their spread (≈ 3–4°).
+PLATEAU_POSTERIOR_SLOPE_DEG = 5.0
+PLATEAU_CORONAL_SLOPE_DEG = 3.0
 #: Source points used by the ICP check of a registration (a regular subset of the faces).
 ICP_SOURCE_POINTS = 6000
 
@@ -331,6 +343,7 @@ def tibia_frame(
     right_hint,
     medial_plateau_mm=None,
     lateral_plateau_mm=None,
+    long_axis: str = "auto",
 ) -> AnatomicalFrame:
     """The tibia's anatomical frame from its (proximal) surface.
 
@@ -345,6 +358,12 @@ def tibia_frame(
     medial_plateau_mm, lateral_plateau_mm : (3,) float, optional
         Plateau centres (e.g. centroids of the tibial cartilage compartments); by default
         found on the bone.
+    long_axis : {"auto", "shaft", "plateau"}
+        Where y comes from: the shaft's cross-section centroids; the plateau plane's normal
+        tilted by the population slopes (``PLATEAU_POSTERIOR_SLOPE_DEG`` anteriorly,
+        ``PLATEAU_CORONAL_SLOPE_DEG`` laterally); or ``"auto"``: the shaft unless its window is
+        shorter than ``TIBIA_MIN_SHAFT_WINDOW_MM`` (a knee MRI's metaphysis). ``fit["long_axis_from"]``
+        says which, and ``fit["shaft_to_plateau_axis_deg"]`` how far the two lie apart.
 
     Returns
     -------
@@ -373,14 +392,19 @@ def tibia_frame(
     if width < 5.0:
         raise InputError(f"{bone.name}: the medial and lateral plateau centres are {width:.1f} mm apart; "
                          "they must be two compartments")
+    if long_axis not in ("auto", "shaft", "plateau"):
+        raise InputError(f"long_axis: expected 'auto', 'shaft' or 'plateau', got {long_axis!r}")
     shaft_point, shaft_dir, shaft_fit = _shaft_axis(s, origin, sup, width, -1, bone.name, "plateau")
-    y = shaft_dir
+    _, normal, plane_rms = fit_plane(c[top], a[top])
+    normal = normal if normal @ sup > 0 else -normal
+    plateau_dir = _plateau_long_axis(normal, c_r - c_l, side)
+    window = shaft_fit["shaft_window_mm"][1] - shaft_fit["shaft_window_mm"][0]
+    use_plateau = long_axis == "plateau" or (long_axis == "auto" and window < TIBIA_MIN_SHAFT_WINDOW_MM)
+    y = plateau_dir if use_plateau else shaft_dir
     z = _unit((c_r - c_l) - ((c_r - c_l) @ y) * y)
     x = np.cross(y, z)
     axes = np.c_[x, y, z]
     _check_hints(bone.name, "tibia", axes, sup, right, side)
-    _, normal, plane_rms = fit_plane(c[top], a[top])
-    normal = normal if normal @ y > 0 else -normal
     slope = float(np.degrees(np.arctan2(-(normal @ x), normal @ y)))  # + : plateau falls posteriorly
     fit = {
         "method": "plateau centres and shaft from cross-section centroids (Grood & Suntay)",
@@ -388,6 +412,10 @@ def tibia_frame(
         "plateau_width_mm": width,
         "plateau_plane_rms_mm": plane_rms,
         "posterior_slope_deg": slope,
+        "long_axis_from": (f"plateau normal with population slopes ({PLATEAU_POSTERIOR_SLOPE_DEG:g}° posterior, "
+                           f"{PLATEAU_CORONAL_SLOPE_DEG:g}° coronal)") if use_plateau else "shaft",
+        "shaft_to_plateau_axis_deg": float(np.degrees(np.arccos(np.clip(shaft_dir @ plateau_dir, -1.0, 1.0)))),
+        "shaft_direction": shaft_dir.tolist(),
         **shaft_fit,
     }
     landmarks = {"medial_plateau_center": med, "lateral_plateau_center": lat, "shaft_point": shaft_point}
@@ -571,6 +599,18 @@ def _hint_frame(superior_hint, right_hint, name: str) -> tuple[np.ndarray, np.nd
                          "apart; they must be roughly perpendicular")
     right = _unit(r - (r @ sup) * sup)
     return sup, right, np.cross(sup, right)
+
+
+def _plateau_long_axis(normal: np.ndarray, right_line: np.ndarray, side: str) -> np.ndarray:
+    """The tibia's long axis from its plateau normal: the normal falls posteriorly by the
+    population posterior slope and medially by the coronal slope, so the axis is the normal
+    tilted back anteriorly and laterally by those angles."""
+    y0 = _unit(normal)
+    z0 = _unit(right_line - (right_line @ y0) * y0)
+    x0 = np.cross(y0, z0)
+    lateral = 1.0 if side == "right" else -1.0
+    return _unit(y0 + np.tan(np.radians(PLATEAU_POSTERIOR_SLOPE_DEG)) * x0
+                 + lateral * np.tan(np.radians(PLATEAU_CORONAL_SLOPE_DEG)) * z0)
 
 
 def _fine(surface: Surface) -> Surface:
