@@ -15,7 +15,8 @@ def test_knee_frames_cli_writes_frames_angles_and_figure(shared_data, tmp_path):
     """With ``--model`` (subject01, whose Geometry folder holds its femur and tibia meshes)."""
     model = shared_data / "opensim_gait10dof18musc" / "subject01.osim"
     p = subprocess.run([*CLI, str(shared_data.joinpath(*MRI)), "--side", "right", "--out", str(tmp_path), "--json",
-                        "--model", str(model)], capture_output=True, text=True, timeout=300, check=False)
+                        "--model", str(model), "--ligaments", str(shared_data / "jam_lenhart2015" / "lenhart2015.osim")],
+                       capture_output=True, text=True, timeout=300, check=False)
     assert p.returncode == 0, p.stderr
     summary = json.loads(p.stdout)
     assert summary == json.loads((tmp_path / "knee_frames.json").read_text())
@@ -27,6 +28,13 @@ def test_knee_frames_cli_writes_frames_angles_and_figure(shared_data, tmp_path):
     assert tib["landmarks_mm"]["medial_plateau_center"][0] > tib["landmarks_mm"]["lateral_plateau_center"][0]
     assert summary["femur"]["right"][0] < -0.9      # subject's right is −x in LPS
     assert -5 < summary["knee_angles"]["flexion_deg"] < 15
+    # Lenhart's ligaments on this knee: their ends on its bones, the table written
+    lg = summary["ligaments"]
+    assert lg["attachment_to_bone_mm"]["femoral_median"] < 2.0 and lg["attachment_to_bone_mm"]["tibial_median"] < 2.5
+    assert {"ACLam", "ACLpl", "PCLal", "PCLpm", "MCLs", "LCL"} <= set(lg["families"])
+    rows = (tmp_path / "ligaments.csv").read_text().splitlines()
+    assert rows[0].startswith("bundle,family,femoral_x_mm") and len(rows) == 1 + sum(
+        f["bundles"] for f in lg["families"].values())
     # the model block: the knee read from knee_r, the registration and its check on the meshes
     m = summary["model"]
     assert m["knee"]["joint"] == "knee_r" and m["knee"]["coordinate"] == "knee_angle_r"
@@ -61,6 +69,7 @@ def test_knee_frames_cli_writes_frames_angles_and_figure(shared_data, tmp_path):
     (["--side", "left"], "left leg|right knee"),
     (["--side", "right", "--model", "MODEL", "--joint", "knee_l"], "knee_l is a left knee, not a right one"),
     (["--side", "right", "--model", "missing.osim"], "no such OpenSim model file"),
+    (["--side", "right", "--ligaments", "missing.osim"], "--ligaments missing.osim: no such file"),
     (["--side", "right", "--tibia", "11"], "label"),
     (["--side", "right", "--tibial-cartilage", "2"], "two labels"),
 ])

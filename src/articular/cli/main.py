@@ -341,6 +341,10 @@ def knee_frames_cmd(
     fibula: int = typer.Option(8, help="Fibula label (decides which tibial compartment is lateral)."),
     femoral_cartilage: int = typer.Option(1, help="Femoral cartilage label: with --model and --out the cartilage "
                                           "surfaces (with thickness) are written in the model's frames too."),
+    ligaments: Optional[Path] = typer.Option(None, "--ligaments", help="lenhart2015.osim (OpenSim-JAM): carry its "
+                                             "knee ligaments onto this knee; writes ligaments.csv."),
+    ligament_cartilage: Optional[Path] = typer.Option(None, "--ligament-cartilage", help="That model's tibial "
+                                                      "cartilage STL (default: beside it)."),
     model: Optional[Path] = typer.Option(None, "--model", help="OpenSim model: also register the knee into its femur "
                                          "and tibia by its knee joint (needs articular[opensim])."),
     joint: Optional[str] = typer.Option(None, "--joint", help="The model's knee joint (default: knee_r/knee_l or the "
@@ -364,7 +368,8 @@ def knee_frames_cmd(
     try:
         summary = knee_frames(label_map, side=side, femur=femur, tibia=tibia,
                               tibial_cartilage=tuple(labels) if labels else None, fibula=fibula,
-                              femoral_cartilage=femoral_cartilage, model=model,
+                              femoral_cartilage=femoral_cartilage, ligaments=ligaments,
+                              ligament_cartilage=ligament_cartilage, model=model,
                               joint=joint, coordinate=coordinate, out=out)
     except ArticularError as exc:
         _fail(exc)
@@ -378,6 +383,12 @@ def knee_frames_cmd(
     a = summary["knee_angles"]
     typer.echo(f"knee ({summary['side']}): flexion {a['flexion_deg']:.1f}°, adduction {a['adduction_deg']:.1f}°, "
                f"internal rotation {a['internal_rotation_deg']:.1f}° (Grood & Suntay)")
+    if "ligaments" in summary:
+        lg = summary["ligaments"]
+        d = lg["attachment_to_bone_mm"]
+        typer.echo(f"ligaments ({len(lg['families'])} families, scale {lg['scale']:.3f}): mapped ends lie "
+                   f"{d['femoral_median']:.1f} mm (femoral, max {d['femoral_max']:.1f}) and {d['tibial_median']:.1f} mm "
+                   f"(tibial, max {d['tibial_max']:.1f}) from the bones")
     if "model" in summary:
         k, r = summary["model"]["knee"], summary["model"]["registration"]
         typer.echo(f"model {k['joint']} ({k['femur_body']} → {k['tibia_body']}, {k['coordinate']}): flexion axis "

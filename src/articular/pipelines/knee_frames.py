@@ -50,6 +50,8 @@ def knee_frames(
     tibial_cartilage: tuple[int, int] | None = TIBIAL_CARTILAGE,
     fibula: int | None = FIBULA,
     femoral_cartilage: int | None = FEMORAL_CARTILAGE,
+    ligaments: str | Path | None = None,
+    ligament_cartilage: str | Path | None = None,
     model: str | Path | None = None,
     joint: str | None = None,
     coordinate: str | None = None,
@@ -75,6 +77,12 @@ def knee_frames(
         (:func:`~articular.geometry.knee.knee_from_label_map`, with per-face thickness) are
         written in the model's body frames too; ``None`` (or no tibial cartilage labels)
         skips them.
+    ligaments : str, Path or None
+        ``lenhart2015.osim`` (OpenSim-JAM): its tibiofemoral ligament bundles are carried onto
+        this knee by the frames (:mod:`articular.multibody.ligament_mapping`), checked by the
+        distance of each mapped end to the bones, and written to ``ligaments.csv``.
+    ligament_cartilage : str, Path or None
+        That model's tibial cartilage (default: ``lenhart2015-R-tibia-cartilage.stl`` beside it).
     model : str, Path or None
         An OpenSim model (needs the ``opensim`` extra): the knee is also registered into its
         femur and tibia bodies (:func:`~articular.musculoskeletal.knee_registration.register_knee`),
@@ -100,6 +108,14 @@ def knee_frames(
 
     if out is not None:
         check_output_dir(out)
+    if ligaments is not None:
+        ligaments = Path(ligaments)
+        ligament_cartilage = Path(ligament_cartilage) if ligament_cartilage is not None else \
+            ligaments.with_name("lenhart2015-R-tibia-cartilage.stl")
+        for what, path in (("--ligaments", ligaments), ("--ligament-cartilage", ligament_cartilage)):
+            if not path.is_file():
+                raise InputError(f"{what} {path}: no such file (the ligaments need lenhart2015.osim and its "
+                                 "tibial cartilage STL, e.g. ../shared/data/jam_lenhart2015/)")
     t0 = time.perf_counter()
     knee = None
     if model is not None:  # a bad model or joint is refused before the surfaces are built
@@ -139,6 +155,14 @@ def knee_frames(
         "timings_s": {"surfaces": t_surf - t0, "frames": t_fit - t_surf},
         "files": {},
     }
+    mapping = None
+    if ligaments is not None:
+        from articular.multibody.ligament_mapping import map_lenhart_ligaments
+
+        mapping = map_lenhart_ligaments(ligaments, ligament_cartilage, F, T)
+        others = [extract_label(lm, fibula, target_faces=BONE_FACES).surface] \
+            if fibula is not None and fibula in lm.present_labels() else []
+        summary["ligaments"] = _ligament_summary(mapping, bones[femur], [bones[tibia], *others], ligaments)
     registration = model_meshes = None
     if knee is not None:
         from articular.pipelines.knee_in_model import check_against_model_meshes, knee_registration_summary
@@ -150,6 +174,10 @@ def knee_frames(
         summary["timings_s"]["model"] = time.perf_counter() - t_fit
     if out is not None:
         folder = prepare_output_dir(out)
+        if mapping is not None:
+            from articular.io.tables import write_csv
+
+            summary["files"]["ligaments_csv"] = str(write_csv(folder / "ligaments.csv", mapping.to_rows()))
         if knee is not None:
             from articular.pipelines.knee_in_model import plot_knee_in_model, write_bones_in_model
 
@@ -167,11 +195,32 @@ def knee_frames(
             summary["files"]["model_figure"] = str(plot_knee_in_model(
                 folder / "knee_in_model.png", knee, registration, bones[femur], bones[tibia], model_meshes))
         summary["files"]["figure"] = str(plot_knee_frames(folder / "knee_frames.png", bones[femur], bones[tibia], F, T,
-                                                          angles.to_dict()))
+                                                          angles.to_dict(), mapping))
         path = folder / "knee_frames.json"
         summary["files"]["json"] = str(path)
         path.write_text(json.dumps(summary, indent=2, default=float))
     return summary
+
+
+def _ligament_summary(mapping, femur_bone, tibial_bones, source) -> dict:
+    """The ``ligaments`` block of ``knee_frames.json``: how they were mapped, how well they sit."""
+    from articular.multibody.ligament_mapping import attachment_distances
+
+    d_f, d_t = attachment_distances(mapping, femur_bone, tibial_bones)
+    families = {}
+    for name, bundles in mapping.families().items():
+        strain = np.array([b.strain for b in bundles])
+        ref = np.array([b.reference_strain for b in bundles])
+        families[name] = {"bundles": len(bundles), "strain_as_scanned_mean": float(strain.mean()),
+                          "reference_strain_mean": float(ref.mean()),
+                          "stiffness_N": float(sum(b.stiffness_N for b in bundles))}
+    return {
+        "source": str(source), "method": mapping.method, "scale": mapping.scale,
+        "plateau_width_mm": {"source": mapping.source_plateau_width_mm, "target": mapping.target_plateau_width_mm},
+        "attachment_to_bone_mm": {"femoral_median": float(np.median(d_f)), "femoral_max": float(d_f.max()),
+                                  "tibial_median": float(np.median(d_t)), "tibial_max": float(d_t.max())},
+        "families": families, "not_mapped": list(mapping.skipped),
+    }
 
 
 def read_knee_frame(path: str | Path, bone: str = "tibia") -> AnatomicalFrame:
@@ -209,8 +258,9 @@ def _check_side_by_fibula(lm, fibula: int, T: AnatomicalFrame, path) -> None:
 
 
 def plot_knee_frames(path: Path, femur_bone, tibia_bone, F: AnatomicalFrame, T: AnatomicalFrame,
-                     angles: dict) -> Path:
-    """Sagittal and frontal views of both bones in the femoral frame, with the axes found."""
+                     angles: dict, mapping=None) -> Path:
+    """Sagittal and frontal views of both bones in the femoral frame, with the axes found (and
+    the mapped ligament bundles, when given)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -232,6 +282,18 @@ def plot_knee_frames(path: Path, femur_bone, tibia_bone, F: AnatomicalFrame, T: 
                 ax.annotate("", xy=(o[i] + 25 * d[i], o[j] + 25 * d[j]), xytext=(o[i], o[j]),
                             arrowprops={"arrowstyle": "->", "color": colour, "lw": 1.5})
             ax.plot(o[i], o[j], "o", color=colour, ms=4)
+        if mapping is not None:
+            colours = {"ACL": "tab:green", "PCL": "tab:purple", "MCL": "tab:orange", "LCL": "tab:brown"}
+            for b in mapping.bundles:
+                ends = to_f(np.array([b.femoral_mm, b.tibial_mm]))
+                colour = next((c for k, c in colours.items() if b.family.startswith(k)), "0.3")
+                ax.plot(ends[:, i], ends[:, j], "-", color=colour, lw=0.8)
+            if i == 0:
+                from matplotlib.lines import Line2D
+
+                ax.legend(handles=[Line2D([], [], color=c, label=k) for k, c in colours.items()]
+                          + [Line2D([], [], color="0.3", label="capsule, PFL, deep MCL")],
+                          loc="upper right", fontsize=7, title="Lenhart 2015 bundles", title_fontsize=7)
         for key in ("medial_condyle_center", "lateral_condyle_center"):
             c = to_f(np.asarray(F.landmarks_mm[key])[None])[0]
             ax.plot(c[i], c[j], "+", color="tab:blue", ms=8)
