@@ -89,3 +89,23 @@ def test_motion_warm_start_matches_independent_solves(sphere_plane):
     for load, r in zip(loads, seq):
         one = solve_equilibrium(model, load, pose_a=translation([0, 0, R + 1.0]))
         assert r.pose_a[2, 3] == pytest.approx(one.pose_a[2, 3], abs=1e-5)
+
+
+def test_extra_load_a_spring_and_a_lift(sphere_plane):
+    """A pose-dependent load besides the contact (the ligaments' hook), against closed forms.
+
+    Frictionless contact on a flat plane carries no tangential force, so a spring pulling the
+    ball towards x = 2 mm must put it exactly there; a constant 100 N lift leaves the contact
+    200 N of a 300 N load, at the closed-form depth for 200 N."""
+    model = sphere_plane["linear"]
+    start = translation([0.0, 0.0, R + 3.0])
+    k = 50.0  # N/mm
+
+    def spring(pose):
+        return np.array([k * (2.0 - pose[0, 3]), 0.0, 100.0]), np.zeros(3)
+
+    res = solve_equilibrium(model, [0, 0, -300.0], pose_a=start, extra_load=spring)
+    assert res.pose_a[0, 3] == pytest.approx(2.0, abs=1e-4)
+    np.testing.assert_allclose(res.force_on_a_N, [0, 0, 200.0], atol=0.2)   # the contact's share alone
+    depth = R - res.pose_a[2, 3]
+    assert depth == pytest.approx(sphere_on_layer_depth(200.0, R, H, K, law="linear"), rel=0.005)

@@ -106,8 +106,13 @@ class EquilibriumResult:
         return f if self.primary == "a" else -f
 
 
+#: Finite-difference steps of the extra load's Jacobian: translations (mm), rotations (rad).
+_EXTRA_FD_STEP = (1e-4, 1e-6)
+
+
 class _Problem:
-    def __init__(self, model, load, moment, pose_a, pose_b, free, axes, about, primary):
+    def __init__(self, model, load, moment, pose_a, pose_b, free, axes, about, primary, extra=None):
+        self.extra = extra
         self.model = model
         self.pose_a0 = pose_a
         self.pose_b = pose_b
@@ -149,7 +154,32 @@ class _Problem:
             cols.append(np.cross(lever, vec) @ self.axes.T)
         return np.concatenate(cols, axis=1)
 
-    def residual_and_jacobian(self, res: FaceResults) -> tuple[np.ndarray, np.ndarray, float]:
+    def extra_generalised(self, q: np.ndarray) -> np.ndarray:
+        """The extra load's generalised force on the free DOFs at ``q`` (zeros without one)."""
+        n = self.n_t + len(self.axes)
+        if self.extra is None:
+            return np.zeros(n)
+        f, m = self.extra(self.pose(q))
+        f = np.asarray(f, float)
+        m = np.asarray(m, float)
+        return np.concatenate([f[self.free], self.axes @ m])
+
+    def extra_terms(self, q: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """(generalised force, its Jacobian by forward differences) of the extra load."""
+        n = self.n_t + len(self.axes)
+        if self.extra is None or q is None:
+            return np.zeros(n), np.zeros((n, n))
+        Q0 = self.extra_generalised(q)
+        J = np.zeros((n, n))
+        for i in range(n):
+            h = _EXTRA_FD_STEP[0] if i < self.n_t else _EXTRA_FD_STEP[1]
+            dq = np.zeros(n)
+            dq[i] = h
+            J[:, i] = (self.extra_generalised(q + dq) - Q0) / h
+        return Q0, J
+
+    def residual_and_jacobian(self, res: FaceResults, q: np.ndarray | None = None
+                              ) -> tuple[np.ndarray, np.ndarray, float]:
         on = np.flatnonzero(res.pressure_MPa > 0)
         surf, R, t = res.surface, res.pose[:3, :3], res.pose[:3, 3]
         n = surf.face_normals[on] @ R.T
@@ -169,7 +199,8 @@ class _Problem:
         Dn = self.project(n, r)
         Dg = self.project(g, r)
         J = (sign * a * k)[:, None, None] * Dn[:, :, None] * Dg[:, None, :]
-        return Q, J.sum(axis=0), float((p * a).sum())
+        Qe, Je = self.extra_terms(q)
+        return Q + Qe, J.sum(axis=0) + Je, float((p * a).sum())
 
     def norms(self, Q: np.ndarray) -> tuple[float, float]:
         f = float(np.linalg.norm(Q[: self.n_t]))
@@ -211,6 +242,7 @@ def solve_equilibrium(
     atol_N: float = 1e-6,
     stall_rtol: float = 2e-3,
     max_iter: int = 60,
+    extra_load=None,
 ) -> EquilibriumResult:
     """Find A's pose at which the EF contact force balances an external load on A.
 
@@ -247,6 +279,11 @@ def solve_equilibrium(
         iterate is accepted; its residual is reported in the result.
     max_iter : int
         Newton iterations at most.
+    extra_load : callable, optional
+        ``extra_load(pose_a) -> (force_N, moment_Nmm)``: a pose-dependent load on A besides
+        the contact (e.g. ligaments), scene frame, its moment about ``about_mm``. It enters
+        the residual; its Jacobian is taken by forward differences (``_EXTRA_FD_STEP``).
+        ``EquilibriumResult.force_on_a_N`` stays the contact's force alone.
 
     Returns
     -------
@@ -282,7 +319,7 @@ def solve_equilibrium(
         about = about @ Ta[:3, :3].T + Ta[:3, 3]
     else:
         about = as_array(about_mm, name="about_mm", shape=(3,))
-    prob = _Problem(model, load, moment, Ta, Tb, free, axes, about, primary)
+    prob = _Problem(model, load, moment, Ta, Tb, free, axes, about, primary, extra_load)
     n_dof = prob.n_t + len(axes)
     tol_f = rtol * float(np.linalg.norm(load)) + atol_N
     history: list[float] = []
@@ -294,7 +331,7 @@ def solve_equilibrium(
         q = as_array(initial_q, name="initial_q", shape=(n_dof,)).copy()
 
     res = prob.side(q)
-    Q, J, _ = prob.residual_and_jacobian(res)
+    Q, J, _ = prob.residual_and_jacobian(res, q)
     merit = prob.merit(Q)
     history.append(merit)
     it = 0
@@ -325,7 +362,7 @@ def solve_equilibrium(
         for _ in range(12):
             q_try = q + alpha * step
             res_try = prob.side(q_try)
-            Q_try, J_try, _ = prob.residual_and_jacobian(res_try)
+            Q_try, J_try, _ = prob.residual_and_jacobian(res_try, q_try)
             m_try = prob.merit(Q_try)
             if m_try < (1 - 1e-4 * alpha) * merit:
                 accepted = True
@@ -447,7 +484,7 @@ def _normal_search(prob: _Problem, q: np.ndarray, history: list) -> np.ndarray:
         qs = q.copy()
         qs[: prob.n_t] += s * uf
         res = prob.side(qs)
-        Q, J, _ = prob.residual_and_jacobian(res)
+        Q, J, _ = prob.residual_and_jacobian(res, qs)
         fu = -float((Q[: prob.n_t] - prob.q_ext[: prob.n_t]) @ uf)  # contact force against u
         du = -float(uf @ J[: prob.n_t, : prob.n_t] @ uf)
         return fu - target, du
