@@ -92,6 +92,13 @@ def test_contact_in_an_anatomical_frame_is_the_same_physics(files, tmp_path):
     assert named["peak_pressure_MPa"] == pytest.approx(scene["peak_pressure_MPa"], rel=1e-3)
     np.testing.assert_allclose(named["center_of_pressure_mm"],
                                axes.T @ (np.asarray(scene["center_of_pressure_mm"]) - origin), atol=0.05)
+    # with --frame the region plane is in the frame's coordinates: a plane through the centre of
+    # pressure, normal to the frame's anterior axis, splits the load into two nonzero halves
+    cop = named["center_of_pressure_mm"]
+    split = json.loads(run(*common, "--frame", frame, "--load-a", "inferior=300", "--free", "superior",
+                           "--region-plane", f"{cop[0]},{cop[1]},{cop[2]},1,0,0", "--json").stdout)
+    halves = [split["regions"][k]["force_N"][1] for k in ("negative_side", "positive_side")]
+    assert min(halves) < -50 and sum(halves) == pytest.approx(-300.0, abs=0.5)
     # the same with the frame's letters: y is superior
     letters = json.loads(run(*common, "--frame", f"{frame}:tibia", "--load-a", "0,-300,0", "--free", "y",
                              "--json").stdout)
@@ -105,13 +112,21 @@ def test_contact_in_an_anatomical_frame_is_the_same_physics(files, tmp_path):
     (["--frame", "FRAME", "--load-a", "inferior=300,superior=20"], "lie on one axis"),
     (["--frame", "FRAME", "--load-a", "inferior"], "DIRECTION=VALUE"),
     (["--frame", "missing.json", "--load-a", "inferior=300"], "no such file"),
-    (["--frame", "FRAME:patella", "--load-a", "inferior=300"], "no such file"),
+    (["--frame", "FRAME:patella", "--load-a", "inferior=300"], "must be tibia or femur, got 'patella'"),
     (["--frame", "BADFRAME", "--load-a", "inferior=300"], "orthonormal"),
+    (["--frame", "FRAME", "--load-a", "inferior=300,inferior=5"], "'inferior' is given twice"),
+    (["--frame", "FRAME", "--load-a", "inferior=nan"], "is not a finite number"),
+    (["--load-a", "0,0,inf"], "not a finite number"),
+    (["--frame", "TMPDIR", "--load-a", "inferior=300"], "cannot be read as a knee_frames.json"),
+    (["--frame", "FRAME:TIBIA", "--load-a", "inferior=300"], "must be tibia or femur, got 'TIBIA'"),
+    (["--frame", "FRAME", "--free", "superior"], "give --load-a too"),
+    (["--frame", "FRAME", "--load-a", "inferior=300", "--free", ","], "name at least one free axis"),
 ])
 def test_anatomical_terms_bad_input(files, tmp_path, args, message):
     frame = _frame_json(tmp_path / "kf.json", np.eye(3), np.zeros(3))
     bad = _frame_json(tmp_path / "bad.json", np.diag([1.0, 1.0, 2.0]), np.zeros(3))
-    args = [str(a).replace("BADFRAME", str(bad)).replace("FRAME", str(frame)) for a in args]
+    args = [str(a).replace("BADFRAME", str(bad)).replace("FRAME", str(frame)).replace("TMPDIR", str(tmp_path))
+            for a in args]
     p = run("contact", files / "ball.stl", files / "plane.ply", "--rigid-a", "--thickness-b", "2", *args, check=False)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     flat = " ".join(re.sub("[│╭╮╰╯─]", " ", p.stderr).split())  # typer's box wraps long messages

@@ -146,6 +146,8 @@ def test_model_knee_bad_input(shared_data):
         model_knee(model, side="right", joint="knee_l")
     with pytest.raises(InputError, match="no joint 'knee'"):
         model_knee(model, side="right", joint="knee")
+    with pytest.raises(InputError, match="hangs 3 joints below ground .*Is ankle_r the knee"):
+        model_knee(model, side="right", joint="ankle_r")   # a 1-DOF joint that flexes 0-90° too
     with pytest.raises(InputError, match="no coordinate 'hip_flexion_r'"):
         model_knee(model, side="right", coordinate="hip_flexion_r")
 

@@ -71,7 +71,9 @@ def test_knee_frames_cli_writes_frames_angles_and_figure(shared_data, tmp_path):
     (["--side", "right", "--model", "missing.osim"], "no such OpenSim model file"),
     (["--side", "right", "--ligaments", "missing.osim"], "--ligaments missing.osim: no such file"),
     (["--side", "right", "--tibia", "11"], "label"),
-    (["--side", "right", "--tibial-cartilage", "2"], "two labels"),
+    (["--side", "right", "--tibial-cartilage", "2"], "two different labels"),
+    (["--side", "right", "--tibial-cartilage", "2,2"], "two different labels"),
+    (["--side", "R"], "--side: expected right or left"),
 ])
 def test_knee_frames_bad_input(shared_data, tmp_path, args, message):
     model = shared_data / "opensim_gait10dof18musc" / "subject01.osim"

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import logging
+import math
 import sys
 from enum import Enum
 from pathlib import Path
@@ -58,29 +59,46 @@ def _vec3(text: Optional[str], name: str):
         v = []
     if len(v) != 3:
         raise typer.BadParameter(f"{name}: expected three comma-separated numbers like 0,0,-1000, got {text!r}")
+    if not all(math.isfinite(x) for x in v):
+        raise typer.BadParameter(f"{name}: {text!r} holds a value that is not a finite number")
     return v
 
 
 def _anatomical_or_vec3(text: Optional[str], name: str, frame):
     """``X,Y,Z`` or, with ``--frame``, also ``inferior=700[,anterior=50]`` → a vector (frame coordinates)."""
-    if text is None or not any(c.isalpha() for c in text.replace("e", "").replace("E", "")):
+    if text is None:
+        return None
+    numeric = True
+    try:
+        [float(x) for x in text.split(",")]
+    except ValueError:
+        numeric = False
+    if numeric:
         return _vec3(text, name)
     from articular.errors import InputError
     from articular.geometry.anatomical_frames import anatomical_vector
 
     if frame is None:
+        if "=" not in text and not any(c.isalpha() for c in text):
+            return _vec3(text, name)
         raise typer.BadParameter(f"{name} {text!r} names anatomical directions: give --frame knee_frames.json[:tibia] "
                                  "(written by articular knee-frames), or X,Y,Z in the files' coordinates")
     parts = {}
     for item in text.split(","):
         key, eq, value = item.partition("=")
         try:
-            parts[key.strip()] = float(value)
+            number = float(value)
         except ValueError:
             raise typer.BadParameter(f"{name}: expected DIRECTION=VALUE[,DIRECTION=VALUE] like inferior=700, got "
                                      f"{item!r}") from None
         if not eq:
             raise typer.BadParameter(f"{name}: expected DIRECTION=VALUE like inferior=700, got {item!r}")
+        if not math.isfinite(number):
+            raise typer.BadParameter(f"{name}: {item.strip()!r} is not a finite number")
+        key = key.strip().lower()
+        if key in parts:
+            raise typer.BadParameter(f"{name}: {key!r} is given twice; give each direction once")
+        parts[key] = number
     try:
         return anatomical_vector(parts, frame.side).tolist()
     except InputError as exc:
@@ -89,7 +107,10 @@ def _anatomical_or_vec3(text: Optional[str], name: str, frame):
 
 def _free_axes(free: str, frame) -> tuple[bool, bool, bool]:
     """``--free``: letters of xyz, or (with ``--frame``) anatomical names like superior,anterior."""
-    if free and not set(free) - set("xyz"):
+    if not free.strip(", "):
+        raise typer.BadParameter("--free: name at least one free axis (letters of xyz, or with --frame names such "
+                                 "as superior)")
+    if not set(free) - set("xyz"):
         return tuple(c in free for c in "xyz")  # type: ignore[return-value]
     if frame is None:
         raise typer.BadParameter(f"--free: use letters from 'xyz', got {free!r} (anatomical names such as "
@@ -218,7 +239,8 @@ def contact(
                                         "knee-frames, same image): analyse in that bone's frame, x anterior, "
                                         "y superior, z right; default tibia."),
     max_proximity: Optional[float] = typer.Option(None, help="Largest accepted overlap depth (mm)."),
-    region_plane: Optional[str] = typer.Option(None, help="PX,PY,PZ,NX,NY,NZ: split B's metrics by this plane (mm)."),
+    region_plane: Optional[str] = typer.Option(None, help="PX,PY,PZ,NX,NY,NZ: split B's metrics by this plane (mm; "
+                                               "in the --frame's coordinates when one is given)."),
     orient: bool = typer.Option(True, help="Flip normals of open surfaces that face away from the other surface."),
     out: Optional[Path] = typer.Option(None, "--out", help="Folder for VTP, CSV, JSON and PNG outputs."),
     as_json: bool = typer.Option(False, "--json", help="Print the results as JSON."),
@@ -244,12 +266,17 @@ def contact(
         from articular.pipelines.knee_frames import read_knee_frame
 
         path, colon, bone = frame.rpartition(":")
-        if not colon or bone not in ("tibia", "femur"):
-            path, bone = frame, "tibia"
+        if not colon or "/" in bone or bone.endswith(".json"):
+            path, bone = frame, "tibia"  # no bone given (a colon inside a folder name)
+        elif bone not in ("tibia", "femur"):
+            raise typer.BadParameter(f"--frame {frame!r}: the bone after the colon must be tibia or femur, got {bone!r}")
         try:
             bone_frame = read_knee_frame(path, bone)
         except ArticularError as exc:
             _fail(exc)
+    if free != "xyz" and load_a is None:
+        raise typer.BadParameter("--free: free axes belong to a solve for a load; give --load-a too (with "
+                                 "--translate-a the pose is given, nothing is free)")
     free_mask = _free_axes(free, bone_frame)
     translate_vec = _anatomical_or_vec3(translate_a, "--translate-a", bone_frame)
     load_vec = _anatomical_or_vec3(load_a, "--load-a", bone_frame)
@@ -359,12 +386,14 @@ def knee_frames_cmd(
     from articular.errors import ArticularError
     from articular.pipelines.knee_frames import knee_frames
 
+    if side not in ("right", "left"):
+        raise typer.BadParameter(f"--side: expected right or left, got {side!r}")
     try:
         labels = [int(x) for x in tibial_cartilage.split(",")] if tibial_cartilage else None
     except ValueError:
         raise typer.BadParameter(f"--tibial-cartilage: expected two labels like 2,3, got {tibial_cartilage!r}")
-    if labels is not None and len(labels) != 2:
-        raise typer.BadParameter(f"--tibial-cartilage: expected two labels like 2,3, got {tibial_cartilage!r}")
+    if labels is not None and (len(labels) != 2 or labels[0] == labels[1]):
+        raise typer.BadParameter(f"--tibial-cartilage: expected two different labels like 2,3, got {tibial_cartilage!r}")
     try:
         summary = knee_frames(label_map, side=side, femur=femur, tibia=tibia,
                               tibial_cartilage=tuple(labels) if labels else None, fibula=fibula,

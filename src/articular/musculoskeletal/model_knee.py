@@ -171,6 +171,7 @@ def model_knee(model_path: str | Path, *, side: str, joint: str | None = None,
         if not (bodies.contains(femur_name) and bodies.contains(tibia_name)):
             raise InputError(f"{model_path}: joint {joint} joins {femur_name} and {tibia_name}; a knee joins two bodies")
         femur, tibia = bodies.get(femur_name), bodies.get(tibia_name)
+        _check_parent_is_a_thigh(model_path, js, joint, femur_name)
         coord = _flexion_coordinate(model_path, jnt, coordinate)
         hip = [js.get(i) for i in range(js.getSize())
                if js.get(i).getChildFrame().findBaseFrame().getName() == femur_name]
@@ -229,6 +230,28 @@ def _knee_from_poses(model: str, joint: str, coordinate: str, side: str, femur_n
                      values[order], flex[order], poses[order], spread, offset)
 
 
+def _check_parent_is_a_thigh(model_path, js, joint: str, body: str) -> None:
+    """A knee's parent, the thigh, hangs from the pelvis, and the pelvis from ground: two joints
+    (welds not counted, e.g. OpenSim-JAM's femur_distal_r on femur_r) between the knee's
+    parent and ground. An ankle's parent, the tibia, is three joints away."""
+    chain, current = [], body
+    for _ in range(js.getSize() + 1):
+        above = [js.get(i) for i in range(js.getSize())
+                 if js.get(i).getChildFrame().findBaseFrame().getName() == current]
+        if not above:
+            break
+        j = above[0]
+        if j.numCoordinates() > 0:
+            chain.append(j.getName())
+        current = j.getParentFrame().findBaseFrame().getName()
+    if len(chain) > 2:
+        raise InputError(
+            f"{model_path}: {joint}'s parent {body} hangs {len(chain)} joints below ground ({' → '.join(reversed(chain))}); "
+            "a knee's parent, the thigh, hangs from the pelvis by the hip, two joints below ground. Is "
+            f"{joint} the knee? Pass the knee with --joint"
+        )
+
+
 def _flexion_coordinate(model_path, jnt, name: str | None):
     coords = [jnt.get_coordinates(i) for i in range(jnt.numCoordinates())]
     names = [c.getName() for c in coords]
@@ -238,6 +261,9 @@ def _flexion_coordinate(model_path, jnt, name: str | None):
         chosen = [c for c in coords if c.getName() == name]
     else:
         free = [c for c in coords if is_rotational(c) and not c.getDefaultLocked()]
+        if not free:
+            raise InputError(f"{model_path}: joint {jnt.getName()} has no free rotational coordinate "
+                             f"(it has {names}); is it the knee? Pass the knee with --joint")
         chosen = free if len(free) == 1 else [c for c in free if "flex" in c.getName() or "angle" in c.getName()]
         if len(chosen) != 1:
             raise InputError(f"{model_path}: joint {jnt.getName()} has rotational coordinates "

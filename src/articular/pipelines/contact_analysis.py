@@ -146,10 +146,7 @@ def analyse_contact(
     to_frame = None
     if frame is not None:  # everything from here on in the bone's anatomical coordinates
         to_frame = np.linalg.inv(frame.pose)
-        sa, sb = sa.transformed(to_frame), sb.transformed(to_frame)
-        if region_plane is not None:
-            region_plane = (to_frame[:3, :3] @ np.asarray(region_plane[0], float) + to_frame[:3, 3],
-                            to_frame[:3, :3] @ np.asarray(region_plane[1], float))
+        sa, sb = sa.transformed(to_frame), sb.transformed(to_frame)  # the region plane is given in the frame
     info: dict = {"a": {"file": str(path_a)}, "b": {"file": str(path_b)}}
     layer_a = layer_b = None
     if not rigid_a:

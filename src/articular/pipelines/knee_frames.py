@@ -238,6 +238,8 @@ def read_knee_frame(path: str | Path, bone: str = "tibia") -> AnatomicalFrame:
         data = json.loads(p.read_text())
     except FileNotFoundError:
         raise InputError(f"{p}: no such file; write it with articular knee-frames LABELMAP --side … --out DIR") from None
+    except OSError as exc:  # a folder, an unreadable file
+        raise InputError(f"{p}: cannot be read as a knee_frames.json ({exc.strerror or exc})") from None
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise InputError(f"{p}: not a knee_frames.json (not JSON: {exc})") from None
     if not isinstance(data, dict) or not isinstance(data.get(bone), dict):
