@@ -1,0 +1,173 @@
+"""COMAK-style secondary kinematics of a knee at one flexion angle: contact and ligaments carry the joint load.
+
+After Smith et al.'s concurrent optimisation of muscle activations and kinematics (COMAK,
+OpenSim-JAM), quasi-statically and for one frame: the flexion comes from the motion (held);
+the other five degrees of freedom of the femur on the tibia — three translations, adduction
+and internal–external rotation — are free and found so that the elastic-foundation contact of
+both compartments plus the ligament bundles balance the knee's joint reaction (its force and
+its moments about the adduction and rotation axes). What is held and why: flexion is the
+motion's; its moment is the muscles' (a joint reaction of a one-degree-of-freedom knee has no
+flexion moment to give the contact). Everything else is free, so the loads pass through
+cartilage and ligaments as they would through the real joint.
+
+Coordinates: one space for both bones (e.g. the MRI's; mm, N, N·mm). The tibia is fixed; the
+femur moves by a rigid pose applied to its scanned coordinates. Rotation axes: the tibia's
+anterior axis (adduction) and its long axis (internal rotation), through ``about_mm`` (the
+femoral knee centre by default).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from articular.contact.ef import ElasticFoundation
+from articular.contact.equilibrium import solve_equilibrium
+from articular.contact.metrics import regional_metrics, surface_metrics
+from articular.geometry.anatomical_frames import AnatomicalFrame, knee_angles
+from articular.multibody.ligament_mapping import LigamentMapping
+from articular.multibody.ligaments import blankevoort_force
+
+
+@dataclass(frozen=True)
+class KneeBalance:
+    """The knee's balanced pose at one flexion, and who carries the load.
+
+    Attributes
+    ----------
+    pose_femur : (4, 4) float
+        The femur's rigid pose (applied to its scanned coordinates).
+    q : (5,) float
+        Solver DOFs (three translations in mm along the space's axes, two rotations in rad):
+        a warm start for the next frame.
+    angles : dict
+        Grood–Suntay flexion, adduction, internal rotation (degrees) and translations (mm) of
+        the balanced knee.
+    contact_force_N : (3,) float
+        Contact force on the tibia (both compartments).
+    compartments : dict
+        Per compartment: ``force_N`` (3,), ``contact_area_mm2``, ``peak_pressure_MPa``,
+        ``peak_pressure_2mm2_MPa``, ``center_of_pressure_mm``.
+    medial_share : float
+        Medial compartment's part of the contact force along the load direction.
+    ligament_tension_N : dict of str to float
+        Total tension per ligament family (N).
+    ligament_force_N : (3,) float
+        Resultant of the ligament bundles on the tibia (the load = contact + ligaments on the
+        tibia, to the solver's tolerance).
+    residual_N, residual_Nmm : float
+        What is left unbalanced (force, moment on the free rotations).
+    iterations : int
+    """
+
+    pose_femur: np.ndarray
+    q: np.ndarray
+    angles: dict
+    contact_force_N: np.ndarray
+    compartments: dict
+    medial_share: float
+    ligament_tension_N: dict = field(default_factory=dict)
+    ligament_force_N: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    residual_N: float = 0.0
+    residual_Nmm: float = 0.0
+    iterations: int = 0
+
+
+def ligament_load(mapping: LigamentMapping | None, about_mm: np.ndarray):
+    """``pose → (force, moment about about_mm)`` of the bundles on the femur (tibia fixed)."""
+    if mapping is None or not mapping.bundles:
+        return None
+    pf = np.array([b.femoral_mm for b in mapping.bundles])
+    pt = np.array([b.tibial_mm for b in mapping.bundles])
+    slack = np.array([b.slack_mm for b in mapping.bundles])
+    k = np.array([b.stiffness_N for b in mapping.bundles])
+
+    def load(pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ends = pf @ pose[:3, :3].T + pose[:3, 3]
+        d = ends - pt
+        length = np.linalg.norm(d, axis=1)
+        tension = blankevoort_force(length, slack, k)
+        f = -(tension / length)[:, None] * d   # each bundle pulls the femoral end towards the tibia
+        return f.sum(axis=0), np.cross(ends - about_mm, f).sum(axis=0)
+
+    return load
+
+
+def ligament_tensions(mapping: LigamentMapping, pose: np.ndarray) -> dict[str, float]:
+    """Total Blankevoort tension (N) per family with the femur at ``pose``."""
+    out: dict[str, float] = {}
+    for b in mapping.bundles:
+        end = pose[:3, :3] @ b.femoral_mm + pose[:3, 3]
+        out[b.family] = out.get(b.family, 0.0) + float(
+            blankevoort_force(np.linalg.norm(end - b.tibial_mm), b.slack_mm, b.stiffness_N))
+    return out
+
+
+def balance_knee(
+    model: ElasticFoundation,
+    femur: AnatomicalFrame,
+    tibia: AnatomicalFrame,
+    compartment: np.ndarray,
+    load_N,
+    *,
+    moment_Nmm=None,
+    ligaments: LigamentMapping | None = None,
+    pose_femur=None,
+    about_mm=None,
+    initial_q=None,
+    **solver,
+) -> KneeBalance:
+    """The femur's pose on the fixed tibia at which contact and ligaments carry ``load_N``.
+
+    Parameters
+    ----------
+    model : ElasticFoundation
+        Surface A the femoral cartilage, B the tibial cartilage, both in the scanned space.
+    femur, tibia : AnatomicalFrame
+        Their frames in that space (at the scanned pose).
+    compartment : (m,) str
+        ``"medial"``/``"lateral"`` per face of B.
+    load_N : (3,) float, N
+        Load on the femur that the joint must carry (the joint reaction on the tibia: it
+        pushes the femur into the tibia in stance).
+    moment_Nmm : (3,) float, N·mm, optional
+        Its moment about ``about_mm``; only the adduction and rotation components count.
+    ligaments : LigamentMapping, optional
+        Bundles on this knee (:func:`~articular.multibody.ligament_mapping.map_ligaments`).
+    pose_femur : (4, 4) float, optional
+        Starting pose of the femur (e.g. the model's kinematics at this flexion); identity
+        (the scan) by default.
+    about_mm : (3,) float, optional
+        Centre of the free rotations and of ``moment_Nmm`` (default: the femoral origin at the
+        starting pose).
+    initial_q : (5,) float, optional
+        Warm start (``KneeBalance.q`` of the previous frame).
+    **solver
+        Passed to :func:`~articular.contact.equilibrium.solve_equilibrium` (tolerances).
+    """
+    P0 = np.eye(4) if pose_femur is None else np.asarray(pose_femur, float)
+    about = (P0[:3, :3] @ femur.origin_mm + P0[:3, 3]) if about_mm is None else np.asarray(about_mm, float)
+    axes = np.array([tibia.anterior, tibia.superior])
+    extra = ligament_load(ligaments, about)
+    res = solve_equilibrium(
+        model, load_N, moment_Nmm=moment_Nmm, pose_a=P0, free_translations=(True, True, True),
+        rotation_axes=axes, about_mm=about, extra_load=extra,
+        approach=initial_q is None, initial_q=initial_q, **solver)
+    pose = res.pose_a
+    moved = AnatomicalFrame("femur", femur.side, pose[:3, :3] @ femur.origin_mm + pose[:3, 3],
+                            pose[:3, :3] @ femur.axes, source=femur.source)
+    regions = regional_metrics(res.state.b, compartment)
+    comps = {name: {"force_N": m.force_N, "contact_area_mm2": m.contact_area_mm2,
+                    "peak_pressure_MPa": m.peak_pressure_MPa, "peak_pressure_2mm2_MPa": m.peak_pressure_2mm2_MPa,
+                    "center_of_pressure_mm": m.center_of_pressure_mm} for name, m in regions.items()}
+    total = surface_metrics(res.state.b).force_N
+    direction = np.asarray(load_N, float) / np.linalg.norm(load_N)
+    along = {name: float(c["force_N"] @ direction) for name, c in comps.items()}  # the tibia is pushed along the load
+    share = along.get("medial", 0.0) / sum(along.values()) if sum(along.values()) > 0 else float("nan")
+    return KneeBalance(
+        pose_femur=pose, q=res.q, angles=knee_angles(moved, tibia).to_dict(),
+        contact_force_N=np.asarray(total, float), compartments=comps, medial_share=float(share),
+        ligament_tension_N=ligament_tensions(ligaments, pose) if ligaments is not None else {},
+        ligament_force_N=-extra(pose)[0] if extra is not None else np.zeros(3),
+        residual_N=float(res.residual_N), residual_Nmm=float(res.residual_Nmm), iterations=int(res.iterations))
