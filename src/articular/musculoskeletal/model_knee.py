@@ -113,6 +113,19 @@ class ModelKnee:
         q = (1 - w) * self.coordinate_deg[k] + w * self.coordinate_deg[k + 1]
         return T, float(q)
 
+    def tibia_pose_at_coordinate(self, coordinate_deg: float) -> np.ndarray:
+        """Tibia body pose in the femur body frame at a value of the flexion coordinate (degrees)."""
+        q = self.coordinate_deg
+        order = np.argsort(q)
+        qs = q[order]
+        if not qs[0] - 1e-9 <= coordinate_deg <= qs[-1] + 1e-9:
+            raise InputError(f"{self.model}: {self.coordinate} = {coordinate_deg:.1f}° lies outside its range "
+                             f"({qs[0]:.1f}° to {qs[-1]:.1f}°)")
+        k = int(np.clip(np.searchsorted(qs, coordinate_deg) - 1, 0, len(qs) - 2))
+        flex = self.flexion_deg[order]
+        w = float((coordinate_deg - qs[k]) / (qs[k + 1] - qs[k]))
+        return self.tibia_pose_at(float((1 - w) * flex[k] + w * flex[k + 1]))[0]
+
     def to_dict(self) -> dict:
         return {
             "model": self.model, "joint": self.joint, "coordinate": self.coordinate, "side": self.side,

@@ -1,0 +1,219 @@
+"""The MRI knee through stance: the model's knee reaction carried by cartilage contact and ligaments, frame by frame.
+
+Stages (issue #12, the knee's contact stage; the loads come from the gait pipeline's OpenSim
+stages, :func:`articular.musculoskeletal.joint_reaction.run_joint_reaction`):
+
+1. **Geometry** — femoral and tibial cartilage with thickness (``knee_from_label_map``), the
+   femur's and tibia's anatomical frames, all in the label map's coordinates.
+2. **Registration** into the model's femur and tibia by its knee joint (``register_knee``).
+3. **Ligaments** — Lenhart's tibiofemoral bundles carried onto the knee (``map_ligaments``).
+4. **Per frame** — flexion from the IK coordinate (held); the femur starts where the model's
+   knee kinematics put it; the joint reaction on the tibia (force, and moment about the
+   joint's child frame origin) is expressed in the label map's coordinates and moved to the
+   femoral knee centre; :func:`~articular.multibody.knee_secondary.balance_knee` finds the
+   three translations, adduction and internal rotation at which contact of both compartments
+   plus ligaments carry it. Each frame starts from the previous one's secondary pose.
+
+Units: mm, N, N·mm inside; the OpenSim reaction arrives in N, N·m and m and is converted.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from articular.contact.ef import ElasticFoundation, Layer
+from articular.errors import EquilibriumError, InputError
+from articular.geometry.anatomical_frames import AnatomicalFrame
+from articular.io.motion import TimeSeries
+from articular.multibody.knee_secondary import KneeBalance, balance_knee
+
+M_TO_MM = 1000.0
+
+
+@dataclass(frozen=True)
+class KneeStance:
+    """Per-frame results of the knee through stance.
+
+    ``columns`` holds one value per frame (NaN where the knee did not balance, with the reason
+    in ``summary["failed_frames"]``); ``balances`` the :class:`KneeBalance` per frame (``None``
+    there); ``reaction_N`` / ``reaction_moment_Nmm`` the joint reaction on the tibia in the
+    label map's coordinates, the moment about the femoral knee centre at the model's pose.
+    """
+
+    columns: dict
+    balances: list
+    summary: dict
+    reaction_N: np.ndarray
+    reaction_moment_Nmm: np.ndarray
+
+
+def knee_reaction_in_image(jr_loads: TimeSeries, tibia_to_model: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The joint reaction on the tibia in the label map's coordinates.
+
+    Parameters
+    ----------
+    jr_loads : TimeSeries
+        ``JointReactionLoads.loads`` of the knee on its child, expressed in the child:
+        ``fx…fz`` (N), ``mx…mz`` (N·m) about ``px…pz`` (m, the point in the tibia body).
+    tibia_to_model : (4, 4) float
+        Label-map mm → tibia body mm (:class:`~articular.musculoskeletal.knee_registration.KneeRegistration`).
+
+    Returns
+    -------
+    force_N, moment_Nmm, point_mm : (n, 3) float
+        In the label map's coordinates; the moment about ``point_mm``.
+    """
+    cols = lambda names: np.column_stack([jr_loads.column(c) for c in names])  # noqa: E731
+    try:
+        F, M, p = cols(("fx", "fy", "fz")), cols(("mx", "my", "mz")) * M_TO_MM, cols(("px", "py", "pz")) * M_TO_MM
+    except KeyError as exc:
+        raise InputError(f"{jr_loads.source}: not a joint reaction table ({exc})") from None
+    back = np.linalg.inv(tibia_to_model)
+    R = back[:3, :3]
+    return F @ R.T, M @ R.T, p @ R.T + back[:3, 3]
+
+
+def knee_stance(
+    label_map_path: str | Path,
+    model_path: str | Path,
+    coordinates: TimeSeries,
+    jr_loads: TimeSeries,
+    *,
+    side: str,
+    ligaments_osim: str | Path,
+    ligament_cartilage: str | Path | None = None,
+    times_s: np.ndarray | None = None,
+    modulus_MPa: float = 10.0,
+    poisson: float = 0.45,
+    body_weight_N: float | None = None,
+    joint: str | None = None,
+) -> KneeStance:
+    """Balance the MRI knee at every frame of a joint-reaction series.
+
+    Parameters
+    ----------
+    label_map_path : path
+        Knee label map (the shared MRI's labels by default).
+    model_path : path
+        The OpenSim model the reaction was computed with.
+    coordinates : TimeSeries
+        Its IK result (degrees for rotations).
+    jr_loads : TimeSeries
+        The knee's reaction on the tibia, in the tibia (``run_joint_reaction(..., joints=[knee],
+        apply_on="child", express_in="child")[knee].loads``).
+    side : {"right", "left"}
+    ligaments_osim, ligament_cartilage : path
+        ``lenhart2015.osim`` and its tibial cartilage (default: beside it).
+    times_s : (n,) float, optional
+        Frames to solve (default: every frame of ``jr_loads``).
+    modulus_MPa, poisson : float
+        Cartilage (both layers).
+    body_weight_N : float, optional
+        For the BW columns.
+    joint : str, optional
+        The model's knee joint (found by name by default).
+    """
+    from articular.geometry.knee import knee_from_label_map
+    from articular.multibody.ligament_mapping import map_lenhart_ligaments
+    from articular.musculoskeletal.knee_registration import register_knee
+    from articular.musculoskeletal.model_knee import model_knee
+    from articular.pipelines.knee_frames import knee_frames
+
+    t0 = time.perf_counter()
+    knee = model_knee(model_path, side=side, joint=joint)
+    if knee.coordinate not in coordinates.labels:
+        raise InputError(f"{coordinates.source}: no column {knee.coordinate!r} (the knee's flexion coordinate of "
+                         f"{model_path}); pass this model's IK result")
+    frames = knee_frames(label_map_path, side=side)
+    femur, tibia = AnatomicalFrame.from_dict(frames["femur"]), AnatomicalFrame.from_dict(frames["tibia"])
+    reg = register_knee(femur, tibia, knee)
+    geometry = knee_from_label_map(label_map_path)
+    model = ElasticFoundation(geometry.femoral, geometry.tibial,
+                              layer_a=Layer(geometry.femoral_thickness.thickness_mm, modulus_MPa, poisson),
+                              layer_b=Layer(geometry.tibial_thickness.thickness_mm, modulus_MPa, poisson))
+    cartilage = Path(ligament_cartilage) if ligament_cartilage is not None else \
+        Path(ligaments_osim).with_name("lenhart2015-R-tibia-cartilage.stl")
+    ligaments = map_lenhart_ligaments(ligaments_osim, cartilage, femur, tibia)
+    t_setup = time.perf_counter()
+
+    t_jr = np.asarray(jr_loads.time_s, float)
+    times = t_jr if times_s is None else np.asarray(times_s, float)
+    if times.min() < t_jr[0] - 1e-9 or times.max() > t_jr[-1] + 1e-9:
+        raise InputError(f"times {times.min():.3f}–{times.max():.3f} s reach past the joint reaction's "
+                         f"{t_jr[0]:.3f}–{t_jr[-1]:.3f} s")
+    F, M, p = knee_reaction_in_image(jr_loads, reg.tibia_to_model)
+    interp = lambda arr: np.column_stack([np.interp(times, t_jr, arr[:, i]) for i in range(3)])  # noqa: E731
+    F, M, p = interp(F), interp(M), interp(p)
+    q_deg = np.interp(times, coordinates.time_s, coordinates.column(knee.coordinate) *
+                      (1.0 if coordinates.in_degrees else 180.0 / np.pi))
+    balances: list[KneeBalance | None] = []
+    failures: list[dict] = []
+    moments = np.zeros_like(F)
+    previous = None
+    inv_t = np.linalg.inv(reg.tibia_to_model)
+    shear = np.array([np.linalg.norm(F[k] - (F[k] @ tibia.superior) * tibia.superior) for k in range(len(times))])
+    for k in range(len(times)):
+        P = knee.tibia_pose_at_coordinate(float(q_deg[k]))
+        start = inv_t @ np.linalg.inv(P) @ reg.femur_to_model   # the model's kinematics at this flexion
+        centre = start[:3, :3] @ femur.origin_mm + start[:3, 3]
+        moment = M[k] + np.cross(p[k] - centre, F[k])           # about the femoral knee centre
+        moments[k] = moment
+        args = (model, femur, tibia, geometry.tibial_compartment, F[k])
+        opts = dict(moment_Nmm=moment, ligaments=ligaments, pose_femur=start, about_mm=centre)
+        b = None
+        for warm in ([previous] if previous is not None else []) + [None]:   # warm start, then from the model's pose
+            try:
+                b = balance_knee(*args, initial_q=warm, **opts)
+                break
+            except EquilibriumError as exc:
+                reason = str(exc)
+        if b is None:  # recorded, not hidden: the row stays with NaN and the reason
+            failures.append({"time_s": float(times[k]), "flexion_coordinate_deg": float(q_deg[k]),
+                             "reaction_BW": float(np.linalg.norm(F[k]) / (body_weight_N or np.nan)),
+                             "shear_fraction": float(shear[k] / np.linalg.norm(F[k])), "reason": reason})
+        balances.append(b)
+        previous = b.q if b is not None else previous
+    t_solve = time.perf_counter()
+    if all(b is None for b in balances):
+        raise EquilibriumError(f"the knee balanced at none of the {len(times)} frames; first: {failures[0]['reason']}")
+    bw = body_weight_N if body_weight_N else np.nan
+    cols: dict[str, np.ndarray] = {"time_s": times, f"{knee.coordinate}_deg": q_deg,
+                                   "reaction_N": np.linalg.norm(F, axis=1), "reaction_BW": np.linalg.norm(F, axis=1) / bw}
+    cols["shear_fraction"] = shear / np.linalg.norm(F, axis=1)
+    cols["balanced"] = np.array([b is not None for b in balances])
+
+    def column(get) -> np.ndarray:
+        return np.array([get(b) if b is not None else np.nan for b in balances], float)
+
+    for comp in ("medial", "lateral"):
+        # the compartment's contact force on the tibia along the reaction (both point into the tibia)
+        force = np.array([b.compartments[comp]["force_N"] @ (F[k] / np.linalg.norm(F[k]))
+                          if b is not None and comp in b.compartments else (0.0 if b is not None else np.nan)
+                          for k, b in enumerate(balances)])
+        cols[f"{comp}_force_N"] = force
+        cols[f"{comp}_force_BW"] = force / bw
+        for key in ("contact_area_mm2", "peak_pressure_MPa", "peak_pressure_2mm2_MPa"):
+            cols[f"{comp}_{key}"] = column(lambda b, key=key, comp=comp: b.compartments.get(comp, {}).get(key, 0.0))
+    cols["medial_share"] = column(lambda b: b.medial_share)
+    for key in ("flexion_deg", "adduction_deg", "internal_rotation_deg", "medial_mm", "anterior_mm", "superior_mm"):
+        cols[key] = column(lambda b, key=key: b.angles[key])
+    for fam in sorted({b_.family for b_ in ligaments.bundles}):
+        cols[f"{fam}_tension_N"] = column(lambda b, fam=fam: b.ligament_tension_N.get(fam, 0.0))
+    cols["residual_N"] = column(lambda b: b.residual_N)
+    cols["residual_Nmm"] = column(lambda b: b.residual_Nmm)
+    summary = {
+        "label_map": str(label_map_path), "model": str(model_path), "joint": knee.joint, "side": side,
+        "frames": len(times), "femur_frame": femur.to_dict(), "tibia_frame": tibia.to_dict(),
+        "registration": reg.to_dict(), "ligaments": {"scale": ligaments.scale,
+                                                                         "bundles": len(ligaments.bundles)},
+        "held": f"flexion ({knee.coordinate} from IK)",
+        "free": "three translations, adduction (about the tibia's anterior axis) and internal rotation (its long axis)",
+        "balance": "load = contact + ligaments on the tibia, residual per frame in residual_N / residual_Nmm",
+        "timings_s": {"setup": t_setup - t0, "solve": t_solve - t_setup, "per_frame": (t_solve - t_setup) / len(times)},
+        "balanced_frames": int(sum(b is not None for b in balances)), "failed_frames": failures,
+    }
+    return KneeStance(cols, balances, summary, F, moments)

@@ -1,0 +1,86 @@
+"""The shared MRI knee through the right stance of the shared walking trial (gait10dof18musc).
+
+Loads: articular's static optimisation and OpenSim's JointReaction of knee_r on the tibia
+(both verified against OpenSim elsewhere). Contact: both compartments of the MRI knee, with
+Lenhart's ligaments mapped onto it, balanced COMAK-style at 11 frames.
+
+Measured (21 frames): 20 of 21 balance, 0.15 s per frame; the medial share is 0.62–0.75 over
+the second half of stance (instrumented implants and models: 60–80 % medial, as summarised by
+Erhart et al. 2010, J Orthop Res 28: 1548) but 0.24–0.42 in the first half, where the model's
+reaction has an anterior shear of up to 0.33 of its axial force. Instrumented implants show
+shear forces 10–20 times smaller than the axial force (Kutzner et al. 2010, J Biomech 43:
+2164): gait10dof18musc has no patella, so its tibiofemoral reaction carries the quadriceps'
+pull, which a frictionless contact and the cruciates cannot take the way a patellofemoral
+joint would (one frame, 0.75 s, does not balance; it is reported).
+"""
+
+import numpy as np
+import pytest
+
+from articular.io.motion import read_sto
+
+pytestmark = pytest.mark.realdata
+
+STANCE_R = (0.6183, 1.41)
+
+
+@pytest.fixture(scope="module")
+def stance(shared_data, tmp_path_factory):
+    from articular.musculoskeletal.joint_reaction import run_joint_reaction
+    from articular.musculoskeletal.static_optimization import run_static_optimization
+    from articular.pipelines.knee_stance import knee_stance
+
+    g = shared_data / "opensim_gait10dof18musc"
+    trial = dict(model_path=g / "subject01.osim", coordinates=g / "reference" / "subject01_walk_IK.mot",
+                 grf_mot_path=g / "subject01_walk_grf.mot", grf_xml_path=g / "subject01_walk_grf.xml")
+    tmp = tmp_path_factory.mktemp("knee_stance")
+    so = run_static_optimization(**trial, out_dir=tmp / "so", reserves=g / "gait10dof_Reserve_Actuators.xml",
+                                 time_range=STANCE_R)
+    jr = run_joint_reaction(trial["model_path"], trial["coordinates"], so, trial["grf_mot_path"],
+                            trial["grf_xml_path"], out_dir=tmp / "jr", joints=["knee_r"], apply_on="child",
+                            express_in="child")["knee_r"]
+    t = jr.loads.time_s
+    r = knee_stance(shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd",
+                    trial["model_path"], read_sto(trial["coordinates"]), jr.loads, side="right",
+                    ligaments_osim=shared_data / "jam_lenhart2015" / "lenhart2015.osim",
+                    times_s=np.linspace(t[0], t[-1], 11), body_weight_N=jr.body_weight_N)
+    return r, jr
+
+
+def test_every_balanced_frame_carries_the_reaction(stance):
+    r, _ = stance
+    ok = r.columns["balanced"]
+    assert ok.sum() >= 9, r.summary["failed_frames"]
+    for k in np.flatnonzero(ok):
+        b = r.balances[k]
+        # load = contact + ligaments on the tibia: the solver's stall tolerance (0.2 %) and the
+        # tibial surface's own pressure integration
+        gap = np.linalg.norm(b.contact_force_N + b.ligament_force_N - r.reaction_N[k])
+        assert gap < 5e-3 * np.linalg.norm(r.reaction_N[k])
+    for f in r.summary["failed_frames"]:
+        assert f["reason"] and np.isnan(r.columns["medial_share"][list(r.columns["time_s"]).index(f["time_s"])])
+    assert r.summary["timings_s"]["per_frame"] < 2.0
+
+
+def test_the_reaction_pushes_the_femur_into_the_tibia(stance):
+    """Conversion of OpenSim's reaction (tibia body frame, N·m, m) into the label map: compressive along the
+    MRI tibia's long axis at every frame of stance."""
+    from articular.geometry.anatomical_frames import AnatomicalFrame
+
+    r, _ = stance
+    tibia = AnatomicalFrame.from_dict(r.summary["tibia_frame"])
+    axial = -(r.reaction_N @ tibia.superior)
+    assert np.all(axial > 0)
+    np.testing.assert_allclose(np.linalg.norm(r.reaction_N, axis=1), r.columns["reaction_N"], rtol=1e-12)
+
+
+def test_medial_share_late_stance_and_the_early_stance_shear(stance):
+    r, _ = stance
+    c = r.columns
+    half = c["time_s"] > np.median(c["time_s"])
+    k2 = np.flatnonzero(half)[np.nanargmax(c["reaction_N"][half])]     # the second peak of the reaction
+    assert 0.6 < c["medial_share"][k2] < 0.85
+    first = ~half
+    assert np.nanmax(c["shear_fraction"][first]) > 0.25   # the patella-less model's shear (see the module doc)
+    ok = c["balanced"]
+    assert np.all(c["medial_contact_area_mm2"][ok] + c["lateral_contact_area_mm2"][ok] > 100.0)
