@@ -84,3 +84,32 @@ def test_medial_share_late_stance_and_the_early_stance_shear(stance):
     assert np.nanmax(c["shear_fraction"][first]) > 0.25   # the patella-less model's shear (see the module doc)
     ok = c["balanced"]
     assert np.all(c["medial_contact_area_mm2"][ok] + c["lateral_contact_area_mm2"][ok] > 100.0)
+
+
+def test_gait_cli_runs_the_knee(shared_data, tmp_path):
+    """``articular gait --joint knee_r``: the same stages from the command line (6 frames), its files, and the
+    knee's inputs refused by name before any OpenSim work."""
+    import json
+    import subprocess
+    import sys
+
+    g = shared_data / "opensim_gait10dof18musc"
+    base = [sys.executable, "-m", "articular.cli.main", "gait", str(g / "subject01.osim"), str(g / "subject01_walk.trc"),
+            str(g / "subject01_walk_grf.mot"), "--grf-setup", str(g / "subject01_walk_grf.xml"),
+            "--ik", str(g / "reference" / "subject01_walk_IK.mot"), "--reserves", str(g / "gait10dof_Reserve_Actuators.xml"),
+            "--joint", "knee_r"]
+    knee = ["--label-map", str(shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"),
+            "--ligaments", str(shared_data / "jam_lenhart2015" / "lenhart2015.osim")]
+    p = subprocess.run([*base, *knee, "--frames", "6", "--out", str(tmp_path / "knee"), "--json"],
+                       capture_output=True, text=True, timeout=600, check=False)
+    assert p.returncode == 0, p.stderr
+    s = json.loads(p.stdout)
+    assert s["frames"] == 6 and s["balanced_frames"] >= 4
+    assert 3.5 < s["peak_jrf_BW"] < 6.0        # SO + JR of gait10dof18musc's knee (measured 4.87 BW)
+    for key in ("timeseries_csv", "curves_png", "summary_json"):
+        assert (tmp_path / "knee" / s["files"][key].split("/")[-1]).is_file(), key
+    rows = (tmp_path / "knee" / "knee_timeseries.csv").read_text().splitlines()
+    assert rows[0].startswith("percent_stance,time_s") and len(rows) == 7
+    p = subprocess.run([*base, "--out", str(tmp_path / "bad")], capture_output=True, text=True, timeout=300, check=False)
+    assert p.returncode == 2 and "needs --label-map" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "bad" / "opensim").exists()

@@ -599,7 +599,12 @@ def gait(
     grf: Path = typer.Argument(..., help="Ground reaction forces (.mot)."),
     grf_setup: Path = typer.Option(..., "--grf-setup", help="ExternalLoads XML: which body each force set applies to."),
     out: Path = typer.Option(..., "--out", help="Folder for results, pictures and the OpenSim tool files."),
-    joint: str = typer.Option("hip_r", "--joint", help="Joint whose cartilage contact is solved (hip_r or hip_l)."),
+    joint: str = typer.Option("hip_r", "--joint", help="Joint whose cartilage contact is solved: hip_r, hip_l, or "
+                              "the knee (knee_r, knee_l; needs --label-map and --ligaments)."),
+    label_map: Optional[Path] = typer.Option(None, "--label-map", help="The knee's label map (cartilage and bones) for "
+                                             "--joint knee_r/knee_l."),
+    ligaments: Optional[Path] = typer.Option(None, "--ligaments", help="lenhart2015.osim: its ligaments are mapped "
+                                             "onto the knee (--joint knee_r/knee_l)."),
     ik_setup: Optional[Path] = typer.Option(None, "--ik-setup", help="OpenSim IK setup, run as written (marker and coordinate tasks, weights, time range); default weight 1 on every model marker in the TRC (stated in the output)."),
     ik_motion: Optional[Path] = typer.Option(None, "--ik", help="Your own IK result (.mot/.sto, every model coordinate) instead of running IK; not with --ik-setup."),
     reserves: Optional[Path] = typer.Option(None, "--reserves", help="Reserve actuators (ForceSet XML); default 1 N·m / N on every coordinate."),
@@ -621,7 +626,7 @@ def gait(
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout (nothing else goes to stdout)."),
     html_report: bool = typer.Option(False, "--report", help=REPORT_HELP),
 ) -> None:
-    """Motion capture to hip cartilage pressure over stance: IK → SO → JR (OpenSim) → EF contact.
+    """Motion capture to hip (or knee) cartilage pressure over stance: IK → SO → JR (OpenSim) → EF contact.
 
     \b
     Writes DIR/gait_timeseries.csv and .sto (per % stance), summary.json, pressure and
@@ -653,6 +658,7 @@ def gait(
             reserves=reserves, so_setup=so_setup, cost=cost.value, n_frames=frames, head_radius_mm=head_radius,
             modulus_MPa=modulus, poisson=poisson, maps_at_percent=percents, series_every=series_every, iterations=iterate,
             progress=None if as_json else (lambda msg: typer.echo(f"… {msg}", err=True)),
+            knee_label_map=label_map, ligaments=ligaments,
         )
     except (ArticularError, ValueError, FileNotFoundError) as exc:
         _fail(exc)

@@ -200,6 +200,8 @@ def run_gait(
     iterations: int = 0,
     figures: bool = True,
     progress: Callable[[str], None] | None = None,
+    knee_label_map: str | Path | None = None,
+    ligaments: str | Path | None = None,
 ) -> dict:
     """Run IK → stance → SO → JR → contact for one trial; returns the summary (also JSON).
 
@@ -209,7 +211,14 @@ def run_gait(
         Scaled OpenSim model, markers, ground reactions and their ExternalLoads XML.
     out_dir : path
     joint : str
-        Joint whose contact is solved; the hip (``hip_r``/``hip_l``) with the parametric hip.
+        Joint whose contact is solved: the hip (``hip_r``/``hip_l``) with the parametric hip or
+        user meshes, or the knee (``knee_r``/``knee_l``, or the model's knee joint's name) with
+        ``knee_label_map`` and ``ligaments``
+        (:func:`~articular.pipelines.knee_stance.knee_stance`: the MRI knee balanced COMAK-style
+        at every frame).
+    knee_label_map, ligaments : path, optional
+        For the knee: its label map (cartilage and bones, the shared MRI's labels) and
+        ``lenhart2015.osim`` (its ligaments are mapped onto the knee).
     ik_setup : path, optional
         OpenSim IK setup, run by OpenSim's InverseKinematicsTool as written (marker and
         coordinate tasks, weights, time range, accuracy); default weight 1 on every model marker
@@ -254,10 +263,21 @@ def run_gait(
     from articular.musculoskeletal.opensim_session import load_model
     from articular.musculoskeletal.static_optimization import run_static_optimization
 
-    if not joint.startswith("hip_"):
-        raise InputError(f"--joint {joint!r}: the contact stage has the parametric hip only (hip_r or hip_l)")
+    knee = "knee" in joint
+    if knee:
+        for what, path in (("--label-map", knee_label_map), ("--ligaments", ligaments)):
+            if path is None:
+                raise InputError(f"--joint {joint}: the knee's contact stage needs {what} (the knee's label map and "
+                                 "lenhart2015.osim)")
+            if not Path(path).is_file():
+                raise InputError(f"{what} {path}: no such file")
+        if surfaces is not None or iterations:
+            raise InputError(f"--joint {joint}: user hip meshes and --iterate belong to the hip")
+    elif not joint.startswith("hip_"):
+        raise InputError(f"--joint {joint!r}: the contact stage has the hip (hip_r, hip_l, parametric or user meshes) "
+                         "and the knee (knee_r, knee_l with --label-map and --ligaments)")
     # every option of the contact stage is checked before any OpenSim work starts
-    if surfaces is None:
+    if surfaces is None and not knee:
         check_hip_dimensions(head_radius_mm=head_radius_mm, femoral_thickness_mm=femoral_thickness_mm,
                              acetabular_thickness_mm=acetabular_thickness_mm)
     aggregate_modulus(modulus_MPa, poisson)
@@ -355,8 +375,15 @@ def run_gait(
         t0 = time.perf_counter()
         say("joint reaction")
         jr = run_joint_reaction(model_run, ik, so, grf_mot, grf_setup, out_dir=tools / f"jr{it or ''}", joints=[joint],
-                                apply_on="child", express_in="parent", time_range=(lo, hi))[joint]
+                                apply_on="child", express_in="child" if knee else "parent",
+                                time_range=(lo, hi))[joint]
         wall["jr"] = wall.get("jr", 0.0) + time.perf_counter() - t0
+        if knee:
+            return _knee_stage(out, model_path, knee_label_map, ligaments, ik, jr, joint, t_stance, (hs, to, mid),
+                               bw, wall, t_all, figures, ik_info, say, modulus_MPa, poisson,
+                               dict(model=model_path, trial=trc_path if ik_motion is None else None, grf=grf_mot,
+                                    grf_setup=grf_setup, ik_setup=ik_setup, ik_motion=ik_motion, so_setup=so_setup,
+                                    label_map=knee_label_map, ligaments=ligaments), cost, n_frames)
 
         t0 = time.perf_counter()
         say("contact over stance")
@@ -411,6 +438,39 @@ def run_gait(
                "time_range_solved_s": [float(lo), float(hi)]}
     summary = _summary(out, contact, jr, bw, (hs, to, mid), wall, files, cost, history if iterations else None,
                        ik_info, prov, so_info)
+    return summary
+
+
+def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, joint: str, t_stance, stance, bw: float,
+                wall: dict, t_all: float, figures: bool, ik_info: dict, say, modulus_MPa: float, poisson: float,
+                inputs: dict, cost: str, n_frames: int) -> dict:
+    """The knee's contact stage (:mod:`articular.pipelines.knee_stance`), its files and summary."""
+    from articular.io.tables import write_json
+    from articular.pipelines.knee_stance import knee_stance, knee_stance_summary, write_knee_stance
+
+    t0 = time.perf_counter()
+    say("knee contact over stance")
+    side = "left" if joint.endswith("_l") else "right"
+    result = knee_stance(label_map, model_path, ik, jr.loads, side=side, ligaments_osim=ligaments, times_s=t_stance,
+                         modulus_MPa=modulus_MPa, poisson=poisson, body_weight_N=bw, joint=joint)
+    wall["contact"] = time.perf_counter() - t0
+    files = write_knee_stance(out, result, stance[0], stance[1], figures=figures)
+    wall["total"] = time.perf_counter() - t_all
+    summary = knee_stance_summary(result, float(jr.peak_N), float(jr.peak_time_s), bw, stance)
+    warnings_out = list(ik_info.get("warnings", []))
+    if result.summary["failed_frames"]:
+        f = result.summary["failed_frames"]
+        warnings_out.append(f"{len(f)} of {len(t_stance)} frames did not balance (first at {f[0]['time_s']:.3f} s: "
+                            f"{f[0]['reason'][:160]}); their rows are NaN in knee_timeseries.csv")
+    summary.update({
+        "so_cost": cost, "ik": ik_info, "wall_s": wall, "warnings": warnings_out,
+        "files": {**files, "summary_json": str(out / "summary.json")},
+        "provenance": provenance(command="articular gait", inputs=inputs,
+                                 parameters={"joint": joint, "cost": cost, "frames": n_frames,
+                                             "modulus_MPa": modulus_MPa, "poisson": poisson},
+                                 engines=("opensim",)),
+    })
+    write_json(out / "summary.json", summary)
     return summary
 
 

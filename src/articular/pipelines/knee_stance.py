@@ -217,3 +217,85 @@ def knee_stance(
         "balanced_frames": int(sum(b is not None for b in balances)), "failed_frames": failures,
     }
     return KneeStance(cols, balances, summary, F, moments)
+
+
+def write_knee_stance(out: Path, stance: KneeStance, hs: float, to: float, *, figures: bool = True) -> dict:
+    """``knee_timeseries.csv`` (per % stance; NaN rows where the knee did not balance) and,
+    with ``figures``, ``knee_curves.png``."""
+    from articular.io.tables import write_csv
+
+    c = stance.columns
+    cols = {"percent_stance": 100.0 * (c["time_s"] - hs) / (to - hs), **c}
+    files = {"timeseries_csv": str(write_csv(out / "knee_timeseries.csv", cols))}
+    if figures:
+        files["curves_png"] = str(plot_knee_curves(out / "knee_curves.png", cols))
+    return files
+
+
+def plot_knee_curves(path: Path, cols: dict) -> Path:
+    """Reaction and compartment forces (BW), medial share, peak pressures and ligament tensions over stance."""
+    from articular.reports.figures import _pyplot
+
+    plt = _pyplot()
+    x = cols["percent_stance"]
+    fig, axs = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True, sharex=True)
+    ax = axs[0, 0]
+    ax.plot(x, cols["reaction_BW"], "k.-", label="knee reaction (model)")
+    ax.plot(x, cols["medial_force_BW"], ".-", color="tab:blue", label="medial contact")
+    ax.plot(x, cols["lateral_force_BW"], ".-", color="tab:red", label="lateral contact")
+    ax.set_ylabel("force (BW)")
+    ax.legend(fontsize=8)
+    ax = axs[0, 1]
+    ax.plot(x, cols["medial_share"], ".-", color="tab:blue")
+    ax.axhspan(0.6, 0.8, color="tab:blue", alpha=0.1, label="60–80 % medial (implants, models)")
+    ax.set_ylim(0, 1)
+    ax.set_ylabel("medial share of the contact force")
+    ax.legend(fontsize=8)
+    ax = axs[1, 0]
+    ax.plot(x, cols["medial_peak_pressure_2mm2_MPa"], ".-", color="tab:blue", label="medial")
+    ax.plot(x, cols["lateral_peak_pressure_2mm2_MPa"], ".-", color="tab:red", label="lateral")
+    ax.set_ylabel("peak pressure over 2 mm² (MPa)")
+    ax.legend(fontsize=8)
+    ax = axs[1, 1]
+    for fam, colour in (("ACL", "tab:green"), ("PCL", "tab:purple"), ("MCLs", "tab:orange"), ("LCL", "tab:brown")):
+        keys = [k for k in cols if k.startswith(fam) and k.endswith("_tension_N")]
+        if keys:
+            ax.plot(x, np.sum([cols[k] for k in keys], axis=0), ".-", color=colour, label=fam)
+    ax.set_ylabel("ligament tension (N)")
+    ax.legend(fontsize=8)
+    bad = ~np.asarray(cols["balanced"], bool)
+    for a in axs.flat:
+        for xb in x[bad]:
+            a.axvline(xb, color="0.8", lw=3, zorder=0)
+        a.set_xlabel("% stance")
+    fig.suptitle("MRI knee through stance (grey: frames that did not balance)")
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def knee_stance_summary(stance: KneeStance, peak_reaction_N: float, peak_reaction_time_s: float, bw: float,
+                        stance_s: tuple[float, float, float]) -> dict:
+    """The knee's ``summary.json`` keys (shared with the hip's where they mean the same)."""
+    c = stance.columns
+    ok = np.asarray(c["balanced"], bool)
+    peaks = np.fmax(c["medial_peak_pressure_2mm2_MPa"], c["lateral_peak_pressure_2mm2_MPa"])
+    k = int(np.nanargmax(np.where(ok, peaks, np.nan)))
+    half = c["time_s"] > 0.5 * (stance_s[0] + stance_s[1])
+    share = {}
+    for name, sel in (("first_peak", ~half & ok), ("second_peak", half & ok)):   # the balanced frames' largest reaction
+        if np.any(sel):
+            kk = np.flatnonzero(sel)[int(np.nanargmax(c["reaction_N"][sel]))]
+            share[name] = {"time_s": float(c["time_s"][kk]), "reaction_BW": float(c["reaction_N"][kk] / bw),
+                           "medial_share": float(c["medial_share"][kk])}
+    return {
+        "body_weight_N": bw, "stance_s": [stance_s[0], stance_s[1]], "mid_stance_s": stance_s[2],
+        "peak_jrf_N": float(peak_reaction_N), "peak_jrf_BW": float(peak_reaction_N / bw),
+        "peak_jrf_time_s": float(peak_reaction_time_s),
+        "peak_pressure_MPa": float(peaks[k]), "peak_pressure_time_s": float(c["time_s"][k]),
+        "peak_pressure_definition": "largest pressure over a 2 mm² disc, either compartment",
+        "contact_area_at_peak_mm2": float(c["medial_contact_area_mm2"][k] + c["lateral_contact_area_mm2"][k]),
+        "medial_share_at_reaction_peaks": share,
+        "max_equilibrium_residual_N": float(np.nanmax(c["residual_N"])),
+        "frames": int(len(c["time_s"])), **stance.summary,
+    }
