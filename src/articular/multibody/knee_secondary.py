@@ -18,12 +18,14 @@ femoral knee centre by default).
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from articular.contact.ef import ElasticFoundation
 from articular.contact.equilibrium import solve_equilibrium
+from articular.contact.laws import CrushedLayerWarning
 from articular.contact.metrics import regional_metrics, surface_metrics
 from articular.geometry.anatomical_frames import AnatomicalFrame, knee_angles
 from articular.multibody.ligament_mapping import LigamentMapping
@@ -59,6 +61,10 @@ class KneeBalance:
     residual_N, residual_Nmm : float
         What is left unbalanced (force, moment on the free rotations).
     iterations : int
+    crushed_faces : int
+        Faces of either surface beyond the pressure law's range at the balanced pose: their
+        pressure is capped, so a peak there is not a result (the solver's warning is caught
+        and counted here).
     """
 
     pose_femur: np.ndarray
@@ -72,6 +78,7 @@ class KneeBalance:
     residual_N: float = 0.0
     residual_Nmm: float = 0.0
     iterations: int = 0
+    crushed_faces: int = 0
 
 
 def ligament_load(mapping: LigamentMapping | None, about_mm: np.ndarray):
@@ -150,10 +157,12 @@ def balance_knee(
     about = (P0[:3, :3] @ femur.origin_mm + P0[:3, 3]) if about_mm is None else np.asarray(about_mm, float)
     axes = np.array([tibia.anterior, tibia.superior])
     extra = ligament_load(ligaments, about)
-    res = solve_equilibrium(
-        model, load_N, moment_Nmm=moment_Nmm, pose_a=P0, free_translations=(True, True, True),
-        rotation_axes=axes, about_mm=about, extra_load=extra,
-        approach=initial_q is None, initial_q=initial_q, **solver)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", CrushedLayerWarning)   # counted in crushed_faces instead
+        res = solve_equilibrium(
+            model, load_N, moment_Nmm=moment_Nmm, pose_a=P0, free_translations=(True, True, True),
+            rotation_axes=axes, about_mm=about, extra_load=extra,
+            approach=initial_q is None, initial_q=initial_q, **solver)
     pose = res.pose_a
     moved = AnatomicalFrame("femur", femur.side, pose[:3, :3] @ femur.origin_mm + pose[:3, 3],
                             pose[:3, :3] @ femur.axes, source=femur.source)
@@ -170,4 +179,5 @@ def balance_knee(
         contact_force_N=np.asarray(total, float), compartments=comps, medial_share=float(share),
         ligament_tension_N=ligament_tensions(ligaments, pose) if ligaments is not None else {},
         ligament_force_N=-extra(pose)[0] if extra is not None else np.zeros(3),
-        residual_N=float(res.residual_N), residual_Nmm=float(res.residual_Nmm), iterations=int(res.iterations))
+        residual_N=float(res.residual_N), residual_Nmm=float(res.residual_Nmm), iterations=int(res.iterations),
+        crushed_faces=int(res.state.a.crushed.sum() + res.state.b.crushed.sum()))

@@ -462,6 +462,11 @@ def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, joint: str,
         f = result.summary["failed_frames"]
         warnings_out.append(f"{len(f)} of {len(t_stance)} frames did not balance (first at {f[0]['time_s']:.3f} s: "
                             f"{f[0]['reason'][:160]}); their rows are NaN in knee_timeseries.csv")
+    crushed = result.summary["frames_with_crushed_faces"]
+    if crushed:
+        warnings_out.append(f"{crushed} balanced frame(s) have cartilage faces beyond the pressure law's range "
+                            "(crushed_faces in knee_timeseries.csv): their pressures are capped there, so a peak "
+                            "at such a frame is not a result")
     summary.update({
         "so_cost": cost, "ik": ik_info, "wall_s": wall, "warnings": warnings_out,
         "files": {**files, "summary_json": str(out / "summary.json")},

@@ -203,6 +203,7 @@ def knee_stance(
         cols[key] = column(lambda b, key=key: b.angles[key])
     for fam in sorted({b_.family for b_ in ligaments.bundles}):
         cols[f"{fam}_tension_N"] = column(lambda b, fam=fam: b.ligament_tension_N.get(fam, 0.0))
+    cols["crushed_faces"] = column(lambda b: b.crushed_faces)
     cols["residual_N"] = column(lambda b: b.residual_N)
     cols["residual_Nmm"] = column(lambda b: b.residual_Nmm)
     summary = {
@@ -215,6 +216,7 @@ def knee_stance(
         "balance": "load = contact + ligaments on the tibia, residual per frame in residual_N / residual_Nmm",
         "timings_s": {"setup": t_setup - t0, "solve": t_solve - t_setup, "per_frame": (t_solve - t_setup) / len(times)},
         "balanced_frames": int(sum(b is not None for b in balances)), "failed_frames": failures,
+        "frames_with_crushed_faces": int(sum(1 for b in balances if b is not None and b.crushed_faces)),
     }
     return KneeStance(cols, balances, summary, F, moments)
 
