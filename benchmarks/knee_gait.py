@@ -1,0 +1,70 @@
+"""Time `articular gait --joint knee_r` with the MRI knee on the OpenSim walking example (one core).
+
+    python3 benchmarks/knee_gait.py [--frames 101] [--compare 51]
+
+Prints IK, stance detection, static optimisation (ID inside), joint reaction, the knee's
+contact stage (its set-up — surfaces, frames, registration, ligaments — and the per-frame
+balance) and the whole run, against issue #12's targets: whole run ≤ 30 s, contact ≤ 10 s
+for 101 frames. With ``--compare N`` also runs N frames and prints how the medial share and
+the 2 mm² peak pressure at the reaction's peaks move (the issue's 51-vs-101 check).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import tempfile  # noqa: E402
+import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+from articular.pipelines.gait import run_gait  # noqa: E402
+
+SHARED = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+DATA = SHARED / "opensim_gait10dof18musc"
+
+
+def run(frames: int) -> dict:
+    with tempfile.TemporaryDirectory() as tmp, warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return run_gait(DATA / "subject01.osim", DATA / "subject01_walk.trc", DATA / "subject01_walk_grf.mot",
+                        grf_setup=DATA / "subject01_walk_grf.xml", ik_setup=DATA / "walk_Setup_IK.xml",
+                        reserves=DATA / "gait10dof_Reserve_Actuators.xml", out_dir=tmp, joint="knee_r",
+                        n_frames=frames, figures=False,
+                        knee_label_map=SHARED / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd",
+                        ligaments=SHARED / "jam_lenhart2015" / "lenhart2015.osim")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=101)
+    ap.add_argument("--compare", type=int, default=0)
+    args = ap.parse_args()
+    s = run(args.frames)
+    w = s["wall_s"]
+    print(f"articular gait --joint knee_r on {DATA.name}/subject01 with the shared MRI knee ({s['frames']} frames, "
+          f"{s['balanced_frames']} balanced):")
+    for stage in ("ik", "events", "so", "jr", "contact", "total"):
+        print(f"  {stage:8s} {w.get(stage, 0.0):7.2f} s")
+    t = s["timings_s"]
+    print(f"  contact = set-up {t['setup']:.2f} s + {s['frames']} frames × {1e3 * t['per_frame']:.0f} ms")
+    print(f"  whole run {w['total']:.1f} s (target 30 s: ratio {30 / w['total']:.2f}); contact {w['contact']:.1f} s "
+          f"(target 10 s: ratio {10 / w['contact']:.2f})")
+    for name, p in s["medial_share_at_reaction_peaks"].items():
+        print(f"  {name}: {p['reaction_BW']:.2f} BW at {p['time_s']:.3f} s, medial share {p['medial_share']:.2f}")
+    if args.compare:
+        c = run(args.compare)
+        for name in s["medial_share_at_reaction_peaks"]:
+            a, b = s["medial_share_at_reaction_peaks"][name], c["medial_share_at_reaction_peaks"].get(name)
+            if b:
+                print(f"  {name}, {args.frames} vs {args.compare} frames: medial share {a['medial_share']:.3f} vs "
+                      f"{b['medial_share']:.3f} (at {a['time_s']:.3f} / {b['time_s']:.3f} s)")
+        print(f"  peak 2 mm² pressure {s['peak_pressure_MPa']:.2f} vs {c['peak_pressure_MPa']:.2f} MPa; "
+              f"balanced {s['balanced_frames']}/{s['frames']} vs {c['balanced_frames']}/{c['frames']}")
+
+
+if __name__ == "__main__":
+    main()
