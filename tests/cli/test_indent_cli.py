@@ -107,6 +107,7 @@ def test_convergence_json(tmp_path):
     assert r["order"] > 1 and len(r["relative_error"]) == 3 and r["extrapolated_force_N"] > 0
 
 
+@pytest.mark.slow
 def test_sobol_batch_resumes(spec, tmp_path):
     out = tmp_path / "batch"
     r = json.loads(run("indent", spec, "--sobol", "2", "--group", "oa", "--seed", "1", "--out", out,

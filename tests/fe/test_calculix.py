@@ -188,6 +188,7 @@ def test_timeout_is_a_result_not_an_exception():
     assert len(curve.force_N) < 20 and len(curve.indentation_mm) == len(curve.force_N)
 
 
+@pytest.mark.slow
 def test_absurd_penalty_fails_explicitly_with_the_ccx_error():
     curve = run_calculix(spec_problem(steps=2, penalty_MPa_per_mm=1e12))
     assert not curve.converged

@@ -153,6 +153,7 @@ def test_spec_case_equilibrium_and_shape():
     assert curve.von_mises_peak_MPa["plane_cartilage"][-1] > 1.0
 
 
+@pytest.mark.slow
 def test_svk_cartilage_stops_where_it_softens_and_the_message_says_why():
     """St Venant–Kirchhoff cartilage (E = 10 / 12 MPa, ν = 0.45) loses stability in strong
     compression: on the SPEC geometry both engines stop near 0.7 mm (CalculiX 0.70 mm, own

@@ -70,6 +70,7 @@ def test_missing_input_is_reported_before_any_work(shared_data, tmp_path):
     assert not (tmp_path / "o" / "opensim").exists()
 
 
+@pytest.mark.slow
 def test_muscle_and_pose_iteration_converges(shared_data, tmp_path):
     """Moving the hip centre by the mean head translation changes the JRF by well under 1 %."""
     from articular.pipelines.gait import run_gait
