@@ -157,8 +157,8 @@ def test_contact_from_segmented_knee_with_bones(shared_data, tmp_path):
     The load and the free axis are named anatomically in the tibia's frame (knee-frames):
     the medial tibial cartilage (label 2) must then carry its centre of pressure on the medial
     side (−z of a right tibia), the lateral (label 3) on the lateral side, within the plateau
-    (|x| < 20 mm of the plateau centres). Measured: medial 6.19 MPa, 296 mm², centre of
-    pressure 18.6 mm medial; lateral 7.31 MPa, 193 mm². The lateral case failed before the
+    (|x| < 20 mm of the plateau centres). Measured: medial 5.94 MPa, 292 mm², centre of
+    pressure 18.4 mm medial; lateral 7.22 MPa, 195 mm², 14.8 mm lateral. The lateral case failed before the
     orientation check looked only where the surfaces meet: over the whole femoral cartilage
     the lateral compartment "saw" reversed normals, flipped them, and no equilibrium was found."""
     nrrd = shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
