@@ -49,6 +49,14 @@ def test_contact_solve_json(files, tmp_path):
         assert (tmp_path / "out" / r["files"][f].split("/")[-1]).is_file()
 
 
+def test_contact_warnings_are_said_once(files):
+    """A load component on a held axis is warned about once on stderr (it was printed twice: by the log and by
+    the CLI's list of the report's warnings)."""
+    p = run("contact", files / "ball.stl", files / "plane.ply", "--rigid-a", "--thickness-b", "2",
+            "--load-a", "10,0,-300", "--free", "z")
+    assert p.stderr.count("held axes") == 1, p.stderr
+
+
 def test_contact_translate_json_and_regions(files):
     p = run("contact", files / "ball.stl", files / "plane.ply", "--rigid-a", "--thickness-b", "2", "--translate-a", "0,0,-0.3",
             "--region-plane", "0,0,0,1,0,0", "--json")

@@ -227,8 +227,8 @@ def analyse_contact(
                     "translate_a_mm": translate_a_mm, "load_a_N": load_a_N, "free_translations": free_translations,
                     "max_proximity_mm": max_proximity_mm, "region_plane": region_plane, "orient": orient,
                     "frame": None if frame is None else frame.to_dict()})
-    for w in warnings_out:
-        log.warning(w)
+    for w in warnings_out:  # returned in report["warnings"] (the CLI prints them once): the log keeps a trace
+        log.info(w)
     if out_dir is not None:
         report["files"] = write_contact_outputs(Path(out_dir), state, report)
     report["wall_s"] = time.perf_counter() - t0
