@@ -12,7 +12,8 @@ import pytest
 from articular.errors import InputError
 from articular.geometry.anatomical_frames import AnatomicalFrame
 from articular.geometry.transforms import random_rigid
-from articular.multibody.ligament_mapping import attachment_distances, map_ligaments, plateau_centres
+from articular.multibody.lenhart import plateau_centres
+from articular.multibody.ligament_mapping import attachment_distances, map_ligaments
 
 LENHART = ("jam_lenhart2015", "lenhart2015.osim")
 CARTILAGE = ("jam_lenhart2015", "lenhart2015-R-tibia-cartilage.stl")

@@ -454,25 +454,49 @@ class PlateauFit:
     n_faces: np.ndarray
 
 
+def plateau_faces(cartilage, *, min_normal_y: float = 0.7) -> tuple[np.ndarray, np.ndarray]:
+    """Face masks (medial z < 0, lateral z > 0) of a right tibial cartilage's superior-facing faces.
+
+    The surface is in its body frame (y superior); a face is articular when its unit normal's
+    superior component exceeds ``min_normal_y``.
+
+    Raises
+    ------
+    InputError
+        Fewer than 10 such faces on a side.
+    """
+    c, n = cartilage.centroids, cartilage.face_normals
+    up = n[:, 1] > min_normal_y
+    masks = (up & (c[:, 2] < 0), up & (c[:, 2] > 0))
+    for side, sel in zip(("medial", "lateral"), masks):
+        if np.count_nonzero(sel) < 10:
+            raise InputError(f"{cartilage.name}: fewer than 10 superior-facing faces on the {side} side (z "
+                             f"{'<' if side == 'medial' else '>'} 0); is this a right tibial cartilage in its body "
+                             "frame?")
+    return masks
+
+
+def plateau_centres(cartilage, *, min_normal_y: float = 0.7) -> tuple[np.ndarray, np.ndarray]:
+    """Medial and lateral plateau centres (mm): area-weighted centroids of :func:`plateau_faces`."""
+    c, a = cartilage.centroids, cartilage.areas
+    med, lat = plateau_faces(cartilage, min_normal_y=min_normal_y)
+    return np.average(c[med], axis=0, weights=a[med]), np.average(c[lat], axis=0, weights=a[lat])
+
+
 def tibial_plateau_from_stl(path: str | Path, *, min_normal_y: float = 0.7) -> PlateauFit:
     """Fit the medial (z < 0) and lateral (z > 0) plateaus of ``lenhart2015-R-tibia-cartilage.stl``.
 
     The surface is in metres in the ``tibia_proximal_r`` frame; faces whose unit normal has a
-    superior component above ``min_normal_y`` are the articular (superior) faces.
+    superior component above ``min_normal_y`` are the articular (superior) faces
+    (:func:`plateau_faces`).
     """
-    from articular.geometry.surface import face_normals_and_areas
     from articular.io.surfaces import read_surface
 
     surf = read_surface(path, units="m")
-    tri = surf.vertices[surf.faces]
-    normals, areas = face_normals_and_areas(tri)
-    centres = tri.mean(axis=1)
-    up = normals[:, 1] > min_normal_y
+    centres, areas = surf.centroids, surf.areas
     points, slopes, counts = [], [], []
-    for sel in (up & (centres[:, 2] < 0), up & (centres[:, 2] > 0)):
+    for sel in plateau_faces(surf, min_normal_y=min_normal_y):
         c, a = centres[sel], areas[sel]
-        if len(c) < 3:
-            raise InputError(f"{path}: fewer than 3 superior faces in a compartment; is this the tibial cartilage?")
         points.append((a[:, None] * c).sum(0)[:2] / a.sum())
         X = np.c_[np.ones(len(c)), c[:, 0], c[:, 2]] * np.sqrt(a)[:, None]
         coef = np.linalg.lstsq(X, c[:, 1] * np.sqrt(a), rcond=None)[0]

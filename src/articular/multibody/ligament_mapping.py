@@ -36,14 +36,17 @@ import numpy as np
 from articular.errors import InputError
 from articular.geometry.anatomical_frames import AnatomicalFrame
 from articular.geometry.surface import Surface
-from articular.multibody.lenhart import FEMUR_FRAME, TIBIA_FRAME, LigamentBundle, read_ligament_bundles
+from articular.multibody.lenhart import (
+    FEMUR_FRAME,
+    TIBIA_FRAME,
+    LigamentBundle,
+    plateau_centres,
+    read_ligament_bundles,
+)
 
 METHOD = ("femoral ends from femur_distal_r into the femur's anatomical frame (origin at the condyle spheres' "
           "midpoint); tibial ends relative to the midpoint of the source's cartilage plateau centres into the "
           "tibia's frame; one isotropic scale, the plateau width ratio (slack lengths scaled too)")
-#: Faces of the source tibial cartilage whose unit normal's superior component exceeds this
-#: are its articular (superior) faces.
-SUPERIOR_NORMAL_MIN = 0.7
 
 
 @dataclass(frozen=True)
@@ -127,24 +130,6 @@ class LigamentMapping:
         rows["reference_strain"] = np.array([b.reference_strain for b in self.bundles])
         rows["strain_as_given"] = np.array([b.strain for b in self.bundles])
         return rows
-
-
-def plateau_centres(cartilage: Surface, *, superior_normal_min: float = SUPERIOR_NORMAL_MIN
-                    ) -> tuple[np.ndarray, np.ndarray]:
-    """Medial (z < 0) and lateral (z > 0) plateau centres of a right tibial cartilage in its body frame.
-
-    Area-weighted centroids of the faces whose normal points superiorly (y above
-    ``superior_normal_min``), in the mesh's coordinates (mm).
-    """
-    c, n, a = cartilage.centroids, cartilage.face_normals, cartilage.areas
-    up = n[:, 1] > superior_normal_min
-    out = []
-    for side, sel in (("medial", up & (c[:, 2] < 0)), ("lateral", up & (c[:, 2] > 0))):
-        if np.count_nonzero(sel) < 10:
-            raise InputError(f"{cartilage.name}: fewer than 10 superior-facing faces on the {side} side (z "
-                             f"{'<' if side == 'medial' else '>'} 0); is this a right tibial cartilage in its body frame?")
-        out.append(np.average(c[sel], axis=0, weights=a[sel]))
-    return out[0], out[1]
 
 
 def map_ligaments(
