@@ -526,8 +526,8 @@ def frame_registration(
     scale = float(target.fit[key] / source.fit[key])
     if source_surface is None or target_surface is None:
         return FrameRegistration(T, scale, float("nan"), float("nan"), float("nan"))
-    angle, shift, rms = surface_disagreement(source_surface, target_surface, target.pose @ np.linalg.inv(source.pose),
-                                             target.pose, scale=scale, trim_mm=trim_mm)
+    angle, shift, rms = surface_disagreement(source_surface, target_surface, T, target.pose, scale=scale,
+                                             trim_mm=trim_mm)
     return FrameRegistration(T, scale, angle, shift, rms)
 
 

@@ -81,21 +81,27 @@ class KneeBalance:
     crushed_faces: int = 0
 
 
+def _bundle_tensions(mapping: LigamentMapping, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Femoral ends moved by ``pose`` and each bundle's Blankevoort tension (N), vectorised."""
+    pf = np.array([b.femoral_mm for b in mapping.bundles])
+    pt = np.array([b.tibial_mm for b in mapping.bundles])
+    ends = pf @ pose[:3, :3].T + pose[:3, 3]
+    length = np.linalg.norm(ends - pt, axis=1)
+    tension = blankevoort_force(length, np.array([b.slack_mm for b in mapping.bundles]),
+                                np.array([b.stiffness_N for b in mapping.bundles]))
+    return ends, tension
+
+
 def ligament_load(mapping: LigamentMapping | None, about_mm: np.ndarray):
     """``pose → (force, moment about about_mm)`` of the bundles on the femur (tibia fixed)."""
     if mapping is None or not mapping.bundles:
         return None
-    pf = np.array([b.femoral_mm for b in mapping.bundles])
     pt = np.array([b.tibial_mm for b in mapping.bundles])
-    slack = np.array([b.slack_mm for b in mapping.bundles])
-    k = np.array([b.stiffness_N for b in mapping.bundles])
 
     def load(pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        ends = pf @ pose[:3, :3].T + pose[:3, 3]
+        ends, tension = _bundle_tensions(mapping, pose)
         d = ends - pt
-        length = np.linalg.norm(d, axis=1)
-        tension = blankevoort_force(length, slack, k)
-        f = -(tension / length)[:, None] * d   # each bundle pulls the femoral end towards the tibia
+        f = -(tension / np.linalg.norm(d, axis=1))[:, None] * d   # each bundle pulls the femoral end to the tibia
         return f.sum(axis=0), np.cross(ends - about_mm, f).sum(axis=0)
 
     return load
@@ -103,11 +109,10 @@ def ligament_load(mapping: LigamentMapping | None, about_mm: np.ndarray):
 
 def ligament_tensions(mapping: LigamentMapping, pose: np.ndarray) -> dict[str, float]:
     """Total Blankevoort tension (N) per family with the femur at ``pose``."""
+    _, tension = _bundle_tensions(mapping, pose)
     out: dict[str, float] = {}
-    for b in mapping.bundles:
-        end = pose[:3, :3] @ b.femoral_mm + pose[:3, 3]
-        out[b.family] = out.get(b.family, 0.0) + float(
-            blankevoort_force(np.linalg.norm(end - b.tibial_mm), b.slack_mm, b.stiffness_N))
+    for b, t in zip(mapping.bundles, tension, strict=True):
+        out[b.family] = out.get(b.family, 0.0) + float(t)
     return out
 
 

@@ -134,20 +134,21 @@ def knee_registration_summary(knee: ModelKnee, registration: KneeRegistration, c
     }
 
 
+def _write_in_body(path: Path, surface: Surface, pose: np.ndarray, fields: dict) -> str:
+    """``surface`` moved into a body frame by ``pose`` (mm), written as VTP in metres (OpenSim's unit)."""
+    from articular.io.surfaces import write_vtp
+
+    moved = surface.transformed(pose)
+    write_vtp(path, Surface(moved.vertices * MM_TO_M, moved.faces, moved.name, check=False), fields)
+    return str(path)
+
+
 def write_bones_in_model(folder: Path, knee: ModelKnee, registration: KneeRegistration, femur: Surface,
                          tibia: Surface) -> dict:
     """Write the MRI bones in the model's femur and tibia body frames (VTP, metres)."""
-    from articular.io.surfaces import write_vtp
-
-    files = {}
-    for bone, body, surface, pose in (("femur", knee.femur_body, femur, registration.femur_to_model),
-                                      ("tibia", knee.tibia_body, tibia, registration.tibia_to_model)):
-        moved = surface.transformed(pose)
-        in_m = Surface(moved.vertices * MM_TO_M, moved.faces, moved.name, check=False)
-        path = folder / f"mri_{bone}_in_{body}.vtp"
-        write_vtp(path, in_m, {})
-        files[f"{bone}_in_model"] = str(path)
-    return files
+    return {f"{bone}_in_model": _write_in_body(folder / f"mri_{bone}_in_{body}.vtp", surface, pose, {})
+            for bone, body, surface, pose in (("femur", knee.femur_body, femur, registration.femur_to_model),
+                                              ("tibia", knee.tibia_body, tibia, registration.tibia_to_model))}
 
 
 def write_cartilage_in_model(folder: Path, knee: ModelKnee, registration: KneeRegistration, geometry) -> dict:
@@ -158,22 +159,14 @@ def write_cartilage_in_model(folder: Path, knee: ModelKnee, registration: KneeRe
     tibia body; each face carries ``thickness_mm`` (cartilage thickness, mm) and the tibial
     faces ``medial`` (1 medial, 0 lateral) — what a contact model of the knee needs.
     """
-    from articular.io.surfaces import write_vtp
-
-    files = {}
-    for key, body, surface, fields, pose in (
-        ("femoral_cartilage", knee.femur_body, geometry.femoral,
-         {"thickness_mm": geometry.femoral_thickness.thickness_mm}, registration.femur_to_model),
-        ("tibial_cartilage", knee.tibia_body, geometry.tibial,
-         {"thickness_mm": geometry.tibial_thickness.thickness_mm,
-          "medial": (geometry.tibial_compartment == "medial").astype(np.int32)}, registration.tibia_to_model),
-    ):
-        moved = surface.transformed(pose)
-        in_m = Surface(moved.vertices * MM_TO_M, moved.faces, moved.name, check=False)
-        path = folder / f"mri_{key}_in_{body}.vtp"
-        write_vtp(path, in_m, fields)
-        files[f"{key}_in_model"] = str(path)
-    return files
+    return {f"{key}_in_model": _write_in_body(folder / f"mri_{key}_in_{body}.vtp", surface, pose, fields)
+            for key, body, surface, fields, pose in (
+                ("femoral_cartilage", knee.femur_body, geometry.femoral,
+                 {"thickness_mm": geometry.femoral_thickness.thickness_mm}, registration.femur_to_model),
+                ("tibial_cartilage", knee.tibia_body, geometry.tibial,
+                 {"thickness_mm": geometry.tibial_thickness.thickness_mm,
+                  "medial": (geometry.tibial_compartment == "medial").astype(np.int32)},
+                 registration.tibia_to_model))}
 
 
 def plot_knee_in_model(path: Path, knee: ModelKnee, registration: KneeRegistration, femur: Surface,
