@@ -61,7 +61,8 @@ def knee_frames(
 
     Parameters
     ----------
-    label_map_path : str or Path
+    label_map_path : str, Path or LabelMap
+        (a label map already read is used as it is: the knee pipeline reads it once)
         NRRD (LPS) or NIfTI (RAS) label map.
     side : {"right", "left"}
         Which knee it is (the image header does not say).
@@ -122,7 +123,9 @@ def knee_frames(
         from articular.musculoskeletal.model_knee import model_knee
 
         knee = model_knee(model, side=side, joint=joint, coordinate=coordinate)
-    lm = read_label_map(label_map_path)
+    lm = label_map_path if hasattr(label_map_path, "labels") else read_label_map(label_map_path)
+    if lm is label_map_path:
+        label_map_path = lm.path if lm.path is not None else "label map"
     needed = [femur, tibia] + (list(tibial_cartilage) + [fibula] if tibial_cartilage else [])
     with_cartilage = model is not None and out is not None and femoral_cartilage is not None and bool(tibial_cartilage)
     if with_cartilage:

@@ -118,6 +118,7 @@ def knee_stance(
         The model's knee joint (found by name by default).
     """
     from articular.geometry.knee import knee_from_label_map
+    from articular.io.labelmap import read_label_map
     from articular.multibody.ligament_mapping import map_lenhart_ligaments
     from articular.musculoskeletal.knee_registration import register_knee
     from articular.musculoskeletal.model_knee import model_knee
@@ -128,10 +129,11 @@ def knee_stance(
     if knee.coordinate not in coordinates.labels:
         raise InputError(f"{coordinates.source}: no column {knee.coordinate!r} (the knee's flexion coordinate of "
                          f"{model_path}); pass this model's IK result")
-    frames = knee_frames(label_map_path, side=side)
+    label_map = read_label_map(label_map_path)   # once, for the frames and the cartilage
+    frames = knee_frames(label_map, side=side)
     femur, tibia = AnatomicalFrame.from_dict(frames["femur"]), AnatomicalFrame.from_dict(frames["tibia"])
     reg = register_knee(femur, tibia, knee)
-    geometry = knee_from_label_map(label_map_path)
+    geometry = knee_from_label_map(label_map)
     model = ElasticFoundation(geometry.femoral, geometry.tibial,
                               layer_a=Layer(geometry.femoral_thickness.thickness_mm, modulus_MPa, poisson),
                               layer_b=Layer(geometry.tibial_thickness.thickness_mm, modulus_MPa, poisson))
