@@ -41,9 +41,11 @@ def face_normals_and_areas(triangles: np.ndarray) -> tuple[np.ndarray, np.ndarra
 
 def edge_use_counts(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Unique undirected edges ((k, 2) int) and how many faces use each ((k,) int)."""
-    edges = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
-    unique, counts = np.unique(edges, axis=0, return_counts=True)
-    return unique, counts
+    edges = np.sort(faces[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1).astype(np.int64)
+    n = int(edges.max()) + 1 if len(edges) else 1
+    # one integer key per edge: a 1-D unique sorts far faster than np.unique(axis=0)
+    keys, counts = np.unique(edges[:, 0] * n + edges[:, 1], return_counts=True)
+    return np.column_stack([keys // n, keys % n]), counts
 
 
 @dataclass(frozen=True, eq=False)
