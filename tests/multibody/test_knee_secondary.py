@@ -104,3 +104,37 @@ def test_mri_knee_balances_with_lenharts_ligaments(shared_data):
         assert 0.2 < b.medial_share < 0.7
         assert all(c["contact_area_mm2"] > 50.0 for c in b.compartments.values())
         assert b.ligament_tension_N["ACLpl"] > 50.0 and b.ligament_tension_N["PCLpm"] < 1.0   # extension: ACL taut
+
+
+def test_ligament_stiffness_is_the_derivative_of_the_ligament_load():
+    """The analytic K of the bundles' load (which replaced finite differences in the Newton
+    steps) against central differences of the load itself, at a pose where bundles sit in
+    the toe region, the linear region and slack. Tolerance 1e-5 relative: central
+    differences with h = 1e-4 mm / 1e-6 rad leave O(h²) ≈ 1e-8 plus round-off."""
+    from scipy.spatial.transform import Rotation
+
+    from articular.multibody.knee_secondary import LigamentLoad
+
+    rng = np.random.default_rng(3)
+    bundles = tuple(_bundle(f"B{i}", rng.normal(0, 20, 3), rng.normal(0, 20, 3) + [0, -40, 0],
+                            stiffness=rng.uniform(500, 3000), strain=s)
+                    for i, s in enumerate((-0.05, 0.01, 0.02, 0.04, 0.08, 0.15)))
+    load = LigamentLoad(LigamentMapping(bundles, 1.0, 1.0, 1.0, np.zeros(3), ()), about_mm=np.array([1.0, 2.0, 3.0]))
+    pose = translation([0.3, -0.5, 0.2]) @ rotation_matrix([0.2, 1.0, 0.1], 0.1)
+    f, m, K = load.stiffness(pose)
+    f0, m0 = load(pose)
+    np.testing.assert_allclose(np.concatenate([f, m]), np.concatenate([f0, m0]), rtol=1e-12)
+    assert np.count_nonzero(np.abs(K) > 1e-9) > 20   # not a zero matrix that trivially "matches"
+
+    def moved(delta):   # a rigid motion: translation, then rotation about the load's centre
+        T = np.eye(4)
+        R = Rotation.from_rotvec(delta[3:]).as_matrix()
+        T[:3, :3], T[:3, 3] = R, load.about - R @ load.about + delta[:3]
+        return np.concatenate(load(T @ pose))
+
+    fd = np.zeros((6, 6))
+    for i, h in enumerate([1e-4] * 3 + [1e-6] * 3):
+        d = np.zeros(6)
+        d[i] = h
+        fd[:, i] = (moved(d) - moved(-d)) / (2 * h)
+    np.testing.assert_allclose(K, fd, rtol=1e-5, atol=1e-5 * np.abs(fd).max())

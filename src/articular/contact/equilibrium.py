@@ -165,10 +165,19 @@ class _Problem:
         return np.concatenate([f[self.free], self.axes @ m])
 
     def extra_terms(self, q: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """(generalised force, its Jacobian by forward differences) of the extra load."""
+        """(generalised force, its Jacobian) of the extra load: the load's own ``stiffness``
+        where it has one, forward differences otherwise."""
         n = self.n_t + len(self.axes)
         if self.extra is None or q is None:
             return np.zeros(n), np.zeros((n, n))
+        stiffness = getattr(self.extra, "stiffness", None)
+        if stiffness is not None:
+            f, m, K = stiffness(self.pose(q))
+            # δq → rigid motion (δt, δθ) of A: translations on the free axes, rotations about the axes
+            G = np.zeros((6, n))
+            G[np.flatnonzero(self.free), np.arange(self.n_t)] = 1.0
+            G[3:, self.n_t:] = self.axes.T
+            return G.T @ np.concatenate([np.asarray(f, float), np.asarray(m, float)]), G.T @ K @ G
         Q0 = self.extra_generalised(q)
         J = np.zeros((n, n))
         for i in range(n):
@@ -282,7 +291,10 @@ def solve_equilibrium(
     extra_load : callable, optional
         ``extra_load(pose_a) -> (force_N, moment_Nmm)``: a pose-dependent load on A besides
         the contact (e.g. ligaments), scene frame, its moment about ``about_mm``. It enters
-        the residual; its Jacobian is taken by forward differences (``_EXTRA_FD_STEP``).
+        the residual. Its Jacobian is ``extra_load.stiffness(pose_a) -> (force_N, moment_Nmm,
+        K)`` where the load offers one — K (6, 6) the derivative of (force, moment) with respect
+        to a small rigid motion of A (translation mm, then rotation rad about ``about_mm``) —
+        and forward differences (``_EXTRA_FD_STEP``) otherwise.
         ``EquilibriumResult.force_on_a_N`` stays the contact's force alone.
 
     Returns

@@ -29,7 +29,7 @@ from articular.contact.laws import CrushedLayerWarning
 from articular.contact.metrics import regional_metrics, surface_metrics
 from articular.geometry.anatomical_frames import AnatomicalFrame, knee_angles
 from articular.multibody.ligament_mapping import LigamentMapping
-from articular.multibody.ligaments import blankevoort_force
+from articular.multibody.ligaments import blankevoort_force, blankevoort_stiffness
 
 
 @dataclass(frozen=True)
@@ -92,19 +92,61 @@ def _bundle_tensions(mapping: LigamentMapping, pose: np.ndarray) -> tuple[np.nda
     return ends, tension
 
 
-def ligament_load(mapping: LigamentMapping | None, about_mm: np.ndarray):
-    """``pose → (force, moment about about_mm)`` of the bundles on the femur (tibia fixed)."""
+def _skew(v: np.ndarray) -> np.ndarray:
+    """(k, 3, 3): the cross-product matrices [v]× of (k, 3) vectors."""
+    S = np.zeros(v.shape[:-1] + (3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -v[..., 2], v[..., 1], -v[..., 0]
+    return S - np.swapaxes(S, -1, -2)
+
+
+class LigamentLoad:
+    """The bundles' pull on the femur (tibia fixed) as a pose-dependent load for
+    :func:`~articular.contact.equilibrium.solve_equilibrium`'s ``extra_load``.
+
+    ``load(pose) -> (force_N, moment_Nmm about about_mm)``; ``load.stiffness(pose)`` adds its
+    exact derivative K (6, 6) with respect to a small rigid motion of the femur (translation
+    δt mm, rotation δθ rad about ``about_mm``): each bundle's end moves by δx = δt + δθ × r,
+    its force f = −T(L) u changes by −K_b δx with K_b = T′ u uᵀ + T/L (I − u uᵀ), and the
+    moment r × f also by δr × f. This replaces six finite-difference evaluations per Newton
+    step.
+    """
+
+    def __init__(self, mapping: LigamentMapping, about_mm: np.ndarray):
+        self.mapping = mapping
+        self.about = np.asarray(about_mm, float)
+        self.tibial = np.array([b.tibial_mm for b in mapping.bundles])
+        self.slack = np.array([b.slack_mm for b in mapping.bundles])
+        self.k = np.array([b.stiffness_N for b in mapping.bundles])
+
+    def _forces(self, pose: np.ndarray):
+        ends, tension = _bundle_tensions(self.mapping, pose)
+        d = ends - self.tibial
+        length = np.linalg.norm(d, axis=1)
+        u = d / length[:, None]
+        return ends, tension, length, u, -tension[:, None] * u   # each bundle pulls the femoral end to the tibia
+
+    def __call__(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        ends, _, _, _, f = self._forces(pose)
+        return f.sum(axis=0), np.cross(ends - self.about, f).sum(axis=0)
+
+    def stiffness(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        ends, tension, length, u, f = self._forces(pose)
+        r = ends - self.about
+        uu = u[:, :, None] * u[:, None, :]
+        dT = blankevoort_stiffness(length, self.slack, self.k)
+        Kb = dT[:, None, None] * uu + (tension / length)[:, None, None] * (np.eye(3) - uu)
+        A = np.concatenate([np.broadcast_to(np.eye(3), Kb.shape), -_skew(r)], axis=2)   # δx = A [δt; δθ]
+        df = -Kb @ A
+        dm = -_skew(f) @ A + _skew(r) @ df
+        K = np.concatenate([df.sum(axis=0), dm.sum(axis=0)], axis=0)
+        return f.sum(axis=0), np.cross(r, f).sum(axis=0), K
+
+
+def ligament_load(mapping: LigamentMapping | None, about_mm: np.ndarray) -> LigamentLoad | None:
+    """The bundles' load on the femur (:class:`LigamentLoad`), or ``None`` without bundles."""
     if mapping is None or not mapping.bundles:
         return None
-    pt = np.array([b.tibial_mm for b in mapping.bundles])
-
-    def load(pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        ends, tension = _bundle_tensions(mapping, pose)
-        d = ends - pt
-        f = -(tension / np.linalg.norm(d, axis=1))[:, None] * d   # each bundle pulls the femoral end to the tibia
-        return f.sum(axis=0), np.cross(ends - about_mm, f).sum(axis=0)
-
-    return load
+    return LigamentLoad(mapping, about_mm)
 
 
 def ligament_tensions(mapping: LigamentMapping, pose: np.ndarray) -> dict[str, float]:
