@@ -14,6 +14,8 @@ pull, which a frictionless contact and the cruciates cannot take the way a patel
 joint would (one frame, 0.75 s, does not balance; it is reported).
 """
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -86,6 +88,43 @@ def test_medial_share_late_stance_and_the_early_stance_shear(stance):
     assert np.all(c["medial_contact_area_mm2"][ok] + c["lateral_contact_area_mm2"][ok] > 100.0)
 
 
+def test_maps_vtp_series_and_cumulative_maps(stance, tmp_path):
+    """The files a biomechanist opens: per-frame and cumulative VTPs that hold what the table says,
+    a .pvd series of the balanced frames, and the three map figures."""
+    from articular.io.surfaces import read_pvd, read_vtp_fields
+    from articular.pipelines.knee_stance import peak_pressure_frame
+    from articular.pipelines.knee_stance_outputs import write_knee_stance
+
+    r, _ = stance
+    c = r.columns
+    files = write_knee_stance(tmp_path, r, *STANCE_R, maps_at_percent=(35,), series_every=3)
+    for key in ("pressure_peak_png", "pressure_over_stance_png", "cumulative_png", "curves_png"):
+        assert Path(files[key]).stat().st_size > 20_000, key   # a drawn figure, not an empty canvas
+    k = peak_pressure_frame(c)
+    assert c["crushed_faces"][k] == 0 or np.all(np.nan_to_num(c["crushed_faces"][c["balanced"]]) > 0)
+    tib, fields = read_vtp_fields(files["tibial_peak_vtp"])
+    np.testing.assert_allclose(fields["pressure_MPa"], r.balances[k].tibial_pressure_MPa, rtol=1e-6)
+    medial = fields["medial"] == 1
+    # the file's medial faces carry the table's medial contact area (same faces, same areas)
+    area = tib.areas[medial & (fields["pressure_MPa"] > 0)].sum()
+    assert area == pytest.approx(c["medial_contact_area_mm2"][k], rel=1e-4)
+    # the femoral file is the femur at its balanced pose: its contact lies on the tibial contact
+    fem, ff = read_vtp_fields(files["femoral_peak_vtp"])
+    on_f = fem.centroids[ff["pressure_MPa"] > 0].mean(axis=0)
+    on_t = tib.centroids[fields["pressure_MPa"] > 0].mean(axis=0)
+    assert np.linalg.norm(on_f - on_t) < 5.0
+    series = read_pvd(files["tibial_series_pvd"])
+    expected = [c["time_s"][i] for i in range(0, len(c["time_s"]), 3) if c["balanced"][i]]
+    np.testing.assert_allclose([t for t, _ in series], expected, atol=1e-6)
+    # the pressure–time integral: Σ area·∫p dt over the faces is ∫(Σ area·p) dt of the frames
+    _, cum = read_vtp_fields(files["tibial_cumulative_vtp"])
+    ok = c["balanced"]
+    load = np.array([(tib.areas * b.tibial_pressure_MPa).sum() for b in r.balances if b is not None])
+    t = c["time_s"][ok]
+    expect = 0.5 * ((load[1:] + load[:-1]) * np.diff(t)).sum()
+    assert (tib.areas * cum["pressure_time_integral_MPa_s"]).sum() == pytest.approx(expect, rel=1e-5)  # float32 maps
+
+
 def test_gait_cli_runs_the_knee(shared_data, tmp_path):
     """``articular gait --joint knee_r``: the same stages from the command line (6 frames), its files, and the
     knee's inputs refused by name before any OpenSim work."""
@@ -106,7 +145,8 @@ def test_gait_cli_runs_the_knee(shared_data, tmp_path):
     s = json.loads(p.stdout)
     assert s["frames"] == 6 and s["balanced_frames"] >= 4
     assert 3.5 < s["peak_jrf_BW"] < 6.0        # SO + JR of gait10dof18musc's knee (measured 4.87 BW)
-    for key in ("timeseries_csv", "curves_png", "summary_json"):
+    for key in ("timeseries_csv", "curves_png", "summary_json", "pressure_peak_png", "pressure_over_stance_png",
+                "cumulative_png", "tibial_series_pvd", "femoral_series_pvd", "tibial_cumulative_vtp"):
         assert (tmp_path / "knee" / s["files"][key].split("/")[-1]).is_file(), key
     rows = (tmp_path / "knee" / "knee_timeseries.csv").read_text().splitlines()
     assert rows[0].startswith("percent_stance,time_s") and len(rows) == 7

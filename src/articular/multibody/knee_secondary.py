@@ -49,8 +49,9 @@ class KneeBalance:
     contact_force_N : (3,) float
         Contact force on the tibia (both compartments).
     compartments : dict
-        Per compartment: ``force_N`` (3,), ``contact_area_mm2``, ``peak_pressure_MPa``,
-        ``peak_pressure_2mm2_MPa``, ``center_of_pressure_mm``.
+        Per compartment: ``force_N`` (3,), ``contact_area_mm2``, ``mean_pressure_MPa``
+        (area-weighted), ``peak_pressure_MPa``, ``peak_pressure_2mm2_MPa``,
+        ``peak_location_mm`` and ``center_of_pressure_mm`` (3,) in the scanned space.
     medial_share : float
         Medial compartment's part of the contact force along the load direction.
     ligament_tension_N : dict of str to float
@@ -61,6 +62,9 @@ class KneeBalance:
     residual_N, residual_Nmm : float
         What is left unbalanced (force, moment on the free rotations).
     iterations : int
+    femoral_pressure_MPa, tibial_pressure_MPa : (m,) float32, MPa
+        Pressure on every face of the femoral (at ``pose_femur``) and tibial cartilage: the
+        maps. float32 keeps a stance of 101 frames of a 60 k-face knee near 30 MB.
     crushed_faces : int
         Faces of either surface beyond the pressure law's range at the balanced pose: their
         pressure is capped, so a peak there is not a result (the solver's warning is caught
@@ -79,6 +83,8 @@ class KneeBalance:
     residual_Nmm: float = 0.0
     iterations: int = 0
     crushed_faces: int = 0
+    femoral_pressure_MPa: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
+    tibial_pressure_MPa: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
 
 
 def _bundle_tensions(mapping: LigamentMapping, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -215,7 +221,9 @@ def balance_knee(
                             pose[:3, :3] @ femur.axes, source=femur.source)
     regions = regional_metrics(res.state.b, compartment)
     comps = {name: {"force_N": m.force_N, "contact_area_mm2": m.contact_area_mm2,
+                    "mean_pressure_MPa": m.mean_pressure_MPa,
                     "peak_pressure_MPa": m.peak_pressure_MPa, "peak_pressure_2mm2_MPa": m.peak_pressure_2mm2_MPa,
+                    "peak_location_mm": m.peak_location_mm,
                     "center_of_pressure_mm": m.center_of_pressure_mm} for name, m in regions.items()}
     total = surface_metrics(res.state.b).force_N
     direction = np.asarray(load_N, float) / np.linalg.norm(load_N)
@@ -227,4 +235,6 @@ def balance_knee(
         ligament_tension_N=ligament_tensions(ligaments, pose) if ligaments is not None else {},
         ligament_force_N=-extra(pose)[0] if extra is not None else np.zeros(3),
         residual_N=float(res.residual_N), residual_Nmm=float(res.residual_Nmm), iterations=int(res.iterations),
-        crushed_faces=int(res.state.a.crushed.sum() + res.state.b.crushed.sum()))
+        crushed_faces=int(res.state.a.crushed.sum() + res.state.b.crushed.sum()),
+        femoral_pressure_MPa=res.state.a.pressure_MPa.astype(np.float32),
+        tibial_pressure_MPa=res.state.b.pressure_MPa.astype(np.float32))

@@ -383,7 +383,8 @@ def run_gait(
                                bw, wall, t_all, figures, ik_info, say, modulus_MPa, poisson,
                                dict(model=model_path, trial=trc_path if ik_motion is None else None, grf=grf_mot,
                                     grf_setup=grf_setup, ik_setup=ik_setup, ik_motion=ik_motion, so_setup=so_setup,
-                                    label_map=knee_label_map, ligaments=ligaments), cost, n_frames)
+                                    label_map=knee_label_map, ligaments=ligaments), cost, n_frames,
+                               maps_at_percent, series_every)
 
         t0 = time.perf_counter()
         say("contact over stance")
@@ -443,10 +444,11 @@ def run_gait(
 
 def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, joint: str, t_stance, stance, bw: float,
                 wall: dict, t_all: float, figures: bool, ik_info: dict, say, modulus_MPa: float, poisson: float,
-                inputs: dict, cost: str, n_frames: int) -> dict:
+                inputs: dict, cost: str, n_frames: int, maps_at_percent=(), series_every: int = 5) -> dict:
     """The knee's contact stage (:mod:`articular.pipelines.knee_stance`), its files and summary."""
     from articular.io.tables import write_json
-    from articular.pipelines.knee_stance import knee_stance, knee_stance_summary, write_knee_stance
+    from articular.pipelines.knee_stance import knee_stance, knee_stance_summary
+    from articular.pipelines.knee_stance_outputs import write_knee_stance
 
     t0 = time.perf_counter()
     say("knee contact over stance")
@@ -454,7 +456,8 @@ def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, joint: str,
     result = knee_stance(label_map, model_path, ik, jr.loads, side=side, ligaments_osim=ligaments, times_s=t_stance,
                          modulus_MPa=modulus_MPa, poisson=poisson, body_weight_N=bw, joint=joint)
     wall["contact"] = time.perf_counter() - t0
-    files = write_knee_stance(out, result, stance[0], stance[1], figures=figures)
+    files = write_knee_stance(out, result, stance[0], stance[1], figures=figures, maps_at_percent=maps_at_percent,
+                              series_every=series_every)
     wall["total"] = time.perf_counter() - t_all
     summary = knee_stance_summary(result, float(jr.peak_N), float(jr.peak_time_s), bw, stance)
     warnings_out = list(ik_info.get("warnings", []))
@@ -645,6 +648,10 @@ def _write_outputs(out: Path, contact: GaitContactResult, t: np.ndarray, hs: flo
     return files
 
 
+#: OpenSim's body convention (pelvis and femur frames): x anterior, y superior.
+_PELVIS_AXES = {"anterior": (1.0, 0.0, 0.0), "superior": (0.0, 1.0, 0.0)}
+
+
 def _cup_axis(hip) -> np.ndarray:
     """Unit view direction into the socket: from the hip centre to the acetabular centroid."""
     pole = hip.acetabular.centroids.mean(axis=0) - hip.center_mm
@@ -659,9 +666,9 @@ def _pressure_map(path: Path, contact: GaitContactResult, k: int, title: str) ->
     r = contact.results[k]
     return surface_maps_png(path, [
         dict(surface=hip.acetabular, values=r.state.b.pressure_MPa, view_dir=pole, label="pressure (MPa)",
-             title="acetabular cartilage (view into the socket)"),
+             title="acetabular cartilage (view into the socket)", orientation=_PELVIS_AXES),
         dict(surface=r.state.a.surface.transformed(r.state.a.pose), values=r.state.a.pressure_MPa,
-             view_dir=-pole, label="pressure (MPa)", title="femoral head cartilage"),
+             view_dir=-pole, label="pressure (MPa)", title="femoral head cartilage", orientation=_PELVIS_AXES),
     ], title=title)
 
 
@@ -676,9 +683,10 @@ def _figures(out: Path, contact: GaitContactResult, cols: dict, k: int) -> dict:
                                       f"Contact pressure at {pc:.0f} % of stance (peak frame)"),
         "cumulative_png": surface_maps_png(out / "cumulative_load.png", [
             dict(surface=hip.acetabular, values=contact.cumulative_MPa_s["acetabular"], view_dir=pole,
-                 label="∫p dt (MPa·s)", title="acetabular cartilage", cmap="magma"),
+                 label="∫p dt (MPa·s)", title="acetabular cartilage", cmap="magma", orientation=_PELVIS_AXES),
             dict(surface=hip.femoral, values=contact.cumulative_MPa_s["femoral"], view_dir=-pole,
-                 label="∫p dt (MPa·s)", title="femoral head cartilage (femur frame)", cmap="magma"),
+                 label="∫p dt (MPa·s)", title="femoral head cartilage (femur frame)", cmap="magma",
+                 orientation=_PELVIS_AXES),
         ], title="Pressure–time integral over stance"),
         "curves_png": curves_png(out / "curves_over_stance.png", cols["percent_stance"], [
             dict(series={"joint reaction": cols["jrf_BW"], "contact force": cols["contact_force_BW"]}, ylabel="force (BW)"),

@@ -49,6 +49,25 @@ class KneeStance:
     summary: dict
     reaction_N: np.ndarray
     reaction_moment_Nmm: np.ndarray
+    geometry: object = None
+    tibia: AnatomicalFrame | None = None
+
+    def pressures_MPa(self, surface: str) -> np.ndarray:
+        """(n_frames, n_faces) float32 pressure on ``"tibial"`` or ``"femoral"`` cartilage (the
+        femoral faces move with the femur); NaN rows where the knee did not balance."""
+        n = self.geometry.tibial.n_faces if surface == "tibial" else self.geometry.femoral.n_faces
+        rows = [getattr(b, f"{surface}_pressure_MPa") if b is not None else np.full(n, np.nan, np.float32)
+                for b in self.balances]
+        return np.array(rows, np.float32)
+
+    def cumulative_MPa_s(self, surface: str) -> np.ndarray:
+        """(n_faces,) pressure–time integral over stance (MPa·s), trapezoidal over the frames that
+        balanced (a frame that did not is bridged linearly by its neighbours)."""
+        p = self.pressures_MPa(surface).astype(float)
+        ok = np.asarray(self.columns["balanced"], bool)
+        t = np.asarray(self.columns["time_s"], float)[ok]
+        p = p[ok]
+        return 0.5 * ((p[1:] + p[:-1]) * np.diff(t)[:, None]).sum(axis=0) if len(t) > 1 else np.zeros(p.shape[1])
 
 
 def knee_reaction_in_image(jr_loads: TimeSeries, tibia_to_model: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -198,8 +217,16 @@ def knee_stance(
                           for k, b in enumerate(balances)])
         cols[f"{comp}_force_N"] = force
         cols[f"{comp}_force_BW"] = force / bw
-        for key in ("contact_area_mm2", "peak_pressure_MPa", "peak_pressure_2mm2_MPa"):
+        for key in ("contact_area_mm2", "mean_pressure_MPa", "peak_pressure_MPa", "peak_pressure_2mm2_MPa"):
             cols[f"{comp}_{key}"] = column(lambda b, key=key, comp=comp: b.compartments.get(comp, {}).get(key, 0.0))
+        # where: the centre of pressure and the peak in the tibia's frame (mm from its origin,
+        # the midpoint of the plateau centres), anterior and medial; NaN without contact there
+        for where in ("center_of_pressure", "peak_location"):
+            for axis in ("anterior", "medial"):
+                d = getattr(tibia, axis)
+                cols[f"{comp}_{'cop' if where == 'center_of_pressure' else 'peak'}_{axis}_mm"] = column(
+                    lambda b, where=where, d=d, comp=comp:
+                    (b.compartments[comp][f"{where}_mm"] - tibia.origin_mm) @ d if comp in b.compartments else np.nan)
     cols["medial_share"] = column(lambda b: b.medial_share)
     for key in ("flexion_deg", "adduction_deg", "internal_rotation_deg", "medial_mm", "anterior_mm", "superior_mm"):
         cols[key] = column(lambda b, key=key: b.angles[key])
@@ -220,84 +247,48 @@ def knee_stance(
         "balanced_frames": int(sum(b is not None for b in balances)), "failed_frames": failures,
         "frames_with_crushed_faces": int(sum(1 for b in balances if b is not None and b.crushed_faces)),
     }
-    return KneeStance(cols, balances, summary, F, moments)
+    return KneeStance(cols, balances, summary, F, moments, geometry=geometry, tibia=tibia)
 
 
-def write_knee_stance(out: Path, stance: KneeStance, hs: float, to: float, *, figures: bool = True) -> dict:
-    """``knee_timeseries.csv`` (per % stance; NaN rows where the knee did not balance) and,
-    with ``figures``, ``knee_curves.png``."""
-    from articular.io.tables import write_csv
+def reaction_peak_frames(cols: dict, stance_s: tuple[float, float]) -> dict[str, int]:
+    """Frame index of the largest reaction among the balanced frames of each half of stance
+    (``first_peak``, ``second_peak``; a half without a balanced frame is left out)."""
+    ok = np.asarray(cols["balanced"], bool)
+    half = np.asarray(cols["time_s"]) > 0.5 * (stance_s[0] + stance_s[1])
+    out = {}
+    for name, sel in (("first_peak", ~half & ok), ("second_peak", half & ok)):
+        if np.any(sel):
+            out[name] = int(np.flatnonzero(sel)[int(np.nanargmax(np.asarray(cols["reaction_N"])[sel]))])
+    return out
 
-    c = stance.columns
-    cols = {"percent_stance": 100.0 * (c["time_s"] - hs) / (to - hs), **c}
-    files = {"timeseries_csv": str(write_csv(out / "knee_timeseries.csv", cols))}
-    if figures:
-        files["curves_png"] = str(plot_knee_curves(out / "knee_curves.png", cols))
-    return files
 
-
-def plot_knee_curves(path: Path, cols: dict) -> Path:
-    """Reaction and compartment forces (BW), medial share, peak pressures and ligament tensions over stance."""
-    from articular.reports.figures import _pyplot
-
-    plt = _pyplot()
-    x = cols["percent_stance"]
-    fig, axs = plt.subplots(2, 2, figsize=(11, 7), constrained_layout=True, sharex=True)
-    ax = axs[0, 0]
-    ax.plot(x, cols["reaction_BW"], "k.-", label="knee reaction (model)")
-    ax.plot(x, cols["medial_force_BW"], ".-", color="tab:blue", label="medial contact")
-    ax.plot(x, cols["lateral_force_BW"], ".-", color="tab:red", label="lateral contact")
-    ax.set_ylabel("force (BW)")
-    ax.legend(fontsize=8)
-    ax = axs[0, 1]
-    ax.plot(x, cols["medial_share"], ".-", color="tab:blue")
-    ax.axhspan(0.6, 0.8, color="tab:blue", alpha=0.1, label="60–80 % medial (implants, models)")
-    ax.set_ylim(0, 1)
-    ax.set_ylabel("medial share of the contact force")
-    ax.legend(fontsize=8)
-    ax = axs[1, 0]
-    ax.plot(x, cols["medial_peak_pressure_2mm2_MPa"], ".-", color="tab:blue", label="medial")
-    ax.plot(x, cols["lateral_peak_pressure_2mm2_MPa"], ".-", color="tab:red", label="lateral")
-    ax.set_ylabel("peak pressure over 2 mm² (MPa)")
-    ax.legend(fontsize=8)
-    ax = axs[1, 1]
-    for fam, colour in (("ACL", "tab:green"), ("PCL", "tab:purple"), ("MCLs", "tab:orange"), ("LCL", "tab:brown")):
-        keys = [k for k in cols if k.startswith(fam) and k.endswith("_tension_N")]
-        if keys:
-            ax.plot(x, np.sum([cols[k] for k in keys], axis=0), ".-", color=colour, label=fam)
-    ax.set_ylabel("ligament tension (N)")
-    ax.legend(fontsize=8)
-    bad = ~np.asarray(cols["balanced"], bool)
-    for a in axs.flat:
-        for xb in x[bad]:
-            a.axvline(xb, color="0.8", lw=3, zorder=0)
-        a.set_xlabel("% stance")
-    fig.suptitle("MRI knee through stance (grey: frames that did not balance)")
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+def peak_pressure_frame(cols: dict) -> int:
+    """Frame of the largest 2 mm² peak pressure of either compartment among the balanced frames
+    without crushed faces (their pressures are capped by the law, so their peaks are not
+    results); among all balanced frames if every one has some."""
+    ok = np.asarray(cols["balanced"], bool)
+    clean = ok & (np.nan_to_num(np.asarray(cols["crushed_faces"], float)) == 0)
+    ok = clean if clean.any() else ok
+    peaks = np.fmax(cols["medial_peak_pressure_2mm2_MPa"], cols["lateral_peak_pressure_2mm2_MPa"])
+    return int(np.nanargmax(np.where(ok, peaks, np.nan)))
 
 
 def knee_stance_summary(stance: KneeStance, peak_reaction_N: float, peak_reaction_time_s: float, bw: float,
                         stance_s: tuple[float, float, float]) -> dict:
     """The knee's ``summary.json`` keys (shared with the hip's where they mean the same)."""
     c = stance.columns
-    ok = np.asarray(c["balanced"], bool)
     peaks = np.fmax(c["medial_peak_pressure_2mm2_MPa"], c["lateral_peak_pressure_2mm2_MPa"])
-    k = int(np.nanargmax(np.where(ok, peaks, np.nan)))
-    half = c["time_s"] > 0.5 * (stance_s[0] + stance_s[1])
-    share = {}
-    for name, sel in (("first_peak", ~half & ok), ("second_peak", half & ok)):   # the balanced frames' largest reaction
-        if np.any(sel):
-            kk = np.flatnonzero(sel)[int(np.nanargmax(c["reaction_N"][sel]))]
-            share[name] = {"time_s": float(c["time_s"][kk]), "reaction_BW": float(c["reaction_N"][kk] / bw),
-                           "medial_share": float(c["medial_share"][kk])}
+    k = peak_pressure_frame(c)
+    share = {name: {"time_s": float(c["time_s"][kk]), "reaction_BW": float(c["reaction_N"][kk] / bw),
+                    "medial_share": float(c["medial_share"][kk])}
+             for name, kk in reaction_peak_frames(c, stance_s[:2]).items()}
     return {
         "body_weight_N": bw, "stance_s": [stance_s[0], stance_s[1]], "mid_stance_s": stance_s[2],
         "peak_jrf_N": float(peak_reaction_N), "peak_jrf_BW": float(peak_reaction_N / bw),
         "peak_jrf_time_s": float(peak_reaction_time_s),
         "peak_pressure_MPa": float(peaks[k]), "peak_pressure_time_s": float(c["time_s"][k]),
-        "peak_pressure_definition": "largest pressure over a 2 mm² disc, either compartment",
+        "peak_pressure_definition": "largest pressure over a 2 mm² disc, either compartment, among the balanced "
+                                    "frames without crushed faces",
         "contact_area_at_peak_mm2": float(c["medial_contact_area_mm2"][k] + c["lateral_contact_area_mm2"][k]),
         "medial_share_at_reaction_peaks": share,
         "max_equilibrium_residual_N": float(np.nanmax(c["residual_N"])),
