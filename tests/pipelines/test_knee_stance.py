@@ -4,14 +4,16 @@ Loads: articular's static optimisation and OpenSim's JointReaction of knee_r on 
 (both verified against OpenSim elsewhere). Contact: both compartments of the MRI knee, with
 Lenhart's ligaments mapped onto it, balanced COMAK-style at 11 frames.
 
-Measured (21 frames): 20 of 21 balance, 0.15 s per frame; the medial share is 0.62–0.75 over
-the second half of stance (instrumented implants and models: 60–80 % medial, as summarised by
-Erhart et al. 2010, J Orthop Res 28: 1548) but 0.24–0.42 in the first half, where the model's
-reaction has an anterior shear of up to 0.33 of its axial force. Instrumented implants show
-shear forces 10–20 times smaller than the axial force (Kutzner et al. 2010, J Biomech 43:
-2164): gait10dof18musc has no patella, so its tibiofemoral reaction carries the quadriceps'
-pull, which a frictionless contact and the cruciates cannot take the way a patellofemoral
-joint would (one frame, 0.75 s, does not balance; it is reported).
+Reaction: the model's knee reaction with its extensors' pull on the tibia exchanged for a
+patellar tendon (gait10dof18musc has no patella: its quadriceps pull the tibia along their own
+line, which leans posteriorly in flexion, and the knee reaction carries an anterior shear of up
+to 0.33 of its axial force; instrumented implants show shear 10–20 times smaller than the axial
+force, Kutzner et al. 2010, J Biomech 43: 2164).
+
+Measured (11 frames): 10 balance (the frame nearest the first peak, 0.787 s, does not: it is
+reported); the medial share is 0.63–0.76 over the second half of stance and 0.46–0.82 in the
+first (instrumented implants and models: 60–80 % medial at the peaks, as summarised by Erhart
+et al. 2010, J Orthop Res 28: 1548; without the exchange the first half gave 0.24–0.42).
 """
 
 from pathlib import Path
@@ -45,7 +47,7 @@ def stance(shared_data, tmp_path_factory):
     r = knee_stance(shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd",
                     trial["model_path"], read_sto(trial["coordinates"]), jr.loads, side="right",
                     ligaments_osim=shared_data / "jam_lenhart2015" / "lenhart2015.osim",
-                    times_s=np.linspace(t[0], t[-1], 11), body_weight_N=jr.body_weight_N)
+                    times_s=np.linspace(t[0], t[-1], 11), body_weight_N=jr.body_weight_N, muscle_forces=so.forces)
     return r, jr
 
 
@@ -83,9 +85,29 @@ def test_medial_share_late_stance_and_the_early_stance_shear(stance):
     k2 = np.flatnonzero(half)[np.nanargmax(c["reaction_N"][half])]     # the second peak of the reaction
     assert 0.6 < c["medial_share"][k2] < 0.85
     first = ~half
-    assert np.nanmax(c["shear_fraction"][first]) > 0.25   # the patella-less model's shear (see the module doc)
+    assert np.nanmax(c["model_shear_fraction"][first]) > 0.25   # the patella-less model's own shear
     ok = c["balanced"]
+    loaded = first & ok & (c["reaction_BW"] > 1.5)
+    assert loaded.sum() >= 2 and np.all((c["medial_share"][loaded] > 0.5) & (c["medial_share"][loaded] < 0.85))
     assert np.all(c["medial_contact_area_mm2"][ok] + c["lateral_contact_area_mm2"][ok] > 100.0)
+
+
+def test_the_patellar_tendon_replaces_the_quadriceps_pull(stance):
+    """The exchanged tendon: from the tuberosity up and anteriorly (the patellar tendon leans anteriorly at
+    walking's small flexion angles, PMC1945121), with a moment arm about the model's flexion axis of
+    30–50 mm (in vivo 42.6 and 39.9 mm at 0° and 20°, MRI, PMC7547162; 20–50 mm, Sheehan 2007), carrying
+    the extensors' tension (pulley: ratio 1); where it pulls hard the reaction's shear drops below the
+    model's (measured 0.16–0.20 against 0.21–0.33)."""
+    r, _ = stance
+    c = r.columns
+    pt = r.summary["patellar_tendon"]
+    assert pt["extensors"] == ["rect_fem_r", "vasti_r"] and pt["ratio"] == 1.0
+    assert np.all((c["patellar_tendon_angle_deg"] > 5.0) & (c["patellar_tendon_angle_deg"] < 25.0))
+    assert np.all((c["patellar_tendon_moment_arm_mm"] > 30.0) & (c["patellar_tendon_moment_arm_mm"] < 50.0))
+    hard = c["patellar_tendon_N"] > 300.0
+    assert hard.sum() >= 2
+    assert np.all(c["shear_fraction"][hard] < c["model_shear_fraction"][hard])
+    assert np.max(c["shear_fraction"][hard]) < 0.22
 
 
 def test_maps_vtp_series_and_cumulative_maps(stance, tmp_path):

@@ -206,3 +206,20 @@ def attachment_distances(mapping: LigamentMapping, femur_bone: Surface, tibia_bo
     d_f, _ = cKDTree(femur_bone.centroids).query(fem)
     d_t = np.min([cKDTree(s.centroids).query(tib)[0] for s in tibia_bones], axis=0)
     return d_f, d_t
+
+
+def map_tibial_point(mapping: LigamentMapping, point_mm, tibia: AnatomicalFrame) -> np.ndarray:
+    """A point of Lenhart's ``tibia_proximal_r`` (mm) carried onto the target tibia as the bundles'
+    tibial ends are: relative to the source's plateau centres, scaled, mirrored for a left knee."""
+    mirror = np.diag([1.0, 1.0, 1.0 if tibia.side == "right" else -1.0])
+    local = mapping.scale * (mirror @ (np.asarray(point_mm, float) - mapping.source_tibial_origin_mm))
+    return tibia.origin_mm + tibia.axes @ local
+
+
+def patellar_tendon_insertion(bundles) -> np.ndarray:
+    """Lenhart's tibial tuberosity: the mean tibial end (``tibia_proximal_r``, mm) of the patellar
+    tendon's bundles (``patella_r`` → ``tibia_proximal_r``)."""
+    ends = [b.points_mm[-1] for b in bundles if tuple(b.frames) == ("patella_r", TIBIA_FRAME)]
+    if not ends:
+        raise InputError("ligament mapping: no patellar tendon bundle runs from patella_r to tibia_proximal_r")
+    return np.mean(ends, axis=0)

@@ -379,7 +379,7 @@ def run_gait(
                                 time_range=(lo, hi))[joint]
         wall["jr"] = wall.get("jr", 0.0) + time.perf_counter() - t0
         if knee:
-            return _knee_stage(out, model_path, knee_label_map, ligaments, ik, jr, joint, t_stance, (hs, to, mid),
+            return _knee_stage(out, model_path, knee_label_map, ligaments, ik, jr, so, joint, t_stance, (hs, to, mid),
                                bw, wall, t_all, figures, ik_info, say, modulus_MPa, poisson,
                                dict(model=model_path, trial=trc_path if ik_motion is None else None, grf=grf_mot,
                                     grf_setup=grf_setup, ik_setup=ik_setup, ik_motion=ik_motion, so_setup=so_setup,
@@ -442,7 +442,7 @@ def run_gait(
     return summary
 
 
-def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, joint: str, t_stance, stance, bw: float,
+def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, so, joint: str, t_stance, stance, bw: float,
                 wall: dict, t_all: float, figures: bool, ik_info: dict, say, modulus_MPa: float, poisson: float,
                 inputs: dict, cost: str, n_frames: int, maps_at_percent=(), series_every: int = 5) -> dict:
     """The knee's contact stage (:mod:`articular.pipelines.knee_stance`), its files and summary."""
@@ -454,7 +454,8 @@ def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, joint: str,
     say("knee contact over stance")
     side = "left" if joint.endswith("_l") else "right"
     result = knee_stance(label_map, model_path, ik, jr.loads, side=side, ligaments_osim=ligaments, times_s=t_stance,
-                         modulus_MPa=modulus_MPa, poisson=poisson, body_weight_N=bw, joint=joint)
+                         modulus_MPa=modulus_MPa, poisson=poisson, body_weight_N=bw, joint=joint,
+                         muscle_forces=so.forces)
     wall["contact"] = time.perf_counter() - t0
     files = write_knee_stance(out, result, stance[0], stance[1], figures=figures, maps_at_percent=maps_at_percent,
                               series_every=series_every)

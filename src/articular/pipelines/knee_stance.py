@@ -7,7 +7,12 @@ stages, :func:`articular.musculoskeletal.joint_reaction.run_joint_reaction`):
    femur's and tibia's anatomical frames, all in the label map's coordinates.
 2. **Registration** into the model's femur and tibia by its knee joint (``register_knee``).
 3. **Ligaments** — Lenhart's tibiofemoral bundles carried onto the knee (``map_ligaments``).
-4. **Per frame** — flexion from the IK coordinate (held); the femur starts where the model's
+4. **Tibiofemoral reaction** — with the SO muscle forces given, the extensors' pull on the
+   tibia of a model without a patella (Delp's virtual patella) is exchanged for a patellar
+   tendon from the tibial tuberosity (Lenhart's, mapped like the ligaments) to that virtual
+   patella (:mod:`articular.musculoskeletal.knee_extensors`); otherwise the model's knee
+   reaction as OpenSim gives it.
+5. **Per frame** — flexion from the IK coordinate (held); the femur starts where the model's
    knee kinematics put it; the joint reaction on the tibia (force, and moment about the
    joint's child frame origin) is expressed in the label map's coordinates and moved to the
    femoral knee centre; :func:`~articular.multibody.knee_secondary.balance_knee` finds the
@@ -110,6 +115,8 @@ def knee_stance(
     poisson: float = 0.45,
     body_weight_N: float | None = None,
     joint: str | None = None,
+    muscle_forces: TimeSeries | None = None,
+    patellar_ratio: float = 1.0,
 ) -> KneeStance:
     """Balance the MRI knee at every frame of a joint-reaction series.
 
@@ -135,6 +142,14 @@ def knee_stance(
         For the BW columns.
     joint : str, optional
         The model's knee joint (found by name by default).
+    muscle_forces : TimeSeries, optional
+        The SO muscle tensions (N). Given, the knee extensors' pull on the tibia is exchanged for
+        a patellar tendon force from the tibial tuberosity (Lenhart's, mapped onto this knee) to
+        the model's virtual patella (:mod:`articular.musculoskeletal.knee_extensors`): the
+        tibiofemoral reaction of a model without a patella. Without, the model's knee reaction
+        is balanced as it is.
+    patellar_ratio : float
+        Patellar tendon over quadriceps force (1: a frictionless pulley).
     """
     from articular.geometry.knee import knee_from_label_map
     from articular.io.labelmap import read_label_map
@@ -166,11 +181,19 @@ def knee_stance(
     if times.min() < t_jr[0] - 1e-9 or times.max() > t_jr[-1] + 1e-9:
         raise InputError(f"times {times.min():.3f}–{times.max():.3f} s reach past the joint reaction's "
                          f"{t_jr[0]:.3f}–{t_jr[-1]:.3f} s")
+    q_deg = np.interp(times, coordinates.time_s, coordinates.column(knee.coordinate) *
+                      (1.0 if coordinates.in_degrees else 180.0 / np.pi))
+    F_model = knee_reaction_in_image(jr_loads, reg.tibia_to_model)[0]
+    F_model = np.column_stack([np.interp(times, t_jr, F_model[:, i]) for i in range(3)])
+    tendon = None
+    if muscle_forces is not None:
+        tendon = _patellar_tendon(model_path, coordinates, muscle_forces, jr_loads, knee, reg, ligaments,
+                                  ligaments_osim, tibia, times, q_deg, patellar_ratio)
+        if tendon is not None:
+            jr_loads, t_jr = tendon.pop("reaction"), times
     F, M, p = knee_reaction_in_image(jr_loads, reg.tibia_to_model)
     interp = lambda arr: np.column_stack([np.interp(times, t_jr, arr[:, i]) for i in range(3)])  # noqa: E731
     F, M, p = interp(F), interp(M), interp(p)
-    q_deg = np.interp(times, coordinates.time_s, coordinates.column(knee.coordinate) *
-                      (1.0 if coordinates.in_degrees else 180.0 / np.pi))
     balances: list[KneeBalance | None] = []
     failures: list[dict] = []
     moments = np.zeros_like(F)
@@ -185,13 +208,13 @@ def knee_stance(
         moments[k] = moment
         args = (model, femur, tibia, geometry.tibial_compartment, F[k])
         opts = dict(moment_Nmm=moment, ligaments=ligaments, pose_femur=start, about_mm=centre)
-        b = None
+        b, reason = None, ""
         for warm in ([previous] if previous is not None else []) + [None]:   # warm start, then from the model's pose
             try:
                 b = balance_knee(*args, initial_q=warm, **opts)
                 break
             except EquilibriumError as exc:
-                reason = str(exc)
+                reason = reason or str(exc)   # the first attempt's reason: the warm start's
         if b is None:  # recorded, not hidden: the row stays with NaN and the reason
             failures.append({"time_s": float(times[k]), "flexion_coordinate_deg": float(q_deg[k]),
                              "reaction_BW": float(np.linalg.norm(F[k]) / (body_weight_N or np.nan)),
@@ -205,6 +228,12 @@ def knee_stance(
     cols: dict[str, np.ndarray] = {"time_s": times, f"{knee.coordinate}_deg": q_deg,
                                    "reaction_N": np.linalg.norm(F, axis=1), "reaction_BW": np.linalg.norm(F, axis=1) / bw}
     cols["shear_fraction"] = shear / np.linalg.norm(F, axis=1)
+    if tendon is not None:   # the model's own reaction, and the tendon that replaced its extensors' pull
+        cols["model_reaction_N"] = np.linalg.norm(F_model, axis=1)
+        cols["model_shear_fraction"] = np.linalg.norm(
+            F_model - (F_model @ tibia.superior)[:, None] * tibia.superior, axis=1) / cols["model_reaction_N"]
+        for key in ("patellar_tendon_N", "patellar_tendon_angle_deg", "patellar_tendon_moment_arm_mm"):
+            cols[key] = tendon.pop(key)
     cols["balanced"] = np.array([b is not None for b in balances])
 
     def column(get) -> np.ndarray:
@@ -240,6 +269,12 @@ def knee_stance(
         "frames": len(times), "femur_frame": femur.to_dict(), "tibia_frame": tibia.to_dict(),
         "registration": reg.to_dict(), "ligaments": {"scale": ligaments.scale,
                                                                          "bundles": len(ligaments.bundles)},
+        "reaction": ("the model's knee reaction with its extensors' pull on the tibia exchanged for a patellar "
+                     "tendon (articular.musculoskeletal.knee_extensors)" if tendon is not None else
+                     "the model's knee reaction as OpenSim computes it (no patellar tendon exchange: "
+                     + ("no muscle forces given)" if muscle_forces is None else
+                        f"no knee extensor of the model acts on its {knee.tibia_body})")),
+        **({"patellar_tendon": tendon} if tendon is not None else {}),
         "held": f"flexion ({knee.coordinate} from IK)",
         "free": "three translations, adduction (about the tibia's anterior axis) and internal rotation (its long axis)",
         "balance": "load = contact + ligaments on the tibia, residual per frame in residual_N / residual_Nmm",
@@ -248,6 +283,37 @@ def knee_stance(
         "frames_with_crushed_faces": int(sum(1 for b in balances if b is not None and b.crushed_faces)),
     }
     return KneeStance(cols, balances, summary, F, moments, geometry=geometry, tibia=tibia)
+
+
+def _patellar_tendon(model_path, coordinates, muscle_forces, jr_loads, knee, reg, ligaments, ligaments_osim,
+                     tibia: AnatomicalFrame, times: np.ndarray, q_deg: np.ndarray, ratio: float) -> dict | None:
+    """The tibiofemoral reaction with the extensors' pull exchanged for the patellar tendon, and its columns;
+    ``None`` when no extensor of the model acts on the tibia."""
+    from articular.multibody.lenhart import read_ligament_bundles
+    from articular.multibody.ligament_mapping import map_tibial_point, patellar_tendon_insertion
+    from articular.musculoskeletal.knee_extensors import extensor_pull_on_tibia, patellar_tendon, tibiofemoral_reaction
+
+    slope = np.polyfit(knee.coordinate_deg, knee.flexion_deg, 1)[0]
+    pull = extensor_pull_on_tibia(model_path, coordinates, muscle_forces, joint=knee.joint, coordinate=knee.coordinate,
+                                  extension_sign=-float(np.sign(slope)), times_s=times)
+    if not pull.muscles:   # e.g. quadriceps on a patella body: nothing to exchange
+        return None
+    T_image = map_tibial_point(ligaments, patellar_tendon_insertion(read_ligament_bundles(ligaments_osim)), tibia)
+    T_body = reg.tibia_to_model[:3, :3] @ T_image + reg.tibia_to_model[:3, 3]
+    F_pt, _ = patellar_tendon(pull, T_body, ratio)
+    u_body = (pull.patella_mm - T_body) / np.linalg.norm(pull.patella_mm - T_body, axis=1)[:, None]
+    u_image = u_body @ np.linalg.inv(reg.tibia_to_model)[:3, :3].T
+    angle = np.degrees(np.arctan2(u_image @ tibia.anterior, u_image @ tibia.superior))   # anterior positive
+    arm = []
+    for k in range(len(times)):   # about the model's flexion axis, carried into the tibia body at this frame
+        back = np.linalg.inv(knee.tibia_pose_at_coordinate(float(q_deg[k])))
+        a, c = back[:3, :3] @ knee.flexion_axis, back[:3, :3] @ knee.center_mm + back[:3, 3]
+        arm.append(abs(float(np.cross(T_body - c, u_body[k]) @ a)))
+    return {"reaction": tibiofemoral_reaction(jr_loads, pull, T_body, ratio),
+            "patellar_tendon_N": np.linalg.norm(F_pt, axis=1), "patellar_tendon_angle_deg": angle,
+            "patellar_tendon_moment_arm_mm": np.array(arm), "extensors": list(pull.muscles), "ratio": ratio,
+            "tuberosity_in_label_map_mm": T_image.tolist(), "tuberosity_in_tibia_body_mm": T_body.tolist(),
+            "tuberosity": "mean tibial end of lenhart2015's patellar tendon bundles, mapped as the ligaments are"}
 
 
 def reaction_peak_frames(cols: dict, stance_s: tuple[float, float]) -> dict[str, int]:
