@@ -246,6 +246,24 @@ def knee_from_label_map(
     )
 
 
+#: What each label of a knee label map is (for messages).
+KNEE_LABELS = {FEMORAL_CARTILAGE: "femoral cartilage", TIBIAL_CARTILAGE[0]: "tibial cartilage (one compartment)",
+               TIBIAL_CARTILAGE[1]: "tibial cartilage (the other compartment)", FEMUR: "femur", TIBIA: "tibia",
+               FIBULA: "fibula (tells lateral from medial)"}
+
+
+def check_knee_labels(path_or_map) -> LabelMap:
+    """The label map, read, with every label the knee's contact stage needs, or an InputError naming
+    each missing label and what it should hold (cheap: run it before any long stage)."""
+    label_map = _as_label_map(path_or_map)
+    present = set(label_map.present_labels())
+    missing = [f"{label} ({what})" for label, what in KNEE_LABELS.items() if label not in present]
+    if missing:
+        raise InputError(f"{label_map.source}: the knee needs label(s) {', '.join(missing)}; labels present: "
+                         f"{sorted(present)} (the shared knee MRI's labels are listed in ../shared/data/README.md)")
+    return label_map
+
+
 def _as_label_map(path_or_map) -> LabelMap:
     if hasattr(path_or_map, "labels") and hasattr(path_or_map, "affine"):
         return path_or_map

@@ -273,6 +273,13 @@ def run_gait(
                 raise InputError(f"{what} {path}: no such file")
         if surfaces is not None or iterations:
             raise InputError(f"--joint {joint}: user hip meshes and --iterate belong to the hip")
+        from articular.geometry.knee import check_knee_labels
+
+        check_knee_labels(knee_label_map)   # a label missing is found now, not after OpenSim's stages
+        cartilage = Path(ligaments).with_name("lenhart2015-R-tibia-cartilage.stl")
+        if not cartilage.is_file():
+            raise InputError(f"--ligaments {ligaments}: the ligament mapping needs lenhart2015's tibial cartilage "
+                             f"beside it ({cartilage.name}, e.g. ../shared/data/jam_lenhart2015/)")
     elif not joint.startswith("hip_"):
         raise InputError(f"--joint {joint!r}: the contact stage has the hip (hip_r, hip_l, parametric or user meshes) "
                          "and the knee (knee_r, knee_l with --label-map and --ligaments)")
