@@ -78,3 +78,22 @@ def test_axis_aligned_sphere_over_plane_produces_force():
         # every plane face inside the contact circle found the sphere
         inside = np.linalg.norm(st.b.centroids_mm[:, :2], axis=1) < 0.9 * sphere_on_layer_contact_radius(d, R)
         assert np.all(st.b.pressure_MPa[inside] > 0)
+
+
+@pytest.mark.parametrize("law", ["linear", "log"])
+def test_a_layer_of_two_tissues_takes_each_tissue_modulus(law):
+    """One layer whose faces have two moduli (cartilage and menisci on one tibial surface): a flat
+    rigid plate pressed to depth d gives p = K₁d/h (linear) or −K₁ ln(1 − d/h) on one half and the
+    same with K₂ on the other — each face its own aggregate modulus, exactly (round-off)."""
+    plane = plane_grid(20.0, 20)
+    punch = plane_grid(40.0, 4).flipped()   # normals down, onto the layer
+    left = plane.centroids[:, 0] < 0
+    E_face, nu_face = np.where(left, 20.0, 10.0), np.where(left, 0.3, 0.45)
+    model = ElasticFoundation(punch, plane, layer_a=None, layer_b=Layer(H, E_face, nu_face), law=law)
+    st = model.evaluate(translation([0, 0, -0.3]))
+    for mask, (e, nu) in ((left, (20.0, 0.3)), (~left, (10.0, 0.45))):
+        k = aggregate_modulus(e, nu)
+        expect = k * 0.3 / H if law == "linear" else -k * np.log(1 - 0.3 / H)
+        np.testing.assert_allclose(st.b.pressure_MPa[mask], expect, rtol=1e-9)
+    with pytest.raises(Exception, match="one value per face"):
+        ElasticFoundation(punch, plane, layer_a=None, layer_b=Layer(H, E_face[:-1], 0.45))

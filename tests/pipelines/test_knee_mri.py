@@ -81,3 +81,31 @@ def test_thickness_maps_physiological(knee):
         mean = np.average(th.thickness_mm, weights=surf.areas)
         assert 1.5 < mean < 3.2
         assert th.missing.mean() < 0.05
+
+
+def test_menisci_join_the_tibial_surface_and_carry_load(shared_data):
+    """Labels 9 and 10: each meniscus's femoral surface, one over each compartment, wedge-thick
+    (measured: 684 / 650 mm², median height 5.3 / 4.2 mm); under 2 BW along the plateau normal,
+    with E 20 MPa, ν 0.3 (SPEC §5.2) they carry 0.80 of the load in this rig (no ligaments, every
+    translation free), above the 50–70 % measured in extension (Walker & Erkman 1975) — in stance,
+    with ligaments, 0.63–0.69 (tests/pipelines/test_knee_stance.py). Bounds: 0.5–0.85."""
+    from articular.contact.metrics import surface_metrics
+
+    path = shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
+    k = knee_from_label_map(path, menisci=(9, 10))
+    m = k.meniscus_mask
+    assert len(k.tibial_tissue) == k.tibial.n_faces == len(k.tibial_compartment) == len(k.tibial_thickness.thickness_mm)
+    for comp in ("medial", "lateral"):
+        sel = m & (k.tibial_compartment == comp)
+        assert 450.0 < k.tibial.areas[sel].sum() < 900.0, comp
+        assert len(np.unique(k.tibial_label[sel])) == 1
+        assert 3.0 < np.median(k.tibial_thickness.thickness_mm[sel]) < 7.0, comp
+    assert set(np.unique(k.tibial_label[m])) == {9, 10}
+    model = ElasticFoundation(k.femoral, k.tibial, layer_a=Layer(k.femoral_thickness.thickness_mm, E, NU),
+                              layer_b=Layer(k.tibial_thickness.thickness_mm, np.where(m, 20.0, E), np.where(m, 0.3, NU)))
+    load = -2 * BW * k.tibial_normal
+    res = solve_equilibrium(model, load)
+    assert np.linalg.norm(res.force_on_a_N + load) < 2e-3 * np.linalg.norm(load)
+    u = load / np.linalg.norm(load)
+    share = surface_metrics(res.state.b, mask=m).force_N @ u / (surface_metrics(res.state.b).force_N @ u)
+    assert 0.5 < share < 0.85

@@ -54,20 +54,27 @@ class Layer:
     ----------
     thickness_mm : float or (m,) float, mm
         Uniform thickness or one value per face of the surface it belongs to; > 0.
-    modulus_MPa : float
-        Young's modulus E (MPa).
-    poisson : float
-        Poisson's ratio ν in [0, 0.5).
+    modulus_MPa : float or (m,) float
+        Young's modulus E (MPa); one per face for a surface made of two tissues (the tibial
+        cartilage and the menisci).
+    poisson : float or (m,) float
+        Poisson's ratio ν in [0, 0.5), likewise.
     """
 
     thickness_mm: float | np.ndarray
-    modulus_MPa: float
-    poisson: float
+    modulus_MPa: float | np.ndarray
+    poisson: float | np.ndarray
 
     @property
-    def aggregate_modulus_MPa(self) -> float:
-        """K = (1 − ν)E / ((1 + ν)(1 − 2ν)) (MPa)."""
-        return aggregate_modulus(self.modulus_MPa, self.poisson)
+    def aggregate_modulus_MPa(self) -> float | np.ndarray:
+        """K = (1 − ν)E / ((1 + ν)(1 − 2ν)) (MPa), per face where E or ν are."""
+        E, nu = np.asarray(self.modulus_MPa, float), np.asarray(self.poisson, float)
+        if E.ndim == 0 and nu.ndim == 0:
+            return aggregate_modulus(float(E), float(nu))
+        E, nu = np.broadcast_arrays(E, nu)
+        pairs, inverse = np.unique(np.column_stack([E.ravel(), nu.ravel()]), axis=0, return_inverse=True)
+        K = np.array([aggregate_modulus(float(e), float(n)) for e, n in pairs])   # each pair checked
+        return K[inverse.ravel()].reshape(E.shape)
 
     def thickness_per_face(self, n_faces: int, name: str) -> np.ndarray:
         h = np.asarray(self.thickness_mm, dtype=float)
@@ -240,6 +247,13 @@ class ElasticFoundation:
             for s, lay in self.layers.items()
         }
         self.K = {s: (lay.aggregate_modulus_MPa if lay else None) for s, lay in self.layers.items()}
+        for s, K in self.K.items():
+            if K is not None and np.ndim(K) and np.shape(K) != (self.surfaces[s].n_faces,):
+                raise InputError(f"{self.surfaces[s].name}: modulus and Poisson's ratio must be numbers or one value "
+                                 f"per face ({self.surfaces[s].n_faces}), got shape {np.shape(K)}")
+        if layering == "lumped" and any(K is not None and np.ndim(K) for K in self.K.values()):
+            raise InputError("layering 'lumped' averages two layers' E and ν: give it one E and ν per layer, "
+                             "or use 'series' for per-face moduli")
         hmax = max(float(h.max()) for h in self.thickness.values() if h is not None)
         self.min_proximity_mm = float(min_proximity_mm)
         if max_proximity_mm is not None and not (np.isfinite(max_proximity_mm) and max_proximity_mm > 0):
@@ -258,12 +272,15 @@ class ElasticFoundation:
         other: Side = "b" if side == "a" else "a"
         h_s = self.thickness[side][faces] if self.thickness[side] is not None else None
         h_o = self.thickness[other][target_faces] if self.thickness[other] is not None else None
+        K_s, K_o = self.K[side], self.K[other]
+        K_s = K_s[faces] if K_s is not None and np.ndim(K_s) else K_s       # per-face moduli
+        K_o = K_o[target_faces] if K_o is not None and np.ndim(K_o) else K_o
         if h_o is None:
-            return single_layer(depth, h_s, self.K[side], self.law)
+            return single_layer(depth, h_s, K_s, self.law)
         if h_s is None:
-            return single_layer(depth, h_o, self.K[other], self.law)
+            return single_layer(depth, h_o, K_o, self.law)
         if self.layering == "series":
-            return series_layers(depth, h_s, self.K[side], h_o, self.K[other], self.law)
+            return series_layers(depth, h_s, K_s, h_o, K_o, self.law)
         la, lb = self.layers[side], self.layers[other]
         K = aggregate_modulus(0.5 * (la.modulus_MPa + lb.modulus_MPa), 0.5 * (la.poisson + lb.poisson))
         return single_layer(depth, h_s + h_o, K, self.law)

@@ -43,6 +43,12 @@ log = logging.getLogger(__name__)
 
 #: Labels of the public knee MRI (``../shared/data/knee_mri``, see its README).
 FEMORAL_CARTILAGE, TIBIAL_CARTILAGE, FEMUR, TIBIA, FIBULA = 1, (2, 3), 5, 6, 8
+#: Its two menisci.
+MENISCI = (9, 10)
+#: A meniscus face belongs to its femoral (superior) surface when its outward normal lies within
+#: 70° of the knee's superior direction: the wedge's concave top (20–40° from horizontal),
+#: not its outer rim (vertical) nor its base (facing down).
+MENISCUS_TOP_MAX_ANGLE_DEG = 70.0
 #: Bone is extracted only this far (mm) around its cartilage: enough for the split.
 BONE_MARGIN_MM = 5.0
 #: Default femoral cartilage faces and Taubin iterations (docs/knee_surface_reconstruction.md:
@@ -70,7 +76,8 @@ class KneeGeometry:
     tibial_thickness : ThicknessResult
         Per face of ``tibial``.
     tibial_compartment : (m,) str
-        ``"medial"`` or ``"lateral"`` per face of ``tibial``.
+        ``"medial"`` or ``"lateral"`` per face of ``tibial`` (a meniscus belongs to the
+        compartment it lies on).
     tibial_label : (m,) int
         The label-map value each tibial face came from.
     medial_label, lateral_label : int
@@ -87,6 +94,10 @@ class KneeGeometry:
         Frame of the label map ("LPS" for the NRRD knee).
     layers : dict[int, CartilageLayers]
         The articular/subchondral split of each cartilage label.
+    tibial_tissue : (m,) str
+        ``"cartilage"`` or ``"meniscus"`` per face of ``tibial``: with menisci, ``tibial``
+        holds their femoral surfaces after the two cartilage compartments, and
+        ``tibial_thickness`` their wedge height (to their base).
     """
 
     femoral: Surface
@@ -102,6 +113,16 @@ class KneeGeometry:
     tibial_normal: np.ndarray
     frame: str
     layers: dict[int, CartilageLayers] = field(repr=False)
+    tibial_tissue: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.tibial_tissue is None:
+            object.__setattr__(self, "tibial_tissue", np.full(self.tibial.n_faces, "cartilage"))
+
+    @property
+    def meniscus_mask(self) -> np.ndarray:
+        """(m,) bool: the tibial faces that are a meniscus's femoral surface."""
+        return self.tibial_tissue == "meniscus"
 
     def compartment_mask(self, name: str) -> np.ndarray:
         """(m,) bool: the tibial faces of ``"medial"`` or ``"lateral"``."""
@@ -123,6 +144,7 @@ def knee_from_label_map(
     medial_label: int | None = None,
     min_thickness_mm: float = MIN_THICKNESS_MM,
     max_thickness_mm: float = MAX_THICKNESS_MM,
+    menisci: tuple[int, int] | None = None,
 ) -> KneeGeometry:
     """Tibiofemoral articular surfaces, thickness and compartments from a knee label map.
 
@@ -144,6 +166,12 @@ def knee_from_label_map(
         Which of ``tibial_cartilage`` is medial; ``None`` decides with the fibula (lateral).
     min_thickness_mm, max_thickness_mm : float, mm
         Thickness clamp (:func:`thickness_from_surface`).
+    menisci : (int, int) or None
+        Meniscus labels (the shared MRI: :data:`MENISCI`). Each meniscus's femoral surface —
+        its faces within :data:`MENISCUS_TOP_MAX_ANGLE_DEG` of superior — joins ``tibial``,
+        with its wedge height (along −n to the meniscus's other faces) as thickness, in the
+        compartment whose cartilage centroid it lies nearer to (``tibial_tissue`` says
+        which faces). ``None``: cartilage only.
 
     Returns
     -------
@@ -163,7 +191,7 @@ def knee_from_label_map(
     """
     label_map = _as_label_map(path_or_map)
     present = set(label_map.present_labels())
-    needed = [femoral_cartilage, *tibial_cartilage, femur, tibia]
+    needed = [femoral_cartilage, *tibial_cartilage, femur, tibia, *(menisci or ())]
     if medial_label is None:
         if fibula is None:
             raise InputError(
@@ -229,6 +257,24 @@ def knee_from_label_map(
     superior /= np.linalg.norm(superior)
     plateau = np.average(tibial.face_normals, axis=0, weights=tibial.areas)
     plateau /= np.linalg.norm(plateau)
+    tissue = np.full(tibial.n_faces, "cartilage")
+    if menisci:
+        mid = 0.5 * (centroid[medial_label] + centroid[lateral_label])
+        tops, heights = [], []
+        for lab in menisci:
+            top, height = meniscus_top(extract_label(label_map, lab, face_area_mm2=face_area, **options).surface,
+                                       superior, **clamp)
+            tops.append(top)
+            heights.append(height)
+            side = "medial" if (np.average(top.centroids, axis=0, weights=top.areas) - mid) @ medial_dir > 0 else "lateral"
+            compartment = np.concatenate([compartment, np.full(top.n_faces, side)])
+            tibial_label = np.concatenate([tibial_label, np.full(top.n_faces, lab)])
+            tissue = np.concatenate([tissue, np.full(top.n_faces, "meniscus")])
+        if len(set(compartment[tissue == "meniscus"])) != 2:
+            raise InputError(f"{label_map.source}: both menisci (labels {menisci}) lie over one compartment; check "
+                             "the meniscus labels")
+        tibial = concatenate_surfaces([tibial, *tops], name=f"{_stem(label_map)}:tibial-articular+menisci")
+        tib_thick = [*tib_thick, *heights]
     return KneeGeometry(
         femoral=fem.articular,
         femoral_thickness=fem_thick,
@@ -243,7 +289,31 @@ def knee_from_label_map(
         tibial_normal=plateau,
         frame=label_map.frame,
         layers=layers,
+        tibial_tissue=tissue,
     )
+
+
+def meniscus_top(closed: Surface, superior: np.ndarray, **clamp) -> tuple[Surface, ThicknessResult]:
+    """A meniscus's femoral surface and its wedge height (mm) per face.
+
+    Parameters
+    ----------
+    closed : Surface
+        The meniscus's closed surface (outward normals).
+    superior : (3,) float
+        The knee's superior direction.
+    **clamp
+        ``min_mm`` / ``max_mm`` of :func:`thickness_from_surface`.
+    """
+    if closed.volume_mm3 < 0:
+        closed = closed.flipped()
+    top = closed.face_normals @ np.asarray(superior, float) > np.cos(np.radians(MENISCUS_TOP_MAX_ANGLE_DEG))
+    if not top.any() or top.all():
+        raise InputError(f"{closed.name}: no face of the meniscus faces the femur, or every face does: is it a "
+                         "meniscus label?")
+    surface = closed.submesh(top, name=f"{closed.name}:femoral-side")
+    base = closed.submesh(~top, name=f"{closed.name}:base").flipped()
+    return surface, thickness_from_surface(surface, base, **clamp)
 
 
 #: What each label of a knee label map is (for messages).
