@@ -89,3 +89,30 @@ def test_mapped_footprints_lie_on_the_mri_bones(lenhart, shared_data):
         gap = [b.strain - b.reference_strain for b in fam[name]]
         assert np.max(np.abs(gap)) < 0.09, name
     assert all(b.strain > b.reference_strain + 0.1 for b in fam["LCL"])
+    # the patellar tendon's tuberosity, carried as the tibial ends are, lands on this tibia too
+    from articular.multibody.ligament_mapping import map_tibial_point, patellar_tendon_insertion
+
+    T = map_tibial_point(m, patellar_tendon_insertion(bundles), tibia)
+    from scipy.spatial import cKDTree
+
+    assert cKDTree(bone[6].centroids).query(T)[0] < 5.0   # measured 2.6 mm
+
+
+def test_scan_slack_gives_lenharts_reference_strain_as_scanned(lenhart):
+    """at_scan_strain: l₀ = L_scan / (1 + ε_ref), so every bundle holds its reference strain at the
+    target's pose as given (round-off), with the same ends and stiffness."""
+    from articular.multibody.ligament_mapping import at_scan_strain
+
+    bundles, cartilage = lenhart
+    med, lat = plateau_centres(cartilage)
+    origin = 0.5 * (med + lat)
+    femur = AnatomicalFrame("femur", "right", np.array([0.0, 0.0, 0.0]), np.eye(3))
+    tibia = AnatomicalFrame("tibia", "right", origin + [0.0, -3.0, 0.0], np.eye(3),
+                            fit={"plateau_width_mm": 1.1 * np.linalg.norm(lat - med)})
+    m = map_ligaments(bundles, cartilage, femur, tibia)
+    s = at_scan_strain(m)
+    assert len(s.bundles) == len(m.bundles) and "reference strain" in s.method
+    for a, b in zip(m.bundles, s.bundles, strict=True):
+        assert b.strain == pytest.approx(a.reference_strain, abs=1e-12)
+        assert b.stiffness_N == a.stiffness_N and np.array_equal(b.femoral_mm, a.femoral_mm)
+    assert any(abs(a.strain - a.reference_strain) > 0.01 for a in m.bundles)   # it changed something

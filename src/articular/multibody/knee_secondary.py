@@ -65,6 +65,8 @@ class KneeBalance:
     femoral_pressure_MPa, tibial_pressure_MPa : (m,) float32, MPa
         Pressure on every face of the femoral (at ``pose_femur``) and tibial cartilage: the
         maps. float32 keeps a stance of 101 frames of a 60 k-face knee near 30 MB.
+    meniscus_share : float
+        The menisci's part of the contact force along the load (0 without menisci).
     crushed_faces : int
         Faces of either surface beyond the pressure law's range at the balanced pose: their
         pressure is capped, so a peak there is not a result (the solver's warning is caught
@@ -85,6 +87,7 @@ class KneeBalance:
     crushed_faces: int = 0
     femoral_pressure_MPa: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
     tibial_pressure_MPa: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
+    meniscus_share: float = 0.0
 
 
 def _bundle_tensions(mapping: LigamentMapping, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -176,6 +179,7 @@ def balance_knee(
     pose_femur=None,
     about_mm=None,
     initial_q=None,
+    meniscus: np.ndarray | None = None,
     **solver,
 ) -> KneeBalance:
     """The femur's pose on the fixed tibia at which contact and ligaments carry ``load_N``.
@@ -203,6 +207,8 @@ def balance_knee(
         starting pose).
     initial_q : (5,) float, optional
         Warm start (``KneeBalance.q`` of the previous frame).
+    meniscus : (m,) bool, optional
+        The faces of B that are menisci (``KneeGeometry.meniscus_mask``), for ``meniscus_share``.
     **solver
         Passed to :func:`~articular.contact.equilibrium.solve_equilibrium` (tolerances).
     """
@@ -229,6 +235,10 @@ def balance_knee(
     direction = np.asarray(load_N, float) / np.linalg.norm(load_N)
     along = {name: float(c["force_N"] @ direction) for name, c in comps.items()}  # the tibia is pushed along the load
     share = along.get("medial", 0.0) / sum(along.values()) if sum(along.values()) > 0 else float("nan")
+    carried = 0.0
+    if meniscus is not None and np.any(meniscus) and sum(along.values()) > 0:
+        carried = float(surface_metrics(res.state.b, mask=np.asarray(meniscus, bool)).force_N @ direction
+                        / sum(along.values()))
     return KneeBalance(
         pose_femur=pose, q=res.q, angles=knee_angles(moved, tibia).to_dict(),
         contact_force_N=np.asarray(total, float), compartments=comps, medial_share=float(share),
@@ -237,4 +247,4 @@ def balance_knee(
         residual_N=float(res.residual_N), residual_Nmm=float(res.residual_Nmm), iterations=int(res.iterations),
         crushed_faces=int(res.state.a.crushed.sum() + res.state.b.crushed.sum()),
         femoral_pressure_MPa=res.state.a.pressure_MPa.astype(np.float32),
-        tibial_pressure_MPa=res.state.b.pressure_MPa.astype(np.float32))
+        tibial_pressure_MPa=res.state.b.pressure_MPa.astype(np.float32), meniscus_share=carried)

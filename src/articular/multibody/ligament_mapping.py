@@ -183,12 +183,43 @@ def map_ligaments(
 
 
 def map_lenhart_ligaments(osim_path: str | Path, tibial_cartilage_path: str | Path, femur: AnatomicalFrame,
-                          tibia: AnatomicalFrame) -> LigamentMapping:
-    """:func:`map_ligaments` from the files of OpenSim-JAM's ``lenhart2015`` model (its cartilage in metres)."""
+                          tibia: AnatomicalFrame, *, slack: str = "scaled") -> LigamentMapping:
+    """:func:`map_ligaments` from the files of OpenSim-JAM's ``lenhart2015`` model (its cartilage in metres).
+
+    ``slack="scan"`` then sets each bundle's slack length so that the knee as scanned holds
+    Lenhart's reference strain (:func:`at_scan_strain`)."""
     from articular.io.surfaces import read_surface
 
-    return map_ligaments(read_ligament_bundles(osim_path), read_surface(tibial_cartilage_path, units="m"),
-                         femur, tibia)
+    mapping = map_ligaments(read_ligament_bundles(osim_path), read_surface(tibial_cartilage_path, units="m"),
+                            femur, tibia)
+    if slack == "scan":
+        return at_scan_strain(mapping)
+    if slack != "scaled":
+        raise InputError(f"slack: expected 'scaled' or 'scan', got {slack!r}")
+    return mapping
+
+
+#: How :func:`at_scan_strain` sets the slack lengths (for reports).
+SCAN_SLACK_METHOD = ("slack length = length as scanned / (1 + Lenhart's reference strain): the scanned knee, unloaded "
+                     "and near extension, is taken as Lenhart's reference pose (his full extension)")
+
+
+def at_scan_strain(mapping: LigamentMapping) -> LigamentMapping:
+    """The bundles with slack lengths that give each its source reference strain at the target's
+    scanned pose: l₀ = L_scan / (1 + ε_ref).
+
+    Why: the mapping carries Lenhart's attachments onto another knee by frames and one scale,
+    so the bundle lengths between those ends are this knee's, not his; with his slack lengths
+    scaled, the shared MRI knee's LCL sits 15 % longer than his reference strain before any
+    load, and pulls 190–390 N at every frame of stance. A knee scanned unloaded near extension
+    is the pose his reference strains describe (his model's full extension), so they are set
+    there. Stiffness is unchanged.
+    """
+    from dataclasses import replace
+
+    bundles = tuple(replace(b, slack_mm=float(np.linalg.norm(b.femoral_mm - b.tibial_mm) / (1.0 + b.reference_strain)))
+                    for b in mapping.bundles)
+    return replace(mapping, bundles=bundles, method=f"{mapping.method}; {SCAN_SLACK_METHOD}")
 
 
 def attachment_distances(mapping: LigamentMapping, femur_bone: Surface, tibia_bones: list[Surface]

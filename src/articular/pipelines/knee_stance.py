@@ -34,9 +34,13 @@ from articular.contact.ef import ElasticFoundation, Layer
 from articular.errors import EquilibriumError, InputError
 from articular.geometry.anatomical_frames import AnatomicalFrame
 from articular.io.motion import TimeSeries
+from articular.geometry.knee import MENISCI
 from articular.multibody.knee_secondary import KneeBalance, balance_knee
 
 M_TO_MM = 1000.0
+#: Menisci in compression: E and ν of the knee study's transversely isotropic menisci (SPEC §5.2;
+#: the axial modulus — the circumferential one, which carries hoop stress, is not an EF's).
+MENISCUS_MODULUS_MPa, MENISCUS_POISSON = 20.0, 0.3
 
 
 @dataclass(frozen=True)
@@ -117,6 +121,9 @@ def knee_stance(
     joint: str | None = None,
     muscle_forces: TimeSeries | None = None,
     patellar_ratio: float = 1.0,
+    surface_faces: int | None = None,
+    menisci: tuple[int, int] | None = MENISCI,
+    ligament_slack: str = "scan",
 ) -> KneeStance:
     """Balance the MRI knee at every frame of a joint-reaction series.
 
@@ -150,6 +157,19 @@ def knee_stance(
         is balanced as it is.
     patellar_ratio : float
         Patellar tendon over quadriceps force (1: a frictionless pulley).
+    surface_faces : int, optional
+        Faces of the closed femoral cartilage surface (``knee_from_label_map``'s
+        ``target_faces``; default :data:`~articular.geometry.knee.KNEE_TARGET_FACES`), for a
+        decimation check.
+    menisci : (int, int) or None
+        Meniscus labels (default: the shared MRI's 9 and 10). Their femoral surfaces join the
+        tibial contact surface as a layer of E = :data:`MENISCUS_MODULUS_MPa`, ν =
+        :data:`MENISCUS_POISSON`, their wedge height thick; labels absent from the map, or
+        ``None``: cartilage only (the summary says which).
+    ligament_slack : {"scan", "scaled"}
+        Slack lengths that give Lenhart's reference strains at the knee as scanned (default;
+        :func:`~articular.multibody.ligament_mapping.at_scan_strain`), or his scaled by the
+        plateau width.
     """
     from articular.geometry.knee import knee_from_label_map
     from articular.io.labelmap import read_label_map
@@ -167,13 +187,19 @@ def knee_stance(
     frames = knee_frames(label_map, side=side)
     femur, tibia = AnatomicalFrame.from_dict(frames["femur"]), AnatomicalFrame.from_dict(frames["tibia"])
     reg = register_knee(femur, tibia, knee)
-    geometry = knee_from_label_map(label_map)
+    present = set(label_map.present_labels())
+    use_menisci = tuple(menisci) if menisci and set(menisci) <= present else None
+    geometry = knee_from_label_map(label_map, menisci=use_menisci,
+                                   **({"target_faces": surface_faces} if surface_faces else {}))
+    m = geometry.meniscus_mask
     model = ElasticFoundation(geometry.femoral, geometry.tibial,
                               layer_a=Layer(geometry.femoral_thickness.thickness_mm, modulus_MPa, poisson),
-                              layer_b=Layer(geometry.tibial_thickness.thickness_mm, modulus_MPa, poisson))
+                              layer_b=Layer(geometry.tibial_thickness.thickness_mm,
+                                            np.where(m, MENISCUS_MODULUS_MPa, modulus_MPa),
+                                            np.where(m, MENISCUS_POISSON, poisson)))
     cartilage = Path(ligament_cartilage) if ligament_cartilage is not None else \
         Path(ligaments_osim).with_name("lenhart2015-R-tibia-cartilage.stl")
-    ligaments = map_lenhart_ligaments(ligaments_osim, cartilage, femur, tibia)
+    ligaments = map_lenhart_ligaments(ligaments_osim, cartilage, femur, tibia, slack=ligament_slack)
     t_setup = time.perf_counter()
 
     t_jr = np.asarray(jr_loads.time_s, float)
@@ -207,7 +233,7 @@ def knee_stance(
         moment = M[k] + np.cross(p[k] - centre, F[k])           # about the femoral knee centre
         moments[k] = moment
         args = (model, femur, tibia, geometry.tibial_compartment, F[k])
-        opts = dict(moment_Nmm=moment, ligaments=ligaments, pose_femur=start, about_mm=centre)
+        opts = dict(moment_Nmm=moment, ligaments=ligaments, pose_femur=start, about_mm=centre, meniscus=m)
         b, reason = None, ""
         for warm in ([previous] if previous is not None else []) + [None]:   # warm start, then from the model's pose
             try:
@@ -257,6 +283,7 @@ def knee_stance(
                     lambda b, where=where, d=d, comp=comp:
                     (b.compartments[comp][f"{where}_mm"] - tibia.origin_mm) @ d if comp in b.compartments else np.nan)
     cols["medial_share"] = column(lambda b: b.medial_share)
+    cols["meniscus_share"] = column(lambda b: b.meniscus_share)
     for key in ("flexion_deg", "adduction_deg", "internal_rotation_deg", "medial_mm", "anterior_mm", "superior_mm"):
         cols[key] = column(lambda b, key=key: b.angles[key])
     for fam in sorted({b_.family for b_ in ligaments.bundles}):
@@ -267,14 +294,18 @@ def knee_stance(
     summary = {
         "label_map": str(label_map_path), "model": str(model_path), "joint": knee.joint, "side": side,
         "frames": len(times), "femur_frame": femur.to_dict(), "tibia_frame": tibia.to_dict(),
-        "registration": reg.to_dict(), "ligaments": {"scale": ligaments.scale,
-                                                                         "bundles": len(ligaments.bundles)},
+        "registration": reg.to_dict(), "ligaments": {"scale": ligaments.scale, "bundles": len(ligaments.bundles),
+                                                     "slack": ligament_slack, "method": ligaments.method},
         "reaction": ("the model's knee reaction with its extensors' pull on the tibia exchanged for a patellar "
                      "tendon (articular.musculoskeletal.knee_extensors)" if tendon is not None else
                      "the model's knee reaction as OpenSim computes it (no patellar tendon exchange: "
                      + ("no muscle forces given)" if muscle_forces is None else
                         f"no knee extensor of the model acts on its {knee.tibia_body})")),
         **({"patellar_tendon": tendon} if tendon is not None else {}),
+        "menisci": ({"labels": list(use_menisci), "modulus_MPa": MENISCUS_MODULUS_MPa, "poisson": MENISCUS_POISSON,
+                     "faces": int(m.sum()), "area_mm2": float(geometry.tibial.areas[m].sum())}
+                    if use_menisci else f"not modelled ({'none asked' if not menisci else f'labels {list(menisci)} absent'}):"
+                                        " cartilage on cartilage only"),
         "held": f"flexion ({knee.coordinate} from IK)",
         "free": "three translations, adduction (about the tibia's anterior axis) and internal rotation (its long axis)",
         "balance": "load = contact + ligaments on the tibia, residual per frame in residual_N / residual_Nmm",
