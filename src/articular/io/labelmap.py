@@ -111,13 +111,19 @@ class LabelMap:
         return float(abs(np.linalg.det(self.affine[:3, :3])))
 
     def present_labels(self) -> list[int]:
-        """Sorted non-zero label values that occur in the map."""
+        """Sorted non-zero label values that occur in the map (counted once per map: the labels
+        are not changed after reading)."""
+        cached = self.__dict__.get("_present")
+        if cached is not None:
+            return list(cached)
         labels = np.asarray(self.labels)
         if labels.dtype.kind in "ub" and labels.dtype.itemsize <= 2:   # counting is 10× faster than sorting
             values = np.flatnonzero(np.bincount(labels.ravel(order="K"), minlength=1))
         else:
             values = np.unique(labels)
-        return [int(v) for v in values if v != 0]
+        present = [int(v) for v in values if v != 0]
+        object.__setattr__(self, "_present", tuple(present))
+        return present
 
     def index_to_mm(self, ijk: np.ndarray) -> np.ndarray:
         """Map voxel indices ``(k, 3)`` (fractional allowed) to physical mm ``(k, 3)``."""
