@@ -111,3 +111,51 @@ def test_so_setup_drives_the_static_optimisation(opensim_example, tmp_path) -> N
     with pytest.raises(StaticOptimizationError, match=r"fall short on lumbar_extension [0-9.]+ N·m of"):
         run_static_optimization(g["model_path"], ik, g["grf_mot"], g["grf_setup"], out_dir=tmp_path / "so",
                                 reserves=setup.reserves, lowpass_hz=setup.lowpass_hz, time_range=(0.68, 0.72))
+
+
+def _id_setup(path: Path, *, lowpass="6", time_range="0 2.5", exclude="Muscles", loads="") -> Path:
+    path.write_text(f"""<?xml version="1.0" encoding="UTF-8" ?>
+<OpenSimDocument Version="30000">
+  <InverseDynamicsTool name="walk">
+    <time_range> {time_range}</time_range>
+    <forces_to_exclude> {exclude}</forces_to_exclude>
+    <external_loads_file>{loads}</external_loads_file>
+    <lowpass_cutoff_frequency_for_coordinates>{lowpass}</lowpass_cutoff_frequency_for_coordinates>
+  </InverseDynamicsTool>
+</OpenSimDocument>
+""")
+    return path
+
+
+def test_id_setup_sets_sos_inverse_dynamics(g2354, stock_run, tmp_path) -> None:
+    """The lab's ID setup (the shared trial's walk_Setup_ID.xml: 6 Hz, Muscles excluded, its external
+    loads in a folder that is not there): the same loads as the default run (6 Hz is the default),
+    and the summary says what was taken from it."""
+    shared_id = Path(__file__).resolve().parents[3] / "shared" / "data" / "opensim_gait10dof18musc" / "walk_Setup_ID.xml"
+    if not shared_id.is_file():
+        pytest.skip(f"{shared_id} is absent")
+    proc = _cli(g2354, tmp_path / "out", "--ik-setup", str(g2354["dir"] / "subject01_Setup_IK.xml"),
+                "--reserves", str(g2354["dir"] / "gait2354_CMC_Actuators.xml"), "--id-setup", str(shared_id))
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(proc.stdout)
+    info = s["so"]["inverse_dynamics"]
+    assert info["lowpass_hz"] == 6.0 and info["excluded"] == ["Actuators"] and info["time_range_s"] == [0.0, 2.5]
+    assert "not found beside the setup" in info["external_loads"]
+    assert s["peak_jrf_BW"] == pytest.approx(stock_run["peak_jrf_BW"], rel=1e-6)
+
+
+def test_id_setup_disagreements_are_refused_before_opensim(g2354, tmp_path) -> None:
+    run = {k: v for k, v in g2354.items() if k != "dir"}
+    other = tmp_path / "other_grf.xml"
+    other.write_text(g2354["grf_setup"].read_text().replace("calcn_r", "calcn_l", 1))
+    cases = [
+        (_id_setup(tmp_path / "short.xml", time_range="0 0.7"), r"reaches past the kinematics.*time range of short\.xml"),
+        (_id_setup(tmp_path / "loads.xml", loads=str(other)), r"names the external loads .*other_grf\.xml.*not --grf-setup"),
+    ]
+    for setup, match in cases:
+        with pytest.raises(InputError, match=match):
+            run_gait(**run, out_dir=tmp_path / setup.stem, id_setup=setup)
+        assert not (tmp_path / setup.stem / "opensim").exists()
+    so = Path(__file__).resolve().parents[1] / "data" / "opensim_models" / "gait2392" / "setup_static_optimization.xml"
+    with pytest.raises(InputError, match=r"filters the coordinates at 6 Hz, --so-setup .* not at all \(-1\)"):
+        run_gait(**run, out_dir=tmp_path / "lp", id_setup=_id_setup(tmp_path / "lp.xml"), so_setup=so)

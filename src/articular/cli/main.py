@@ -609,6 +609,7 @@ def gait(
     ik_motion: Optional[Path] = typer.Option(None, "--ik", help="Your own IK result (.mot/.sto, every model coordinate) instead of running IK; not with --ik-setup."),
     reserves: Optional[Path] = typer.Option(None, "--reserves", help="Reserve actuators (ForceSet XML); default 1 N·m / N on every coordinate."),
     so_setup: Optional[Path] = typer.Option(None, "--so-setup", help="Your OpenSim static-optimisation setup (AnalyzeTool): its <force_set_files> are the reserves and its low-pass cut-off is used; not with --reserves."),
+    id_setup: Optional[Path] = typer.Option(None, "--id-setup", help="Your OpenSim inverse-dynamics setup (InverseDynamicsTool): its low-pass cut-off, <forces_to_exclude> and time range are used for SO's inverse dynamics; its external loads must be --grf-setup's."),
     cost: CostOpt = typer.Option(CostOpt.volume, "--cost", help="Static optimisation cost: volume-weighted Σ Vᵢaᵢ² (SPEC §4) or unweighted Σ aᵢ²."),
     frames: int = typer.Option(101, "--frames", help="Points over stance for the contact stage."),
     head_radius: float = typer.Option(25.0, "--head-radius", help="Femoral head articular radius (mm)."),
@@ -655,7 +656,7 @@ def gait(
         summary = run_gait(
             model, trial, grf, grf_setup=grf_setup, out_dir=out, joint=joint, ik_setup=ik_setup, ik_motion=ik_motion,
             surfaces=surfaces,
-            reserves=reserves, so_setup=so_setup, cost=cost.value, n_frames=frames, head_radius_mm=head_radius,
+            reserves=reserves, so_setup=so_setup, id_setup=id_setup, cost=cost.value, n_frames=frames, head_radius_mm=head_radius,
             modulus_MPa=modulus, poisson=poisson, maps_at_percent=percents, series_every=series_every, iterations=iterate,
             progress=None if as_json else (lambda msg: typer.echo(f"… {msg}", err=True)),
             knee_label_map=label_map, ligaments=ligaments,

@@ -219,6 +219,7 @@ def run_static_optimization(
     include_passive: bool = False,
     residual_tol: float = RESIDUAL_TOL,
     allow_failed_frames: bool = False,
+    id_exclude_forces: Sequence[str] = (),
 ) -> StaticOptimizationResult:
     """Muscle forces that reproduce inverse dynamics at minimal Σ Wᵢ·V̂ᵢ·aᵢ² (+ reserves).
 
@@ -256,6 +257,9 @@ def run_static_optimization(
         rigid-tendon multipliers with geometric pennation.
     include_passive : bool
         Add the passive elastic fibre force along the tendon (OpenSim SO does not).
+    id_exclude_forces : sequence of str
+        Forces or groups the inverse dynamics leaves out besides the actuators (which it always
+        leaves out, as OpenSim's SO does), e.g. an ID setup's ``<forces_to_exclude>``.
     residual_tol : float
         Largest accepted |Σ generalised force − τ| (N·m or N) of a frame.
     allow_failed_frames : bool
@@ -290,7 +294,7 @@ def run_static_optimization(
     times = _frames(inputs, time_range)
     tau = run_inverse_dynamics(model_path, inputs.coordinates, inputs.grf_file, grf_xml_path,
                                out_dir=out / "inverse_dynamics", lowpass_hz=lowpass_hz,
-                               time_range=_id_range(times), exclude_forces=("Actuators",))
+                               time_range=_id_range(times), exclude_forces=("Actuators", *id_exclude_forces))
     if tau.n_frames != times.size or np.max(np.abs(tau.time_s - times)) > 1e-9:
         raise OpenSimToolError(f"inverse dynamics returned {tau.n_frames} frames, {times.size} were asked for")
     q, u = filtered_states(model, inputs.coordinates_file, bool(inputs.coordinates.in_degrees), lowpass_hz, times)

@@ -186,6 +186,7 @@ def run_gait(
     ik_motion: str | Path | None = None,
     reserves: str | Path | dict | None = None,
     so_setup: str | Path | None = None,
+    id_setup: str | Path | None = None,
     cost: Literal["volume", "unweighted"] = "volume",
     n_frames: int = 101,
     head_radius_mm: float = 25.0,
@@ -237,6 +238,13 @@ def run_gait(
         (:func:`~articular.musculoskeletal.so_setup.read_so_setup`; settings articular cannot
         honour are refused by name). Its time range is reported, not used: the stance is
         solved. Not with ``reserves``.
+    id_setup : path, optional
+        The lab's OpenSim inverse-dynamics setup (InverseDynamicsTool), for the inverse
+        dynamics inside static optimisation (:func:`_gait_id_settings`): its coordinate
+        low-pass cut-off (which must agree with ``so_setup``'s where both give one), its
+        ``<forces_to_exclude>`` (added to the actuators, which SO's inverse dynamics always
+        leaves out, as OpenSim's does), its ``<time_range>`` (must cover the stance) and its
+        ``<external_loads_file>`` (must be ``grf_setup``'s content when it names one that exists).
     cost : {"volume", "unweighted"}
     n_frames : int
         Points over stance (101 = every 1 %).
@@ -304,6 +312,7 @@ def run_gait(
         raise InputError("give either --so-setup (its <force_set_files> are the reserves) or --reserves, not both")
     named = {"model": model_path, "trial (TRC)": trc_path if ik_motion is None else None, "GRF (.mot)": grf_mot,
              "--grf-setup": grf_setup, "--ik-setup": ik_setup, "--ik": ik_motion, "--so-setup": so_setup,
+             "--id-setup": id_setup,
              "--reserves": reserves if isinstance(reserves, (str, Path)) else None}
     missing = [f"{what}: {p} does not exist" for what, p in named.items() if p is not None and not Path(p).is_file()]
     if missing:  # before any OpenSim work starts
@@ -315,6 +324,9 @@ def run_gait(
 
         so_settings = read_so_setup(so_setup)
         reserves, lowpass_hz = so_settings.reserves, so_settings.lowpass_hz
+    id_info = _gait_id_settings(Path(id_setup), grf_setup, so_setup, lowpass_hz) if id_setup is not None else None
+    if id_info is not None:
+        lowpass_hz = id_info["lowpass_hz"]
     wall: dict[str, float] = {}
     t_all = time.perf_counter()
     model = load_model(model_path)
@@ -330,6 +342,9 @@ def run_gait(
 
     if ik_motion is None:  # the span IK will solve, known before it runs
         _check_stance_covered(hs, to, _ik_span(trc_path, ik_setup), joint, grf_mot)
+    if id_info is not None and id_info["time_range_s"] is not None:
+        _check_stance_covered(hs, to, (*id_info["time_range_s"], f"the time range of {Path(id_setup).name}"), joint,
+                              grf_mot)
     prepare_output_dir(out)
     t0 = time.perf_counter()
     if ik_motion is None:
@@ -376,6 +391,7 @@ def run_gait(
         so = run_static_optimization(
             model_run, ik, grf_mot, grf_setup, out_dir=tools / f"so{it or ''}", reserves=reserves,
             volumes="estimate" if cost == "volume" else None, time_range=(lo, hi), lowpass_hz=lowpass_hz,
+            id_exclude_forces=id_info["exclude_forces"] if id_info else (),
         )
         wall["so"] = wall.get("so", 0.0) + time.perf_counter() - t0
 
@@ -390,6 +406,7 @@ def run_gait(
                                bw, wall, t_all, figures, ik_info, say, modulus_MPa, poisson,
                                dict(model=model_path, trial=trc_path if ik_motion is None else None, grf=grf_mot,
                                     grf_setup=grf_setup, ik_setup=ik_setup, ik_motion=ik_motion, so_setup=so_setup,
+                                    id_setup=id_setup,
                                     label_map=knee_label_map, ligaments=ligaments), cost, n_frames,
                                maps_at_percent, series_every)
 
@@ -433,6 +450,7 @@ def run_gait(
         command="articular gait",
         inputs={"model": model_path, "trial": trc_path if ik_motion is None else None, "grf": grf_mot,
                 "grf_setup": grf_setup, "ik_setup": ik_setup, "ik_motion": ik_motion, "so_setup": so_setup,
+                "id_setup": id_setup,
                 "reserves": reserves if isinstance(reserves, (str, Path)) else None},
         parameters={"joint": joint, "cost": cost, "frames": n_frames, "head_radius_mm": head_radius_mm,
                     "femoral_thickness_mm": femoral_thickness_mm, "acetabular_thickness_mm": acetabular_thickness_mm,
@@ -443,7 +461,7 @@ def run_gait(
                "reserves": str(reserves) if isinstance(reserves, (str, Path)) else
                "1 N·m / N on every coordinate" if reserves_default else
                "none (the SO setup names no actuator file)" if reserves is None else "given as a mapping",
-               "time_range_solved_s": [float(lo), float(hi)]}
+               "time_range_solved_s": [float(lo), float(hi)], "inverse_dynamics": id_info}
     summary = _summary(out, contact, jr, bw, (hs, to, mid), wall, files, cost, history if iterations else None,
                        ik_info, prov, so_info)
     return summary
@@ -488,6 +506,43 @@ def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, so, joint: 
     })
     write_json(out / "summary.json", summary)
     return summary
+
+
+def _gait_id_settings(id_setup: Path, grf_setup: Path, so_setup, so_lowpass_hz) -> dict:
+    """What the user's InverseDynamicsTool setup sets for SO's inverse dynamics, checked against
+    the other inputs (see ``run_gait``'s ``id_setup``); refused by name where they disagree."""
+    import xml.etree.ElementTree as ET
+
+    from articular.musculoskeletal.opensim_id import read_id_setup
+    from articular.musculoskeletal.opensim_session import read_setup_tool
+
+    settings = read_id_setup(id_setup)
+    lowpass = settings.get("lowpass_hz", so_lowpass_hz)
+    if so_setup is not None and "lowpass_hz" in settings and settings["lowpass_hz"] != so_lowpass_hz:
+        hz = lambda v: "not at all (-1)" if v is None else f"at {v:g} Hz"  # noqa: E731
+        raise InputError(f"--id-setup {id_setup.name} filters the coordinates {hz(settings['lowpass_hz'])}, "
+                         f"--so-setup {Path(so_setup).name} {hz(so_lowpass_hz)}: SO's inverse dynamics uses one "
+                         "cut-off; make them agree")
+    _, tool = read_setup_tool(id_setup, "InverseDynamicsTool", "ID")
+    named = (tool.findtext("external_loads_file") or "").strip()
+    loads_note = "not named"
+    if named:
+        candidate = (id_setup.parent / named) if not Path(named).is_absolute() else Path(named)
+        if candidate.is_file():
+            same = ET.tostring(ET.parse(candidate).getroot()) == ET.tostring(ET.parse(grf_setup).getroot())
+            if not same and candidate.resolve() != Path(grf_setup).resolve():
+                raise InputError(f"--id-setup {id_setup.name} names the external loads {candidate}, which is not "
+                                 f"--grf-setup {grf_setup}: pass the same file to both, or fix the setup")
+            loads_note = f"{named}: the same as --grf-setup"
+        else:
+            loads_note = f"{named}: not found beside the setup; --grf-setup used"
+    extra = tuple(f for f in settings.get("exclude_forces", ()) if f not in ("Muscles", "Actuators"))
+    return {"setup": str(id_setup.resolve()), "lowpass_hz": lowpass,
+            "time_range_s": list(settings["time_range"]) if settings.get("time_range") else None,
+            "exclude_forces": extra,
+            "excluded": ["Actuators", *extra],
+            "note": "SO's inverse dynamics leaves out every actuator (muscles and reserves), as OpenSim's SO does",
+            "external_loads": loads_note}
 
 
 def _ik_span(trc_path: Path, ik_setup) -> tuple[float, float, str]:
