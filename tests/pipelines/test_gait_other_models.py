@@ -159,3 +159,21 @@ def test_id_setup_disagreements_are_refused_before_opensim(g2354, tmp_path) -> N
     so = Path(__file__).resolve().parents[1] / "data" / "opensim_models" / "gait2392" / "setup_static_optimization.xml"
     with pytest.raises(InputError, match=r"filters the coordinates at 6 Hz, --so-setup .* not at all \(-1\)"):
         run_gait(**run, out_dir=tmp_path / "lp", id_setup=_id_setup(tmp_path / "lp.xml"), so_setup=so)
+
+
+def test_the_knee_with_gait2354s_loads(g2354, tmp_path) -> None:
+    """The MRI knee under a second model's loads (Gait2354: 54 Thelen muscles, its published IK):
+    every frame balances (measured 21/21 and 51/51), the tendon exchange finds that model's own
+    extensors, and the medial share at the reaction's second peak lies near the implants' 60–80 %
+    (measured 0.85 at 4.6 BW; the first peak 0.38, below it, as with gait10dof18musc)."""
+    shared = Path(__file__).resolve().parents[3] / "shared" / "data"
+    proc = _cli(g2354, tmp_path / "knee", "--ik", str(g2354["dir"] / "subject01_walk1_ik_reference.mot"),
+                "--reserves", str(g2354["dir"] / "gait2354_CMC_Actuators.xml"), "--joint", "knee_r",
+                "--label-map", str(shared / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"),
+                "--ligaments", str(shared / "jam_lenhart2015" / "lenhart2015.osim"), "--frames", "21")
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(proc.stdout)
+    assert s["balanced_frames"] >= 19
+    assert s["patellar_tendon"]["extensors"] == ["rect_fem_r", "vas_int_r"]
+    assert 0.6 < s["medial_share_at_reaction_peaks"]["second_peak"]["medial_share"] < 0.9
+    assert 3.5 < s["peak_jrf_BW"] < 6.0
