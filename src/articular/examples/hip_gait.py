@@ -183,6 +183,7 @@ def run_hip_gait(
 
 
 def _figures(out: Path, hip, peak: EquilibriumResult, columns: dict, k_peak: int, mb, ma) -> dict:
+    from articular.geometry.hip import PELVIS_AXES
     from articular.reports.figures import curves_png, surface_maps_png
 
     pole = hip.acetabular.centroids.mean(axis=0)
@@ -194,16 +195,16 @@ def _figures(out: Path, hip, peak: EquilibriumResult, columns: dict, k_peak: int
     files["pressure_png"] = surface_maps_png(
         out / "pressure_peak_frame.png",
         [
-            dict(surface=b.surface, values=b.pressure_MPa, view_dir=pole, label="pressure (MPa)", title="acetabular cartilage (view into the socket)", marker=mb.peak_location_mm),
-            dict(surface=fa_scene, values=a.pressure_MPa, view_dir=-pole, label="pressure (MPa)", title="femoral head cartilage (view onto the dome)", marker=ma.peak_location_mm),
+            dict(surface=b.surface, values=b.pressure_MPa, view_dir=pole, label="pressure (MPa)", title="acetabular cartilage (view into the socket)", marker=mb.peak_location_mm, orientation=PELVIS_AXES),
+            dict(surface=fa_scene, values=a.pressure_MPa, view_dir=-pole, label="pressure (MPa)", title="femoral head cartilage (view onto the dome)", marker=ma.peak_location_mm, orientation=PELVIS_AXES),
         ],
         title=f"Contact pressure at {pc:.0f} % of the walking cycle (peak frame)",
     )
     files["thickness_png"] = surface_maps_png(
         out / "thickness.png",
         [
-            dict(surface=hip.acetabular, values=hip.acetabular_thickness_mm, view_dir=pole, label="thickness (mm)", title="acetabular cartilage", cmap="viridis"),
-            dict(surface=hip.femoral, values=hip.femoral_thickness_mm, view_dir=-pole, label="thickness (mm)", title="femoral head cartilage", cmap="viridis"),
+            dict(surface=hip.acetabular, values=hip.acetabular_thickness_mm, view_dir=pole, label="thickness (mm)", title="acetabular cartilage", cmap="viridis", orientation=PELVIS_AXES),
+            dict(surface=hip.femoral, values=hip.femoral_thickness_mm, view_dir=-pole, label="thickness (mm)", title="femoral head cartilage", cmap="viridis", orientation=PELVIS_AXES),
         ],
         title="Cartilage thickness",
     )

@@ -113,6 +113,11 @@ def check_hip_dimensions(
              hint=" (≈ 6·n² faces per surface; 50 gives ≈ 15,000)")
 
 
+#: Anatomical directions of the pelvis (and femur) frame the hip is built in — OpenSim's body
+#: convention, x anterior, y superior — for labelling maps (reports.figures.draw_orientation).
+PELVIS_AXES = {"anterior": (1.0, 0.0, 0.0), "superior": (0.0, 1.0, 0.0)}
+
+
 def parametric_hip(
     *,
     head_radius_mm: float = 25.0,

@@ -33,7 +33,7 @@ from articular.io.output import check_output_dir, prepare_output_dir
 from articular.io.provenance import provenance
 from articular.errors import InputError
 from articular.contact.laws import aggregate_modulus
-from articular.geometry.hip import check_hip_dimensions
+from articular.geometry.hip import PELVIS_AXES, check_hip_dimensions
 from articular.io.motion import (
     TimeSeries,
     external_force_identifiers,
@@ -711,10 +711,6 @@ def _write_outputs(out: Path, contact: GaitContactResult, t: np.ndarray, hs: flo
     return files
 
 
-#: OpenSim's body convention (pelvis and femur frames): x anterior, y superior.
-_PELVIS_AXES = {"anterior": (1.0, 0.0, 0.0), "superior": (0.0, 1.0, 0.0)}
-
-
 def _cup_axis(hip) -> np.ndarray:
     """Unit view direction into the socket: from the hip centre to the acetabular centroid."""
     pole = hip.acetabular.centroids.mean(axis=0) - hip.center_mm
@@ -729,9 +725,9 @@ def _pressure_map(path: Path, contact: GaitContactResult, k: int, title: str) ->
     r = contact.results[k]
     return surface_maps_png(path, [
         dict(surface=hip.acetabular, values=r.state.b.pressure_MPa, view_dir=pole, label="pressure (MPa)",
-             title="acetabular cartilage (view into the socket)", orientation=_PELVIS_AXES),
+             title="acetabular cartilage (view into the socket)", orientation=PELVIS_AXES),
         dict(surface=r.state.a.surface.transformed(r.state.a.pose), values=r.state.a.pressure_MPa,
-             view_dir=-pole, label="pressure (MPa)", title="femoral head cartilage", orientation=_PELVIS_AXES),
+             view_dir=-pole, label="pressure (MPa)", title="femoral head cartilage", orientation=PELVIS_AXES),
     ], title=title)
 
 
@@ -746,10 +742,10 @@ def _figures(out: Path, contact: GaitContactResult, cols: dict, k: int) -> dict:
                                       f"Contact pressure at {pc:.0f} % of stance (peak frame)"),
         "cumulative_png": surface_maps_png(out / "cumulative_load.png", [
             dict(surface=hip.acetabular, values=contact.cumulative_MPa_s["acetabular"], view_dir=pole,
-                 label="∫p dt (MPa·s)", title="acetabular cartilage", cmap="magma", orientation=_PELVIS_AXES),
+                 label="∫p dt (MPa·s)", title="acetabular cartilage", cmap="magma", orientation=PELVIS_AXES),
             dict(surface=hip.femoral, values=contact.cumulative_MPa_s["femoral"], view_dir=-pole,
                  label="∫p dt (MPa·s)", title="femoral head cartilage (femur frame)", cmap="magma",
-                 orientation=_PELVIS_AXES),
+                 orientation=PELVIS_AXES),
         ], title="Pressure–time integral over stance"),
         "curves_png": curves_png(out / "curves_over_stance.png", cols["percent_stance"], [
             dict(series={"joint reaction": cols["jrf_BW"], "contact force": cols["contact_force_BW"]}, ylabel="force (BW)"),
