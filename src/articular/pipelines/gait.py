@@ -491,6 +491,9 @@ def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, so, joint: 
         f = result.summary["failed_frames"]
         warnings_out.append(f"{len(f)} of {len(t_stance)} frames did not balance (first at {f[0]['time_s']:.3f} s: "
                             f"{f[0]['reason'][:160]}); their rows are NaN in knee_timeseries.csv")
+    if isinstance(result.summary.get("menisci"), str):   # the label map has no meniscus labels
+        warnings_out.append(f"menisci {result.summary['menisci']}: without them the femur rests on cartilage alone, "
+                            "which on the shared knee crushed faces at the reaction's peaks and let it rotate 30°")
     crushed = result.summary["frames_with_crushed_faces"]
     if crushed:
         warnings_out.append(f"{crushed} balanced frame(s) have cartilage faces beyond the pressure law's range "
