@@ -33,8 +33,8 @@ import numpy as np
 from articular.contact.ef import ElasticFoundation, Layer
 from articular.errors import EquilibriumError, InputError
 from articular.geometry.anatomical_frames import AnatomicalFrame
+from articular.geometry.knee import MENISCI, KneeGeometry
 from articular.io.motion import TimeSeries
-from articular.geometry.knee import MENISCI
 from articular.multibody.knee_secondary import KneeBalance, balance_knee
 
 M_TO_MM = 1000.0
@@ -58,7 +58,7 @@ class KneeStance:
     summary: dict
     reaction_N: np.ndarray
     reaction_moment_Nmm: np.ndarray
-    geometry: object = None
+    geometry: KneeGeometry | None = None
     tibia: AnatomicalFrame | None = None
 
     def pressures_MPa(self, surface: str) -> np.ndarray:
@@ -321,8 +321,15 @@ def _patellar_tendon(model_path, coordinates, muscle_forces, jr_loads, knee, reg
     """The tibiofemoral reaction with the extensors' pull exchanged for the patellar tendon, and its columns;
     ``None`` when no extensor of the model acts on the tibia."""
     from articular.multibody.lenhart import read_ligament_bundles
-    from articular.multibody.ligament_mapping import map_tibial_point, patellar_tendon_insertion
-    from articular.musculoskeletal.knee_extensors import extensor_pull_on_tibia, patellar_tendon, tibiofemoral_reaction
+    from articular.multibody.ligament_mapping import (
+        map_tibial_point,
+        patellar_tendon_insertion,
+    )
+    from articular.musculoskeletal.knee_extensors import (
+        extensor_pull_on_tibia,
+        patellar_tendon,
+        tibiofemoral_reaction,
+    )
 
     slope = np.polyfit(knee.coordinate_deg, knee.flexion_deg, 1)[0]
     pull = extensor_pull_on_tibia(model_path, coordinates, muscle_forces, joint=knee.joint, coordinate=knee.coordinate,
