@@ -123,6 +123,7 @@ def plot_knee_maps(out: Path, stance: KneeStance, cols: dict, stance_s: tuple[fl
     pc = np.asarray(cols["percent_stance"])
     ok = np.asarray(cols["balanced"], bool)
     k = peak_pressure_frame(cols)
+    tibial = "tibial cartilage and menisci" if stance.geometry.meniscus_mask.any() else "tibial cartilage"
 
     def caption(i: int) -> str:
         crushed = int(np.nan_to_num(cols["crushed_faces"][i]))
@@ -130,7 +131,7 @@ def plot_knee_maps(out: Path, stance: KneeStance, cols: dict, stance_s: tuple[fl
                 f"medial share {cols['medial_share'][i]:.2f}" + (f", {crushed} crushed faces" if crushed else ""))
 
     files = {"pressure_peak_png": str(surface_maps_png(out / "knee_pressure_peak_frame.png", _with_disc_range([
-        _panel(stance, "tibial", tib_p[k], "tibial cartilage, seen from above", PRESSURE_LABEL),
+        _panel(stance, "tibial", tib_p[k], f"{tibial}, seen from above", PRESSURE_LABEL),
         _panel(stance, "femoral", fem_p[k], "femoral cartilage, seen from below", PRESSURE_LABEL,
                pose=stance.balances[k].pose_femur),
     ]), title=f"Peak pressure frame — {caption(k)}"))}
@@ -142,9 +143,9 @@ def plot_knee_maps(out: Path, stance: KneeStance, cols: dict, stance_s: tuple[fl
     names = {i: ", ".join(n.replace("_", " ") for n, j in chosen.items() if j == i) for i in order}
     files["pressure_over_stance_png"] = str(surface_maps_png(out / "knee_pressure_over_stance.png", _with_disc_range([
         _panel(stance, "tibial", tib_p[i], f"{names[i]}\n{caption(i)}", PRESSURE_LABEL) for i in order
-    ]), title="Tibial cartilage over stance, seen from above", ncols=min(3, len(order))))
+    ]), title=f"{tibial.capitalize()} over stance, seen from above", ncols=min(3, len(order))))
     files["cumulative_png"] = str(surface_maps_png(out / "knee_cumulative.png", _with_disc_range([
-        _panel(stance, "tibial", stance.cumulative_MPa_s("tibial"), "tibial cartilage, seen from above",
+        _panel(stance, "tibial", stance.cumulative_MPa_s("tibial"), f"{tibial}, seen from above",
                CUMULATIVE_LABEL),
         _panel(stance, "femoral", stance.cumulative_MPa_s("femoral"),
                "femoral cartilage at the scanned pose, seen from below", CUMULATIVE_LABEL),
