@@ -71,3 +71,19 @@ def test_the_disc_peak_depends_less_on_the_mesh_than_the_raw_peak():
         robust.append(neighbourhood_peak(c, a, p, disc)[0])
     assert np.all(np.abs(np.array(robust) / exact - 1) < 0.015)
     assert max(raw) / p0 - 1 > 0.05  # the raw peak picks the noise up
+
+
+def test_contact_force_is_surface_metrics_force():
+    """The force-only shortcut equals surface_metrics' force, whole and masked (round-off)."""
+    from articular.contact.ef import ElasticFoundation, Layer
+    from articular.contact.metrics import contact_force_N, surface_metrics
+    from articular.geometry.primitives import plane_grid, spherical_cap
+    from articular.geometry.transforms import rotation_matrix, translation
+
+    ball = spherical_cap(20.0, 25.0, 20, name="ball").transformed(rotation_matrix([1, 0, 0], np.pi))
+    model = ElasticFoundation(ball, plane_grid(30.0, 40), layer_a=None, layer_b=Layer(2.0, 10.0, 0.45))
+    b = model.evaluate(translation([0.0, 0.0, 19.6])).b
+    mask = b.surface.centroids[:, 0] > 0
+    np.testing.assert_allclose(contact_force_N(b), surface_metrics(b).force_N, rtol=1e-12)
+    np.testing.assert_allclose(contact_force_N(b, mask), surface_metrics(b, mask=mask).force_N, rtol=1e-12)
+    assert np.linalg.norm(contact_force_N(b)) > 10.0

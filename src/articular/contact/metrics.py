@@ -129,6 +129,13 @@ def surface_metrics(res: FaceResults, *, about_mm=None, mask: np.ndarray | None 
     )
 
 
+def contact_force_N(res: FaceResults, mask: np.ndarray | None = None) -> np.ndarray:
+    """(3,) float, N: the contact force on a surface (of the faces in ``mask``), as
+    :func:`surface_metrics`'s ``force_N`` but without the rest (no 2 mm² peak search)."""
+    p = res.pressure_MPa if mask is None else np.where(np.asarray(mask, bool), res.pressure_MPa, 0.0)
+    return -((p * res.areas_mm2)[:, None] * res.normals).sum(axis=0)
+
+
 def neighbourhood_peak(
     centroids_mm: np.ndarray,
     areas_mm2: np.ndarray,

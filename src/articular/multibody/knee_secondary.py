@@ -26,7 +26,7 @@ import numpy as np
 from articular.contact.ef import ElasticFoundation
 from articular.contact.equilibrium import solve_equilibrium
 from articular.contact.laws import CrushedLayerWarning
-from articular.contact.metrics import regional_metrics, surface_metrics
+from articular.contact.metrics import contact_force_N, regional_metrics
 from articular.geometry.anatomical_frames import AnatomicalFrame, knee_angles
 from articular.multibody.ligament_mapping import LigamentMapping
 from articular.multibody.ligaments import blankevoort_force, blankevoort_stiffness
@@ -231,13 +231,13 @@ def balance_knee(
                     "peak_pressure_MPa": m.peak_pressure_MPa, "peak_pressure_2mm2_MPa": m.peak_pressure_2mm2_MPa,
                     "peak_location_mm": m.peak_location_mm,
                     "center_of_pressure_mm": m.center_of_pressure_mm} for name, m in regions.items()}
-    total = surface_metrics(res.state.b).force_N
+    total = contact_force_N(res.state.b)
     direction = np.asarray(load_N, float) / np.linalg.norm(load_N)
     along = {name: float(c["force_N"] @ direction) for name, c in comps.items()}  # the tibia is pushed along the load
     share = along.get("medial", 0.0) / sum(along.values()) if sum(along.values()) > 0 else float("nan")
     carried = 0.0
     if meniscus is not None and np.any(meniscus) and sum(along.values()) > 0:
-        carried = float(surface_metrics(res.state.b, mask=np.asarray(meniscus, bool)).force_N @ direction
+        carried = float(contact_force_N(res.state.b, np.asarray(meniscus, bool)) @ direction
                         / sum(along.values()))
     return KneeBalance(
         pose_femur=pose, q=res.q, angles=knee_angles(moved, tibia).to_dict(),
