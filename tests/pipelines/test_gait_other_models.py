@@ -129,8 +129,9 @@ def _id_setup(path: Path, *, lowpass="6", time_range="0 2.5", exclude="Muscles",
 
 def test_id_setup_sets_sos_inverse_dynamics(g2354, stock_run, tmp_path) -> None:
     """The lab's ID setup (the shared trial's walk_Setup_ID.xml: 6 Hz, Muscles excluded, its external
-    loads in a folder that is not there): the same loads as the default run (6 Hz is the default),
-    and the summary says what was taken from it."""
+    loads named in a folder that is not there, and found beside the setup as OpenSim's example setups
+    are read): the same loads as the default run (6 Hz is the default), and the summary says what was
+    taken from it."""
     shared_id = Path(__file__).resolve().parents[3] / "shared" / "data" / "opensim_gait10dof18musc" / "walk_Setup_ID.xml"
     if not shared_id.is_file():
         pytest.skip(f"{shared_id} is absent")
@@ -140,7 +141,7 @@ def test_id_setup_sets_sos_inverse_dynamics(g2354, stock_run, tmp_path) -> None:
     s = json.loads(proc.stdout)
     info = s["so"]["inverse_dynamics"]
     assert info["lowpass_hz"] == 6.0 and info["excluded"] == ["Actuators"] and info["time_range_s"] == [0.0, 2.5]
-    assert "not found beside the setup" in info["external_loads"]
+    assert info["external_loads"].endswith("the same as --grf-setup")
     assert s["peak_jrf_BW"] == pytest.approx(stock_run["peak_jrf_BW"], rel=1e-6)
 
 
@@ -148,14 +149,27 @@ def test_id_setup_disagreements_are_refused_before_opensim(g2354, tmp_path) -> N
     run = {k: v for k, v in g2354.items() if k != "dir"}
     other = tmp_path / "other_grf.xml"
     other.write_text(g2354["grf_setup"].read_text().replace("calcn_r", "calcn_l", 1))
+    broken = tmp_path / "broken_grf.xml"
+    broken.write_text("<ExternalLoads><unclosed>")
+    spaced = tmp_path / "spaced_grf.xml"
+    spaced.write_text(g2354["grf_setup"].read_text().replace("\n", "\n  \n"))
     cases = [
-        (_id_setup(tmp_path / "short.xml", time_range="0 0.7"), r"reaches past the kinematics.*time range of short\.xml"),
+        (_id_setup(tmp_path / "short.xml", time_range="0 0.7"), r"reaches past the kinematics.*widen the <time_range> of short\.xml"),
         (_id_setup(tmp_path / "loads.xml", loads=str(other)), r"names the external loads .*other_grf\.xml.*not --grf-setup"),
+        (_id_setup(tmp_path / "broken.xml", loads=str(broken)), r"<external_loads_file> .*broken_grf\.xml: not readable XML"),
+        (_id_setup(tmp_path / "nyquist.xml", lowpass="31"), r"low-pass 31 Hz \(--id-setup\) is at or above the Nyquist frequency 30 Hz"),
+        (_id_setup(tmp_path / "nan.xml", lowpass="nan"), r"<lowpass_cutoff_frequency_for_coordinates> is 'nan'"),
+        (_id_setup(tmp_path / "reversed.xml", time_range="2 1"), r"<time_range> '2 1'.*t0 < t1"),
+        (_id_setup(tmp_path / "unknown.xml", exclude="Muscles NoSuchForce"), r"<forces_to_exclude> names \['NoSuchForce'\]"),
     ]
     for setup, match in cases:
         with pytest.raises(InputError, match=match):
             run_gait(**run, out_dir=tmp_path / setup.stem, id_setup=setup)
         assert not (tmp_path / setup.stem / "opensim").exists()
+    # the same loads in other whitespace are the same loads
+    proc = _cli(g2354, tmp_path / "spaced", "--ik", str(g2354["dir"] / "subject01_walk1_ik_reference.mot"),
+                "--id-setup", str(_id_setup(tmp_path / "spaced.xml", loads=str(spaced))), "--frames", "3")
+    assert proc.returncode == 0, proc.stderr
     so = Path(__file__).resolve().parents[1] / "data" / "opensim_models" / "gait2392" / "setup_static_optimization.xml"
     with pytest.raises(InputError, match=r"filters the coordinates at 6 Hz, --so-setup .* not at all \(-1\)"):
         run_gait(**run, out_dir=tmp_path / "lp", id_setup=_id_setup(tmp_path / "lp.xml"), so_setup=so)

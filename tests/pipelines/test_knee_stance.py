@@ -185,3 +185,9 @@ def test_gait_cli_runs_the_knee(shared_data, tmp_path):
     p = subprocess.run([*base, "--out", str(tmp_path / "bad")], capture_output=True, text=True, timeout=300, check=False)
     assert p.returncode == 2 and "needs --label-map" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "bad" / "opensim").exists()
+    # a left knee asked of this right-knee MRI: refused by its frames, before OpenSim runs
+    left = [a if a != "knee_r" else "knee_l" for a in base]
+    p = subprocess.run([*left, *knee, "--out", str(tmp_path / "left")], capture_output=True, text=True, timeout=300,
+                       check=False)
+    assert p.returncode == 2 and "is it a left leg" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "left").exists()

@@ -127,14 +127,23 @@ def read_id_setup(path: str | Path) -> dict[str, Any]:
     """
     p, tool = read_setup_tool(path, "InverseDynamicsTool", "ID")
     out: dict[str, Any] = {}
+    # absent, OpenSim's default is -1: no filtering (as OpenSim does, not articular's 6 Hz)
+    cut = _text(tool, "lowpass_cutoff_frequency_for_coordinates") or "-1"
     try:
-        if (cut := _text(tool, "lowpass_cutoff_frequency_for_coordinates")):
-            out["lowpass_hz"] = float(cut) if float(cut) > 0 else None
-        if (tr := _text(tool, "time_range").split()):
-            out["time_range"] = check_time_range([float(x) for x in tr], f"{p}: <time_range>")
+        hz = float(cut)
     except ValueError:
-        raise InputError(f"{p}: <lowpass_cutoff_frequency_for_coordinates> and <time_range> must be "
-                         f"numbers") from None
+        raise InputError(f"{p}: <lowpass_cutoff_frequency_for_coordinates> is {cut!r}, not a number (Hz; "
+                         "negative for no filtering)") from None
+    if not math.isfinite(hz):
+        raise InputError(f"{p}: <lowpass_cutoff_frequency_for_coordinates> is {cut!r}; give a cut-off in Hz "
+                         "(e.g. 6) or a negative value for no filtering")
+    out["lowpass_hz"] = hz if hz > 0 else None
+    if (tr := _text(tool, "time_range").split()):
+        try:
+            values = [float(x) for x in tr]
+        except ValueError:
+            raise InputError(f"{p}: <time_range> is {' '.join(tr)!r}; give two numbers, start and end (s)") from None
+        out["time_range"] = check_time_range(values, f"{p}: <time_range> {' '.join(tr)!r}")
     if (excl := _text(tool, "forces_to_exclude").split()):
         out["exclude_forces"] = tuple(excl)
     return out

@@ -283,7 +283,7 @@ def run_gait(
             raise InputError(f"--joint {joint}: user hip meshes and --iterate belong to the hip")
         from articular.geometry.knee import check_knee_labels
 
-        check_knee_labels(knee_label_map)   # a label missing is found now, not after OpenSim's stages
+        knee_map = check_knee_labels(knee_label_map)   # a label missing is found now, not after OpenSim's stages
         cartilage = Path(ligaments).with_name("lenhart2015-R-tibia-cartilage.stl")
         if not cartilage.is_file():
             raise InputError(f"--ligaments {ligaments}: the ligament mapping needs lenhart2015's tibial cartilage "
@@ -314,9 +314,12 @@ def run_gait(
              "--grf-setup": grf_setup, "--ik-setup": ik_setup, "--ik": ik_motion, "--so-setup": so_setup,
              "--id-setup": id_setup,
              "--reserves": reserves if isinstance(reserves, (str, Path)) else None}
-    missing = [f"{what}: {p} does not exist" for what, p in named.items() if p is not None and not Path(p).is_file()]
+    missing = [f"{what}: {p} {'is a folder, not a file' if Path(p).is_dir() else 'does not exist'}"
+               for what, p in named.items() if p is not None and not Path(p).is_file()]
     if missing:  # before any OpenSim work starts
         raise InputError("gait inputs not found:\n" + "\n".join(missing))
+    if knee:   # before IK, SO and JR: the image and the model's knee must match
+        knee_frames_found = _knee_checked_up_front(knee_map, model_path, joint)
     so_settings = None
     lowpass_hz = DEFAULT_LOWPASS_HZ
     if so_setup is not None:
@@ -334,6 +337,10 @@ def run_gait(
     if not joints.contains(joint):
         names = [joints.get(i).getName() for i in range(joints.getSize())]
         raise InputError(f"--joint {joint!r}: {model_path.name} has no such joint; its joints: {', '.join(names)}")
+    if id_info is not None:
+        _check_excluded_forces(model, id_info["exclude_forces"], Path(id_setup), model_path)
+    _check_lowpass(lowpass_hz, trc_path, ik_motion, "--id-setup" if id_info else "--so-setup" if so_setup else
+                   "articular's default")
     bw = body_weight_N(model)
     check_grf_scale(grf_mot, bw, model_path, grf_setup)  # before IK: a wrong force unit fails here, by name
     t0 = time.perf_counter()
@@ -344,7 +351,7 @@ def run_gait(
         _check_stance_covered(hs, to, _ik_span(trc_path, ik_setup), joint, grf_mot)
     if id_info is not None and id_info["time_range_s"] is not None:
         _check_stance_covered(hs, to, (*id_info["time_range_s"], f"the time range of {Path(id_setup).name}"), joint,
-                              grf_mot)
+                              grf_mot, fix=f"the <time_range> of {Path(id_setup).name}")
     prepare_output_dir(out)
     t0 = time.perf_counter()
     if ik_motion is None:
@@ -402,7 +409,8 @@ def run_gait(
                                 time_range=(lo, hi))[joint]
         wall["jr"] = wall.get("jr", 0.0) + time.perf_counter() - t0
         if knee:
-            return _knee_stage(out, model_path, knee_label_map, ligaments, ik, jr, so, joint, t_stance, (hs, to, mid),
+            return _knee_stage(out, model_path, (knee_map, knee_frames_found), ligaments, ik, jr, so, joint, t_stance,
+                               (hs, to, mid),
                                bw, wall, t_all, figures, ik_info, say, modulus_MPa, poisson,
                                dict(model=model_path, trial=trc_path if ik_motion is None else None, grf=grf_mot,
                                     grf_setup=grf_setup, ik_setup=ik_setup, ik_motion=ik_motion, so_setup=so_setup,
@@ -478,9 +486,10 @@ def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, so, joint: 
     t0 = time.perf_counter()
     say("knee contact over stance")
     side = "left" if joint.endswith("_l") else "right"
+    label_map, frames = label_map
     result = knee_stance(label_map, model_path, ik, jr.loads, side=side, ligaments_osim=ligaments, times_s=t_stance,
                          modulus_MPa=modulus_MPa, poisson=poisson, body_weight_N=bw, joint=joint,
-                         muscle_forces=so.forces)
+                         muscle_forces=so.forces, frames=frames)
     wall["contact"] = time.perf_counter() - t0
     files = write_knee_stance(out, result, stance[0], stance[1], figures=figures, maps_at_percent=maps_at_percent,
                               series_every=series_every)
@@ -511,13 +520,61 @@ def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, so, joint: 
     return summary
 
 
+def _knee_checked_up_front(label_map, model_path, joint: str) -> dict:
+    """The knee's frames from the label map and its registration into the model, before any
+    OpenSim stage: a flipped or mirrored image, a left/right mix-up (the fibula) or bones whose
+    axes the model's cannot match fail here, by name (:func:`~articular.pipelines.knee_frames.knee_frames`,
+    :func:`~articular.musculoskeletal.knee_registration.register_knee`)."""
+    from articular.geometry.anatomical_frames import AnatomicalFrame
+    from articular.musculoskeletal.knee_registration import register_knee
+    from articular.musculoskeletal.model_knee import model_knee
+    from articular.pipelines.knee_frames import knee_frames
+
+    side = "left" if joint.endswith("_l") else "right"
+    frames = knee_frames(label_map, side=side)
+    register_knee(AnatomicalFrame.from_dict(frames["femur"]), AnatomicalFrame.from_dict(frames["tibia"]),
+                  model_knee(model_path, side=side, joint=joint))
+    return frames
+
+
+def _check_excluded_forces(model, names, id_setup: Path, model_path: Path) -> None:
+    """Every ``<forces_to_exclude>`` name is one of the model's forces or force groups (OpenSim
+    only logs the ones it cannot find, and computes with them included)."""
+    fs = model.getForceSet()
+    known = {fs.get(i).getName() for i in range(fs.getSize())} | {"All", "Actuators", "Muscles"}
+    known |= {fs.getGroup(i).getName() for i in range(fs.getNumGroups())}
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise InputError(f"--id-setup {id_setup.name}: <forces_to_exclude> names {unknown}, which {model_path.name} "
+                         f"has neither as a force nor as a group (forces and groups: "
+                         f"{', '.join(sorted(known)[:12])}{'…' if len(known) > 12 else ''})")
+
+
+def _check_lowpass(lowpass_hz, trc_path: Path, ik_motion, source: str) -> None:
+    """A coordinate cut-off below the kinematics' Nyquist frequency (at or above it the
+    filter does not low-pass, and the accelerations — hence the joint loads — blow up)."""
+    if lowpass_hz is None:
+        return
+    from articular.io.motion import read_sto, read_trc
+
+    path = Path(ik_motion) if ik_motion is not None else trc_path
+    t = read_sto(path).time_s if ik_motion is not None else read_trc(path).time_s
+    if len(t) < 2:
+        return
+    fs = (len(t) - 1) / float(t[-1] - t[0])   # from the span: TRC times are often rounded to 1 ms
+    if lowpass_hz >= 0.5 * fs:
+        raise InputError(f"coordinate low-pass {lowpass_hz:g} Hz ({source}) is at or above the Nyquist frequency "
+                         f"{0.5 * fs:g} Hz of {path.name} (sampled at {fs:g} Hz): give a cut-off below it (6 Hz is "
+                         "usual for walking) or a negative value for no filtering")
+
+
 def _gait_id_settings(id_setup: Path, grf_setup: Path, so_setup, so_lowpass_hz) -> dict:
     """What the user's InverseDynamicsTool setup sets for SO's inverse dynamics, checked against
     the other inputs (see ``run_gait``'s ``id_setup``); refused by name where they disagree."""
     import xml.etree.ElementTree as ET
 
     from articular.musculoskeletal.opensim_id import read_id_setup
-    from articular.musculoskeletal.opensim_session import read_setup_tool
+    from articular.musculoskeletal.opensim_session import read_setup_tool, setup_file_path
 
     settings = read_id_setup(id_setup)
     lowpass = settings.get("lowpass_hz", so_lowpass_hz)
@@ -528,17 +585,23 @@ def _gait_id_settings(id_setup: Path, grf_setup: Path, so_setup, so_lowpass_hz) 
                          "cut-off; make them agree")
     _, tool = read_setup_tool(id_setup, "InverseDynamicsTool", "ID")
     named = (tool.findtext("external_loads_file") or "").strip()
+    candidate = setup_file_path(id_setup, named)   # as the IK and SO setups' files are found
     loads_note = "not named"
-    if named:
-        candidate = (id_setup.parent / named) if not Path(named).is_absolute() else Path(named)
-        if candidate.is_file():
-            same = ET.tostring(ET.parse(candidate).getroot()) == ET.tostring(ET.parse(grf_setup).getroot())
-            if not same and candidate.resolve() != Path(grf_setup).resolve():
-                raise InputError(f"--id-setup {id_setup.name} names the external loads {candidate}, which is not "
-                                 f"--grf-setup {grf_setup}: pass the same file to both, or fix the setup")
-            loads_note = f"{named}: the same as --grf-setup"
-        else:
-            loads_note = f"{named}: not found beside the setup; --grf-setup used"
+    if candidate is not None and candidate.is_file():
+        def canonical(path: Path, what: str) -> str:
+            try:   # the same XML whatever its whitespace and comments
+                return ET.canonicalize(from_file=str(path), strip_text=True)
+            except (ET.ParseError, OSError, ValueError) as exc:
+                raise InputError(f"{what} {path}: not readable XML ({exc})") from None
+
+        same = candidate.resolve() == Path(grf_setup).resolve() or \
+            canonical(candidate, f"--id-setup {id_setup.name}: <external_loads_file>") == canonical(Path(grf_setup), "--grf-setup")
+        if not same:
+            raise InputError(f"--id-setup {id_setup.name} names the external loads {candidate}, which is not "
+                             f"--grf-setup {grf_setup}: pass the same file to both, or fix the setup")
+        loads_note = f"{named}: the same as --grf-setup"
+    elif candidate is not None:
+        loads_note = f"{named}: no such file{' (a folder)' if candidate.is_dir() else ''}; --grf-setup used"
     extra = tuple(f for f in settings.get("exclude_forces", ()) if f not in ("Muscles", "Actuators"))
     return {"setup": str(id_setup.resolve()), "lowpass_hz": lowpass,
             "time_range_s": list(settings["time_range"]) if settings.get("time_range") else None,
@@ -562,14 +625,14 @@ def _ik_span(trc_path: Path, ik_setup) -> tuple[float, float, str]:
 
 
 def _check_stance_covered(hs: float, to: float, span: tuple[float, float, str], joint: str, grf_mot: Path,
-                          slack: float = 1e-9) -> None:
+                          slack: float = 1e-9, fix: str = "the IK setup's <time_range> (or the --ik file)") -> None:
     """Refuse a stance that reaches past the kinematics: its frames would be frozen, not solved."""
     t0, t1, what = span
     if hs < t0 - slack or to > t1 + slack:
         raise InputError(
             f"the stance of {_foot_body(joint)} ({hs:.4g}–{to:.4g} s, from {grf_mot.name}) reaches past the "
-            f"kinematics ({t0:.4g}–{t1:.4g} s, {what}); widen the IK setup's <time_range> (or the --ik file) to "
-            "cover the stance, or study the other leg or another trial")
+            f"kinematics ({t0:.4g}–{t1:.4g} s, {what}); widen {fix} to cover the stance, or study the other leg "
+            "or another trial")
 
 
 def _user_ik(model, path: Path) -> TimeSeries:

@@ -124,13 +124,14 @@ def knee_stance(
     surface_faces: int | None = None,
     menisci: tuple[int, int] | None = MENISCI,
     ligament_slack: str = "scan",
+    frames: dict | None = None,
 ) -> KneeStance:
     """Balance the MRI knee at every frame of a joint-reaction series.
 
     Parameters
     ----------
-    label_map_path : path
-        Knee label map (the shared MRI's labels by default).
+    label_map_path : path or LabelMap
+        Knee label map (the shared MRI's labels by default), or one already read.
     model_path : path
         The OpenSim model the reaction was computed with.
     coordinates : TimeSeries
@@ -170,6 +171,9 @@ def knee_stance(
         Slack lengths that give Lenhart's reference strains at the knee as scanned (default;
         :func:`~articular.multibody.ligament_mapping.at_scan_strain`), or his scaled by the
         plateau width.
+    frames : dict, optional
+        :func:`~articular.pipelines.knee_frames.knee_frames` of this label map, already
+        computed (the gait pipeline checks them before OpenSim's stages).
     """
     from articular.geometry.knee import knee_from_label_map
     from articular.io.labelmap import read_label_map
@@ -183,12 +187,16 @@ def knee_stance(
     if knee.coordinate not in coordinates.labels:
         raise InputError(f"{coordinates.source}: no column {knee.coordinate!r} (the knee's flexion coordinate of "
                          f"{model_path}); pass this model's IK result")
-    label_map = read_label_map(label_map_path)   # once, for the frames and the cartilage
-    frames = knee_frames(label_map, side=side)
+    from articular.io.labelmap import LabelMap
+
+    # once, for the frames and the cartilage (the gait pipeline hands over what it checked up front)
+    label_map = label_map_path if isinstance(label_map_path, LabelMap) else read_label_map(label_map_path)
+    frames = knee_frames(label_map, side=side) if frames is None else frames
     femur, tibia = AnatomicalFrame.from_dict(frames["femur"]), AnatomicalFrame.from_dict(frames["tibia"])
     reg = register_knee(femur, tibia, knee)
     present = set(label_map.present_labels())
     use_menisci = tuple(menisci) if menisci and set(menisci) <= present else None
+    absent_menisci = [lab for lab in (menisci or ()) if lab not in present]
     geometry = knee_from_label_map(label_map, menisci=use_menisci,
                                    **({"target_faces": surface_faces} if surface_faces else {}))
     m = geometry.meniscus_mask
@@ -292,7 +300,7 @@ def knee_stance(
     cols["residual_N"] = column(lambda b: b.residual_N)
     cols["residual_Nmm"] = column(lambda b: b.residual_Nmm)
     summary = {
-        "label_map": str(label_map_path), "model": str(model_path), "joint": knee.joint, "side": side,
+        "label_map": label_map.source, "model": str(model_path), "joint": knee.joint, "side": side,
         "frames": len(times), "femur_frame": femur.to_dict(), "tibia_frame": tibia.to_dict(),
         "registration": reg.to_dict(), "ligaments": {"scale": ligaments.scale, "bundles": len(ligaments.bundles),
                                                      "slack": ligament_slack, "method": ligaments.method},
@@ -304,8 +312,10 @@ def knee_stance(
         **({"patellar_tendon": tendon} if tendon is not None else {}),
         "menisci": ({"labels": list(use_menisci), "modulus_MPa": MENISCUS_MODULUS_MPa, "poisson": MENISCUS_POISSON,
                      "faces": int(m.sum()), "area_mm2": float(geometry.tibial.areas[m].sum())}
-                    if use_menisci else f"not modelled ({'none asked' if not menisci else f'labels {list(menisci)} absent'}):"
-                                        " cartilage on cartilage only"),
+                    if use_menisci else "not modelled (" + ("none asked" if not menisci else
+                                                            f"label(s) {absent_menisci} of {list(menisci)} absent; "
+                                                            "both menisci need their label") +
+                    "): cartilage on cartilage only"),
         "held": f"flexion ({knee.coordinate} from IK)",
         "free": "three translations, adduction (about the tibia's anterior axis) and internal rotation (its long axis)",
         "balance": "load = contact + ligaments on the tibia, residual per frame in residual_N / residual_Nmm",
