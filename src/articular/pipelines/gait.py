@@ -374,6 +374,11 @@ def run_gait(
                    "marker_weights_source": "none: kinematics given with --ik, no IK run",
                    "warnings": [f"kinematics read from {Path(ik_motion).name} (--ik): how well the markers determine "
                                 "them was not assessed"]}
+    if n_frames < SPARSE_FRAMES:
+        ik_info["warnings"].append(
+            f"{n_frames} points over stance (every {100 / (n_frames - 1):.0f} %): the contact's peaks and the "
+            "'reaction peaks' are taken at these points only and can miss the reaction's own peaks (peak_jrf_* is "
+            f"from every kinematics frame); use at least {SPARSE_FRAMES} (--frames) to resolve them")
     for w in ik_info["warnings"]:
         say(f"warning: {w}")
     reserves_default = reserves is None and so_settings is None  # a setup without actuator files: none
@@ -622,6 +627,10 @@ def _ik_span(trc_path: Path, ik_setup) -> tuple[float, float, str]:
             return setup.time_range[0], setup.time_range[1], f"the IK time range of {Path(ik_setup).name}"
     t = read_trc(trc_path).time_s
     return float(t[0]), float(t[-1]), f"the frames of {trc_path.name}"
+
+
+#: Fewer points over stance than this get a warning: the peaks are sampled, not resolved.
+SPARSE_FRAMES = 21
 
 
 def _check_stance_covered(hs: float, to: float, span: tuple[float, float, str], joint: str, grf_mot: Path,
