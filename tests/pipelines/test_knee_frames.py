@@ -84,3 +84,16 @@ def test_knee_frames_bad_input(shared_data, tmp_path, args, message):
     import re
 
     assert re.search(message, p.stderr), p.stderr
+
+
+def test_a_flipped_image_axis_is_blamed_on_the_orientation(shared_data):
+    """The MRI with one space direction negated: the tibia's shaft lies the other way, and the
+    message says the image's orientation, not the segmentation, is the likely fault."""
+    from articular.errors import InputError
+    from articular.io.labelmap import LabelMap, read_label_map
+    from articular.pipelines.knee_frames import knee_frames
+
+    lm = read_label_map(shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd")
+    flipped = LabelMap(lm.labels, lm.affine @ np.diag([1.0, -1.0, 1.0, 1.0]), None, lm.frame)
+    with pytest.raises(InputError, match=r"the other way: the image's orientation .* more likely than the segmentation"):
+        knee_frames(flipped, side="right")

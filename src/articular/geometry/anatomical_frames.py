@@ -638,9 +638,15 @@ def _shaft_axis(s: Surface, origin, sup, width: float, direction: int, name: str
     stop = min(o + SHAFT_WINDOW_MM[1], h.max() - 2.0)
     if stop - start < MIN_SHAFT_MM:
         where = "condyle" if what == "condylar" else "plateau"
+        other = o - h.min()   # how far the bone reaches the other way
+        hint = (f"; it reaches {other:.0f} mm the other way: the image's orientation (the header's space or affine, "
+                "LPS against RAS, a flipped axis) more likely than the segmentation is wrong"
+                if other > 2.0 * (h.max() - o) and other > start - o + MIN_SHAFT_MM else
+                "; segment more of the shaft or register with landmarks")
         raise InputError(
-            f"{name}: the bone reaches {h.max() - o:.0f} mm beyond the {where} centres; a shaft axis needs "
-            f"{start - o + MIN_SHAFT_MM + 2:.0f} mm; segment more of the shaft or register with landmarks"
+            f"{name}: the bone reaches {h.max() - o:.1f} mm beyond the {where} centres along the image's "
+            f"{'superior' if direction > 0 else 'inferior'} direction; a shaft axis needs "
+            f"{start - o + MIN_SHAFT_MM + 2:.1f} mm" + hint
         )
     d = axis
     for _ in range(2):   # sections normal to the hint, then normal to the first estimate

@@ -120,9 +120,11 @@ def register_knee(femur: AnatomicalFrame, tibia: AnatomicalFrame, knee: ModelKne
         _frontal_tilt(M, knee.hip_center_mm - knee.center_mm)
     if abs(frontal) > MAX_FEMUR_FRONTAL_DEG:
         raise InputError(
-            f"{knee.model}: the imaged femur's shaft lies {frontal:+.1f}° (frontal plane, + lateral) from the mechanical "
+            f"{femur.source or 'the imaged knee'} against {knee.model}: the imaged femur's shaft lies {frontal:+.1f}° "
+            "(frontal plane, + lateral) from the mechanical "
             f"axis of {knee.femur_body} once the condylar axes are matched — more than {MAX_FEMUR_FRONTAL_DEG:g}° "
-            "(anatomical: 5–7°). The bones cannot be matched: check the side, the image frame, and that the "
+            "(anatomical: 5–7°). The bones cannot be matched: check the side, the image frame (a mirrored image, "
+            "LPS against RAS), and that the "
             "model's femur frame is x anterior, y superior, z right"
         )
     angles = knee_angles(femur, tibia)
@@ -133,7 +135,8 @@ def register_knee(femur: AnatomicalFrame, tibia: AnatomicalFrame, knee: ModelKne
     long_axis = float(np.degrees(np.arccos(np.clip(axes[1, 1], -1.0, 1.0))))
     if long_axis > MAX_TIBIA_AXIS_DEG:
         raise InputError(
-            f"{knee.model}: at the scanned flexion ({angles.flexion_deg:.1f}°, {knee.coordinate} = {q:.1f}°) the imaged "
+            f"{tibia.source or 'the imaged knee'} against {knee.model}: at the scanned flexion ({angles.flexion_deg:.1f}°, "
+            f"{knee.coordinate} = {q:.1f}°) the imaged "
             f"tibia's long axis lies {long_axis:.1f}° from {knee.tibia_body}'s y — more than {MAX_TIBIA_AXIS_DEG:g}°. "
             "The bones cannot be matched: check the side, the image frame and the tibial labels"
         )
