@@ -35,6 +35,14 @@ def test_knee_frames_cli_writes_frames_angles_and_figure(shared_data, tmp_path):
     rows = (tmp_path / "ligaments.csv").read_text().splitlines()
     assert rows[0].startswith("bundle,family,femoral_x_mm") and len(rows) == 1 + sum(
         f["bundles"] for f in lg["families"].values())
+    # both slack definitions: Lenhart's scaled, and the one the stance uses (his reference strain as scanned)
+    import csv
+
+    table = list(csv.DictReader((tmp_path / "ligaments.csv").open()))
+    for r in table:
+        length = np.linalg.norm([float(r[f"femoral_{a}_mm"]) - float(r[f"tibial_{a}_mm"]) for a in "xyz"])
+        # the CSV keeps 6 significant digits: ends to ~1e-4 mm, strain to ~1e-7
+        assert float(r["slack_at_scan_mm"]) == pytest.approx(length / (1 + float(r["reference_strain"])), abs=2e-3)
     # the model block: the knee read from knee_r, the registration and its check on the meshes
     m = summary["model"]
     assert m["knee"]["joint"] == "knee_r" and m["knee"]["coordinate"] == "knee_angle_r"

@@ -129,6 +129,9 @@ class LigamentMapping:
         rows["slack_mm"] = np.array([b.slack_mm for b in self.bundles])
         rows["reference_strain"] = np.array([b.reference_strain for b in self.bundles])
         rows["strain_as_given"] = np.array([b.strain for b in self.bundles])
+        # the slack the knee's stance uses by default (at_scan_strain): the reference strain at this pose
+        rows["slack_at_scan_mm"] = np.array([np.linalg.norm(b.femoral_mm - b.tibial_mm) / (1.0 + b.reference_strain)
+                                             for b in self.bundles])
         return rows
 
 
