@@ -77,3 +77,34 @@ def _no_opensim_log_file():
     except ImportError:  # OpenSim (or articular's extra) absent: nothing to remove
         pass
     yield
+
+
+@pytest.fixture(scope="session")
+def opensim_ik_tool():
+    """``f(setup, model, trc, out, time_range=None)`` → the ``.mot`` of OpenSim's own IK tool."""
+    return _opensim_ik_tool
+
+
+def _opensim_ik_tool(setup: Path, model: Path, trc: Path, out: Path, time_range=None) -> Path:
+    """OpenSim alone: its InverseKinematicsTool built from the user's setup file, as a user of
+    OpenSim runs it (the model and markers given explicitly: setups name folders that do not
+    survive copying); returns the ``.mot`` it wrote in ``out``."""
+    import opensim as osim
+
+    from articular.musculoskeletal.opensim_session import opensim_log
+
+    out.mkdir(parents=True, exist_ok=True)
+    tool = osim.InverseKinematicsTool(str(setup))
+    osim_model = osim.Model(str(model))
+    tool.setModel(osim_model)  # the tool does not own it: keep the model alive until run() returns
+    tool.setMarkerDataFileName(str(trc))
+    if time_range is not None:
+        tool.setStartTime(time_range[0])
+        tool.setEndTime(time_range[1])
+    tool.setResultsDir(str(out))
+    tool.setOutputMotionFileName(str(out / "opensim_ik.mot"))
+    with opensim_log():
+        assert tool.run()
+    del tool, osim_model
+    return out / "opensim_ik.mot"
+

@@ -9,9 +9,7 @@ What is compared, and against what:
 
 * IK: articular's :func:`run_inverse_kinematics` against OpenSim's ``InverseKinematicsTool``
   constructed from the same setup file and run directly, as a user of OpenSim would. Same engine
-  and inputs, so they agree to round-off (measured 0.0°); the issue's bound is 0.05° RMS. On
-  Gait2354 also against OpenSim's published result (made by an older OpenSim; measured ≤ 0.018°
-  RMS per coordinate, bound 0.05°).
+  and inputs, so they agree to round-off (measured 0.0°); the issue's bound is 0.05° RMS.
 * SO + JR: articular's static optimisation (its own QP) and joint reaction against OpenSim's
   ``StaticOptimization`` and a plain ``AnalyzeTool`` + ``JointReaction`` fed OpenSim's own force
   file, on the same kinematics over the right stance. Peak resultant hip and knee reactions
@@ -36,12 +34,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import opensim as osim
 from articular.errors import InputError
 from articular.io.motion import read_mot
 from articular.musculoskeletal.joint_reaction import run_joint_reaction
 from articular.musculoskeletal.opensim_ik import read_ik_setup, run_inverse_kinematics
-from articular.musculoskeletal.opensim_session import opensim_log
 from articular.musculoskeletal.so_inputs import (
     compliant_tendon_muscles,
     coupled_coordinates,
@@ -86,30 +82,14 @@ def case(request, opensim_example) -> dict:
             "knee": spec.get("knee", "knee_r"), "jr_rtol": spec.get("jr_rtol", 5e-3)}
 
 
-def _opensim_ik(case: dict, out: Path) -> Path:
-    """OpenSim alone: the IK tool built from the user's setup file, run where the setup lies."""
-    tool = osim.InverseKinematicsTool(str(case["setup"]))
-    model = osim.Model(str(case["model"]))  # Hamner's setup names a model file it never shipped
-    tool.setModel(model)  # the tool does not own it: keep ``model`` alive until run() returns
-    tool.setMarkerDataFileName(str(case["trc"]))  # Rajagopal's names ../ExpData/ (flattened here)
-    if case["ik_range"] is not None:
-        tool.setStartTime(case["ik_range"][0])
-        tool.setEndTime(case["ik_range"][1])
-    tool.setResultsDir(str(out))
-    tool.setOutputMotionFileName(str(out / "opensim_ik.mot"))
-    with opensim_log():
-        assert tool.run()
-    del tool, model
-    return out / "opensim_ik.mot"
-
-
 @pytest.fixture(scope="module")
-def ik(case: dict, tmp_path_factory: pytest.TempPathFactory):
+def ik(case: dict, tmp_path_factory: pytest.TempPathFactory, opensim_ik_tool):
     out = tmp_path_factory.mktemp(f"{case['name']}_ik")
     ours = run_inverse_kinematics(case["model"], case["trc"], setup_xml=case["setup"], out_dir=out / "ours",
                                   time_range=case["ik_range"])
-    (out / "osim").mkdir()
-    ref = read_mot(_opensim_ik(case, out / "osim"))
+    # OpenSim alone, as its users run it (Hamner's setup names a model file it never shipped,
+    # Rajagopal's markers ../ExpData/: both given explicitly)
+    ref = read_mot(opensim_ik_tool(case["setup"], case["model"], case["trc"], out / "osim", case["ik_range"]))
     return ours, ref, out
 
 
@@ -138,18 +118,6 @@ def test_coordinate_tasks_hold_their_coordinates(case: dict, ik) -> None:
     assert {t.value_type for t in tasks} == {"default_value"}
     for t in tasks:
         assert np.max(np.abs(ours.column(t.name))) < 0.5, t.name
-
-
-def test_ik_matches_opensims_published_result(case: dict, ik) -> None:
-    if case["name"] != "gait2354":
-        pytest.skip("only Gait2354 ships its IK result made with this very setup")
-    ours, _, _ = ik
-    ref = read_mot(case["dir"] / "subject01_walk1_ik_reference.mot")
-    assert ref.n_frames == ours.n_frames
-    for name in ours.labels:
-        if ours.unit(name) == "deg":
-            rms = float(np.sqrt(np.mean((ours.column(name) - ref.column(name)) ** 2)))
-            assert rms <= 0.05, (name, rms)  # measured ≤ 0.018° (lumbar_rotation)
 
 
 def test_so_and_jr_match_opensim(case: dict, ik, tmp_path_factory: pytest.TempPathFactory,

@@ -26,6 +26,13 @@ def g2354(opensim_example) -> dict:
             "dir": d}
 
 
+@pytest.fixture(scope="module")
+def g2354_osim_ik(g2354, opensim_ik_tool) -> Path:
+    """OpenSim's own IK of the stock setup (its InverseKinematicsTool, run directly): a user's IK file."""
+    return opensim_ik_tool(g2354["dir"] / "subject01_Setup_IK.xml", g2354["model_path"], g2354["trc_path"],
+                           g2354["dir"] / "opensim_ik")
+
+
 def _cli(g: dict, out: Path, *extra: str) -> subprocess.CompletedProcess:
     cmd = [sys.executable, "-m", "articular.cli.main", "gait", str(g["model_path"]), str(g["trc_path"]),
            str(g["grf_mot"]), "--grf-setup", str(g["grf_setup"]), "--out", str(out), "--frames", "51",
@@ -51,10 +58,10 @@ def test_stock_setup_runs_end_to_end(stock_run) -> None:
     assert s["provenance"]["inputs"]["ik_setup"]["path"].endswith("subject01_Setup_IK.xml")
 
 
-def test_user_ik_file_gives_the_same_loads(g2354, stock_run, tmp_path) -> None:
-    """``--ik`` with OpenSim's published IK of the same setup (≤ 0.018° RMS from ours): the peak
-    hip reaction agrees within 1 % (measured 3.37755 vs 3.37751 BW, 0.001 %)."""
-    proc = _cli(g2354, tmp_path / "out", "--ik", str(g2354["dir"] / "subject01_walk1_ik_reference.mot"),
+def test_user_ik_file_gives_the_same_loads(g2354, stock_run, g2354_osim_ik, tmp_path) -> None:
+    """``--ik`` with OpenSim's own IK of the same setup (its tool run directly): the peak hip
+    reaction agrees within 1 % (with OpenSim's published IK it was 3.37755 vs 3.37751 BW)."""
+    proc = _cli(g2354, tmp_path / "out", "--ik", str(g2354_osim_ik),
                 "--reserves", str(g2354["dir"] / "gait2354_CMC_Actuators.xml"))
     assert proc.returncode == 0, proc.stderr
     s = json.loads(proc.stdout)
@@ -71,11 +78,11 @@ def test_left_stance_past_the_setup_range_fails_before_ik(g2354, tmp_path) -> No
     assert not (tmp_path / "out" / "opensim").exists()  # refused before OpenSim ran
 
 
-def test_ik_and_ik_setup_are_exclusive(g2354, tmp_path) -> None:
+def test_ik_and_ik_setup_are_exclusive(g2354, g2354_osim_ik, tmp_path) -> None:
     with pytest.raises(InputError, match="either --ik-setup.*or --ik"):
         run_gait(**{k: v for k, v in g2354.items() if k != "dir"}, out_dir=tmp_path / "out",
                  ik_setup=g2354["dir"] / "subject01_Setup_IK.xml",
-                 ik_motion=g2354["dir"] / "subject01_walk1_ik_reference.mot")
+                 ik_motion=g2354_osim_ik)
 
 
 def test_so_setup_drives_the_static_optimisation(opensim_example, tmp_path) -> None:
@@ -145,7 +152,7 @@ def test_id_setup_sets_sos_inverse_dynamics(g2354, stock_run, tmp_path) -> None:
     assert s["peak_jrf_BW"] == pytest.approx(stock_run["peak_jrf_BW"], rel=1e-6)
 
 
-def test_id_setup_disagreements_are_refused_before_opensim(g2354, tmp_path) -> None:
+def test_id_setup_disagreements_are_refused_before_opensim(g2354, g2354_osim_ik, tmp_path) -> None:
     run = {k: v for k, v in g2354.items() if k != "dir"}
     other = tmp_path / "other_grf.xml"
     other.write_text(g2354["grf_setup"].read_text().replace("calcn_r", "calcn_l", 1))
@@ -167,7 +174,7 @@ def test_id_setup_disagreements_are_refused_before_opensim(g2354, tmp_path) -> N
             run_gait(**run, out_dir=tmp_path / setup.stem, id_setup=setup)
         assert not (tmp_path / setup.stem / "opensim").exists()
     # the same loads in other whitespace are the same loads
-    proc = _cli(g2354, tmp_path / "spaced", "--ik", str(g2354["dir"] / "subject01_walk1_ik_reference.mot"),
+    proc = _cli(g2354, tmp_path / "spaced", "--ik", str(g2354_osim_ik),
                 "--id-setup", str(_id_setup(tmp_path / "spaced.xml", loads=str(spaced))), "--frames", "3")
     assert proc.returncode == 0, proc.stderr
     so = Path(__file__).resolve().parents[1] / "data" / "opensim_models" / "gait2392" / "setup_static_optimization.xml"
@@ -175,13 +182,13 @@ def test_id_setup_disagreements_are_refused_before_opensim(g2354, tmp_path) -> N
         run_gait(**run, out_dir=tmp_path / "lp", id_setup=_id_setup(tmp_path / "lp.xml"), so_setup=so)
 
 
-def test_the_knee_with_gait2354s_loads(g2354, tmp_path) -> None:
-    """The MRI knee under a second model's loads (Gait2354: 54 Thelen muscles, its published IK):
+def test_the_knee_with_gait2354s_loads(g2354, g2354_osim_ik, tmp_path) -> None:
+    """The MRI knee under a second model's loads (Gait2354: 54 Thelen muscles, OpenSim's IK of its setup):
     every frame balances (measured 21/21 and 51/51), the tendon exchange finds that model's own
     extensors, and the medial share at the reaction's second peak lies near the implants' 60–80 %
     (measured 0.85 at 4.6 BW; the first peak 0.38, below it, as with gait10dof18musc)."""
     shared = Path(__file__).resolve().parents[3] / "shared" / "data"
-    proc = _cli(g2354, tmp_path / "knee", "--ik", str(g2354["dir"] / "subject01_walk1_ik_reference.mot"),
+    proc = _cli(g2354, tmp_path / "knee", "--ik", str(g2354_osim_ik),
                 "--reserves", str(g2354["dir"] / "gait2354_CMC_Actuators.xml"), "--joint", "knee_r",
                 "--label-map", str(shared / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"),
                 "--ligaments", str(shared / "jam_lenhart2015" / "lenhart2015.osim"), "--frames", "21")
