@@ -186,15 +186,16 @@ def map_ligaments(
 
 
 def map_lenhart_ligaments(osim_path: str | Path, tibial_cartilage_path: str | Path, femur: AnatomicalFrame,
-                          tibia: AnatomicalFrame, *, slack: str = "scaled") -> LigamentMapping:
+                          tibia: AnatomicalFrame, *, slack: str = "scaled", bundles=None) -> LigamentMapping:
     """:func:`map_ligaments` from the files of OpenSim-JAM's ``lenhart2015`` model (its cartilage in metres).
 
     ``slack="scan"`` then sets each bundle's slack length so that the knee as scanned holds
-    Lenhart's reference strain (:func:`at_scan_strain`)."""
+    Lenhart's reference strain (:func:`at_scan_strain`). ``bundles``: those of ``osim_path``
+    already read (:func:`~articular.multibody.lenhart.read_ligament_bundles`)."""
     from articular.io.surfaces import read_surface
 
-    mapping = map_ligaments(read_ligament_bundles(osim_path), read_surface(tibial_cartilage_path, units="m"),
-                            femur, tibia)
+    bundles = read_ligament_bundles(osim_path) if bundles is None else bundles
+    mapping = map_ligaments(bundles, read_surface(tibial_cartilage_path, units="m"), femur, tibia)
     if slack == "scan":
         return at_scan_strain(mapping)
     if slack != "scaled":

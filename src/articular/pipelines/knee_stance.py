@@ -63,19 +63,23 @@ class KneeStance:
 
     def pressures_MPa(self, surface: str) -> np.ndarray:
         """(n_frames, n_faces) float32 pressure on ``"tibial"`` or ``"femoral"`` cartilage (the
-        femoral faces move with the femur); NaN rows where the knee did not balance."""
-        n = self.geometry.tibial.n_faces if surface == "tibial" else self.geometry.femoral.n_faces
-        rows = [getattr(b, f"{surface}_pressure_MPa") if b is not None else np.full(n, np.nan, np.float32)
-                for b in self.balances]
-        return np.array(rows, np.float32)
+        femoral faces move with the femur); NaN rows where the knee did not balance. Stacked
+        once per surface (the files and every figure read it)."""
+        stacked = self.__dict__.setdefault("_stacked", {})
+        if surface not in stacked:
+            n = self.geometry.tibial.n_faces if surface == "tibial" else self.geometry.femoral.n_faces
+            rows = [getattr(b, f"{surface}_pressure_MPa") if b is not None else np.full(n, np.nan, np.float32)
+                    for b in self.balances]
+            stacked[surface] = np.array(rows, np.float32)
+            stacked[surface].flags.writeable = False
+        return stacked[surface]
 
     def cumulative_MPa_s(self, surface: str) -> np.ndarray:
         """(n_faces,) pressure–time integral over stance (MPa·s), trapezoidal over the frames that
         balanced (a frame that did not is bridged linearly by its neighbours)."""
-        p = self.pressures_MPa(surface).astype(float)
         ok = np.asarray(self.columns["balanced"], bool)
         t = np.asarray(self.columns["time_s"], float)[ok]
-        p = p[ok]
+        p = self.pressures_MPa(surface)[ok].astype(float)
         return 0.5 * ((p[1:] + p[:-1]) * np.diff(t)[:, None]).sum(axis=0) if len(t) > 1 else np.zeros(p.shape[1])
 
 
@@ -177,6 +181,7 @@ def knee_stance(
     """
     from articular.geometry.knee import knee_from_label_map
     from articular.io.labelmap import read_label_map
+    from articular.multibody.lenhart import read_ligament_bundles
     from articular.multibody.ligament_mapping import map_lenhart_ligaments
     from articular.musculoskeletal.knee_registration import register_knee
     from articular.musculoskeletal.model_knee import model_knee
@@ -207,7 +212,8 @@ def knee_stance(
                                             np.where(m, MENISCUS_POISSON, poisson)))
     cartilage = Path(ligament_cartilage) if ligament_cartilage is not None else \
         Path(ligaments_osim).with_name("lenhart2015-R-tibia-cartilage.stl")
-    ligaments = map_lenhart_ligaments(ligaments_osim, cartilage, femur, tibia, slack=ligament_slack)
+    bundles = read_ligament_bundles(ligaments_osim)   # once: the ligaments and the patellar tendon's insertion
+    ligaments = map_lenhart_ligaments(ligaments_osim, cartilage, femur, tibia, slack=ligament_slack, bundles=bundles)
     t_setup = time.perf_counter()
 
     t_jr = np.asarray(jr_loads.time_s, float)
@@ -222,7 +228,7 @@ def knee_stance(
     tendon = None
     if muscle_forces is not None:
         tendon = _patellar_tendon(model_path, coordinates, muscle_forces, jr_loads, knee, reg, ligaments,
-                                  ligaments_osim, tibia, times, q_deg, patellar_ratio)
+                                  bundles, tibia, times, q_deg, patellar_ratio)
         if tendon is not None:
             jr_loads, t_jr = tendon.pop("reaction"), times
     F, M, p = knee_reaction_in_image(jr_loads, reg.tibia_to_model)
@@ -326,11 +332,10 @@ def knee_stance(
     return KneeStance(cols, balances, summary, F, moments, geometry=geometry, tibia=tibia)
 
 
-def _patellar_tendon(model_path, coordinates, muscle_forces, jr_loads, knee, reg, ligaments, ligaments_osim,
+def _patellar_tendon(model_path, coordinates, muscle_forces, jr_loads, knee, reg, ligaments, bundles,
                      tibia: AnatomicalFrame, times: np.ndarray, q_deg: np.ndarray, ratio: float) -> dict | None:
     """The tibiofemoral reaction with the extensors' pull exchanged for the patellar tendon, and its columns;
     ``None`` when no extensor of the model acts on the tibia."""
-    from articular.multibody.lenhart import read_ligament_bundles
     from articular.multibody.ligament_mapping import (
         map_tibial_point,
         patellar_tendon_insertion,
@@ -346,7 +351,7 @@ def _patellar_tendon(model_path, coordinates, muscle_forces, jr_loads, knee, reg
                                   extension_sign=-float(np.sign(slope)), times_s=times)
     if not pull.muscles:   # e.g. quadriceps on a patella body: nothing to exchange
         return None
-    T_image = map_tibial_point(ligaments, patellar_tendon_insertion(read_ligament_bundles(ligaments_osim)), tibia)
+    T_image = map_tibial_point(ligaments, patellar_tendon_insertion(bundles), tibia)
     T_body = reg.tibia_to_model[:3, :3] @ T_image + reg.tibia_to_model[:3, 3]
     F_pt, _ = patellar_tendon(pull, T_body, ratio)
     u_body = (pull.patella_mm - T_body) / np.linalg.norm(pull.patella_mm - T_body, axis=1)[:, None]

@@ -82,11 +82,12 @@ def write_knee_stance(out: Path, stance: KneeStance, hs: float, to: float, *, fi
     return files
 
 
-def _disc_peak(surface, values) -> float:
-    """The largest mean over a 2 mm² disc (:func:`~articular.contact.metrics.neighbourhood_peak`)."""
+def _disc_peak(panel: dict) -> float:
+    """The largest mean over a 2 mm² disc of a panel's values
+    (:func:`~articular.contact.metrics.neighbourhood_peak`)."""
     from articular.contact.metrics import PEAK_DISC_MM2, neighbourhood_peak
 
-    v = np.nan_to_num(np.asarray(values, float))
+    surface, v = panel["surface"], np.nan_to_num(np.asarray(panel["values"], float))
     return float(neighbourhood_peak(surface.centroids, surface.areas, v, PEAK_DISC_MM2)[0]) if v.any() else 0.0
 
 
@@ -97,10 +98,9 @@ def _with_disc_range(panels: list[dict]) -> list[dict]:
     otherwise set the range and leave the contact patches black; faces above it saturate and
     the colour bar shows an arrow.
     """
-    top: dict[str, float] = {}
-    for p in panels:
-        top[p["label"]] = max(top.get(p["label"], 0.0), _disc_peak(p["surface"], p["values"]))
-    return [{**p, "vmax": top[p["label"]] or None} for p in panels]
+    from articular.reports.figures import shared_ranges
+
+    return [{**p, "vmax": top or None} for p, top in zip(panels, shared_ranges(panels, peak=_disc_peak))]
 
 
 def _panel(stance: KneeStance, surface: str, values, title: str, label: str, pose=None) -> dict:

@@ -107,14 +107,18 @@ def draw_surface_map(ax, surface: Surface, values: np.ndarray, *, view_dir, up=(
     return ax
 
 
-def shared_ranges(panels: list[dict]) -> list[float]:
+def _largest(panel: dict) -> float:
+    v = np.asarray(panel["values"], float)
+    return float(np.nanmax(v)) if np.isfinite(v).any() else 0.0
+
+
+def shared_ranges(panels: list[dict], peak=_largest) -> list[float]:
     """One colour maximum for the panels that show the same quantity (same colour-bar label):
-    the largest finite value among them, so equal colours mean equal values across a figure."""
+    the largest ``peak(panel)`` among them (default: the largest finite value), so equal colours
+    mean equal values across a figure."""
     top: dict[str, float] = {}
     for p in panels:
-        v = np.asarray(p["values"], float)
-        m = float(np.nanmax(v)) if np.isfinite(v).any() else 0.0
-        top[p.get("label", "")] = max(top.get(p.get("label", ""), 0.0), m)
+        top[p.get("label", "")] = max(top.get(p.get("label", ""), 0.0), peak(p))
     return [top[p.get("label", "")] for p in panels]
 
 
