@@ -1,0 +1,360 @@
+"""A 3-D contact model as data, and its CalculiX input deck.
+
+A :class:`SolidModel` holds parts (deformable or rigid), contact pairs between their faces,
+supports, and load steps on the rigid parts' reference nodes. :func:`write_deck` turns it into
+one CalculiX ``.inp`` and returns the numbering (:class:`DeckNumbering`) the result readers
+need. Units: mm, N, MPa, s.
+
+Deck layout
+-----------
+* Nodes and elements of every part, renumbered globally in part order (part ``k``'s node ``i``
+  is ``offset_k + i + 1``); ``ELSET`` = the part's name in upper case; each rigid part gets a
+  reference node and a rotation node after all part nodes (``*RIGID BODY, NSET=…, REF NODE=…,
+  ROT NODE=…``) — its elements still need a material, a stiff dummy is written.
+* ``*SURFACE, TYPE=ELEMENT`` per face set used by a contact pair (``element, S<face>``, the
+  CalculiX face numbers of :data:`FACE_NODES`); ``*SURFACE INTERACTION`` with a linear
+  pressure–overclosure penalty (p = K · overclosure) and optional friction;
+  ``*CONTACT PAIR, TYPE=SURFACE TO SURFACE`` (slave first: the finer, deformable face).
+* ``*BOUNDARY`` for supports; each :class:`LoadStep` is one ``*STEP, NLGEOM`` (or linear
+  geometry) ``*STATIC``: per rigid part and direction either a prescribed displacement of the
+  reference node (``*BOUNDARY, OP=NEW`` so a later step can release it) or a force
+  (``*CLOAD``); the rotation node is held unless ``free_rotation``.
+* Output: the reference nodes' RF and U (``*NODE PRINT``, .dat), and U and S at the nodes of
+  every contact surface of a deformable part (``*NODE FILE``, .frd), contact COPEN/CPRESS
+  (``*CONTACT FILE``), each at the last increment of every step (``FREQUENCY=1000`` is not
+  used: CalculiX's default writes every increment, the reader keeps each step's last).
+
+Contact pressure is *not* taken from CalculiX's CPRESS (it oscillates from node to node on a
+Hertz contact and integrates to several times the force on curved faces; docs/fe3d.md): the
+result reader recovers it from the nodal stresses, p = −n·σ·n.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from articular.errors import InputError
+
+__all__ = [
+    "FACE_NODES",
+    "ContactPair",
+    "DeckNumbering",
+    "LoadStep",
+    "Part",
+    "SolidModel",
+    "Support",
+    "check_elements",
+    "write_deck",
+]
+
+#: CalculiX face numbers → the element's local corner nodes of that face (0-based), ordered so
+#: that the right-hand normal points out of the element.
+FACE_NODES: dict[str, dict[int, tuple[int, ...]]] = {
+    "hex": {1: (0, 3, 2, 1), 2: (4, 5, 6, 7), 3: (0, 1, 5, 4), 4: (1, 2, 6, 5), 5: (2, 3, 7, 6), 6: (3, 0, 4, 7)},
+    "tet": {1: (0, 2, 1), 2: (0, 1, 3), 3: (1, 2, 3), 4: (2, 0, 3)},
+}
+_ELEMENTS = {"C3D8": ("hex", 8), "C3D8I": ("hex", 8), "C3D8R": ("hex", 8), "C3D20": ("hex", 20),
+             "C3D20R": ("hex", 20), "C3D4": ("tet", 4), "C3D10": ("tet", 10)}
+_DIRECTIONS = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class Part:
+    """One body of the model.
+
+    Attributes
+    ----------
+    name : str
+        Letters, digits and ``_`` (a CalculiX set name).
+    nodes_mm : (n, 3) float
+    elements : (m, k) int
+        0-based, CalculiX node order for ``element_type``.
+    element_type : str
+        ``C3D8``, ``C3D8I``, ``C3D8R``, ``C3D20(R)``, ``C3D4``, ``C3D10``.
+    material : list of str or None
+        CalculiX material lines (``["*ELASTIC", "10, 0.45"]``, or a law's ``calculix_material()``);
+        ``None`` for a rigid part.
+    rigid : bool
+        Every node tied to a reference node at ``reference_mm``.
+    reference_mm : (3,) float, optional
+        The rigid part's reference node (its force and moment point); default: the centroid.
+    node_sets : dict
+        Name → 0-based node indices (for supports).
+    face_sets : dict
+        Name → ``(element indices, CalculiX face numbers)``, both (k,) int (for contact).
+    """
+
+    name: str
+    nodes_mm: np.ndarray
+    elements: np.ndarray
+    element_type: str
+    material: list[str] | None = None
+    rigid: bool = False
+    reference_mm: np.ndarray | None = None
+    node_sets: dict[str, np.ndarray] = field(default_factory=dict)
+    face_sets: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+
+    @property
+    def shape(self) -> str:
+        return _ELEMENTS[self.element_type][0]
+
+    def face_corners(self, face_set: str) -> np.ndarray:
+        """(k, 3 or 4) 0-based corner nodes of each face of ``face_set``, outward-ordered."""
+        elems, faces = self.face_sets[face_set]
+        table = FACE_NODES[self.shape]
+        local = np.array([table[int(f)] for f in np.asarray(faces)], dtype=np.int64).reshape(len(faces), -1)
+        rows = np.asarray(self.elements)[np.asarray(elems, dtype=np.int64)]
+        return np.take_along_axis(rows, local, axis=1)
+
+
+@dataclass(frozen=True)
+class ContactPair:
+    """Frictionless (or Coulomb) penalty contact: ``slave`` and ``master`` are (part, face set)."""
+
+    slave: tuple[str, str]
+    master: tuple[str, str]
+    penalty_MPa_per_mm: float
+    friction: float = 0.0
+
+
+@dataclass(frozen=True)
+class Support:
+    """Displacements held at zero: ``dofs`` among 1, 2, 3 on ``part``'s ``node_set``."""
+
+    part: str
+    node_set: str
+    dofs: tuple[int, ...]
+
+
+@dataclass(frozen=True)
+class LoadStep:
+    """One static step.
+
+    ``displacement_mm[part]`` / ``force_N[part]``: (3,) per rigid part, with ``None`` (or NaN) for
+    a direction left free; a direction prescribed in neither is free. ``increments`` is
+    (initial, minimum) as fractions of the step; ``max_increments`` its ``INC=``.
+    """
+
+    name: str
+    displacement_mm: dict[str, tuple] = field(default_factory=dict)
+    force_N: dict[str, tuple] = field(default_factory=dict)
+    increments: tuple[float, float] = (1.0, 1e-4)
+    max_increments: int = 100
+    nlgeom: bool = False
+
+
+@dataclass(frozen=True)
+class SolidModel:
+    """Parts, contact pairs, supports and steps (see the module docstring for the deck)."""
+
+    parts: tuple[Part, ...]
+    contacts: tuple[ContactPair, ...]
+    supports: tuple[Support, ...]
+    steps: tuple[LoadStep, ...]
+    free_rotation: bool = False
+    title: str = "articular 3-D contact"
+
+    def part(self, name: str) -> Part:
+        for p in self.parts:
+            if p.name == name:
+                return p
+        raise InputError(f"the model has no part {name!r}; parts: {[p.name for p in self.parts]}")
+
+
+@dataclass(frozen=True)
+class DeckNumbering:
+    """Global CalculiX numbers of the deck: node offset and first element number per part,
+    reference/rotation node per rigid part (1-based)."""
+
+    node_offset: dict[str, int]
+    element_offset: dict[str, int]
+    reference_node: dict[str, int]
+    rotation_node: dict[str, int]
+
+
+def check_elements(nodes_mm: np.ndarray, elements: np.ndarray, element_type: str, *, part: str = "") -> None:
+    """Refuse a mesh with inverted or degenerate elements (signed volume ≤ 0 at the corners).
+
+    Tet meshers may return every element inverted (fTetWild); CalculiX would run and produce
+    nonsense. The check uses the corner nodes: the tetrahedron volume for tets, the corner
+    Jacobians for hexahedra.
+
+    Raises
+    ------
+    InputError
+        Naming the part, how many elements are inverted, and the fix (swap two nodes).
+    """
+    if element_type not in _ELEMENTS:
+        raise InputError(f"part {part!r}: element type {element_type!r} is not one of {sorted(_ELEMENTS)}")
+    shape, n = _ELEMENTS[element_type]
+    el = np.asarray(elements)
+    if el.ndim != 2 or el.shape[1] != n:
+        raise InputError(f"part {part!r}: {element_type} elements need {n} nodes each, got shape {el.shape}")
+    if el.size and (el.min() < 0 or el.max() >= len(nodes_mm)):
+        raise InputError(f"part {part!r}: element node index outside 0…{len(nodes_mm) - 1}")
+    x = np.asarray(nodes_mm, float)
+    if shape == "tet":
+        a, b, c, d = (x[el[:, i]] for i in range(4))
+        vol = np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
+    else:   # every corner's Jacobian: edges to its three neighbours on the hexahedron
+        nb = ((1, 3, 4), (2, 0, 5), (3, 1, 6), (0, 2, 7), (7, 5, 0), (4, 6, 1), (5, 7, 2), (6, 4, 3))
+        vol = np.min([np.einsum("ij,ij->i", np.cross(x[el[:, i]] - x[el[:, c]], x[el[:, j]] - x[el[:, c]]),
+                                x[el[:, k]] - x[el[:, c]]) for c, (i, j, k) in enumerate(nb)], axis=0)
+    bad = np.flatnonzero(vol <= 0)
+    if len(bad):
+        raise InputError(f"part {part!r}: {len(bad)} of {len(el)} {element_type} elements are inverted or "
+                         f"degenerate (non-positive corner volume, first element {int(bad[0])}); a mesher that "
+                         "returns them all inverted needs two nodes of each element swapped")
+
+
+def _ids(ids, per_line: int = 16) -> list[str]:
+    ids = [int(v) for v in np.asarray(ids).ravel()]
+    return [", ".join(str(v) for v in ids[i : i + per_line]) for i in range(0, len(ids), per_line)]
+
+
+def _g(x: float) -> str:
+    return f"{float(x):.10g}"
+
+
+def _check_model(model: SolidModel) -> None:
+    names = [p.name for p in model.parts]
+    if len(set(names)) != len(names):
+        raise InputError(f"part names must be unique: {names}")
+    for p in model.parts:
+        if not p.name.replace("_", "").isalnum():
+            raise InputError(f"part name {p.name!r}: letters, digits and _ only (it names CalculiX sets)")
+        check_elements(p.nodes_mm, p.elements, p.element_type, part=p.name)
+        if not p.rigid and not p.material:
+            raise InputError(f"part {p.name!r} is deformable but has no material")
+    for c in model.contacts:
+        for role, (part, fs) in (("slave", c.slave), ("master", c.master)):
+            if fs not in model.part(part).face_sets:
+                raise InputError(f"contact {role} {part}.{fs}: no such face set; {part} has "
+                                 f"{sorted(model.part(part).face_sets)}")
+        if model.part(c.slave[0]).rigid:
+            raise InputError(f"contact slave {c.slave[0]}.{c.slave[1]} is rigid: make the deformable face the slave")
+        if not c.penalty_MPa_per_mm > 0:
+            raise InputError(f"contact {c.slave}–{c.master}: penalty must be > 0 MPa/mm")
+    for s in model.supports:
+        if s.node_set not in model.part(s.part).node_sets:
+            raise InputError(f"support {s.part}.{s.node_set}: no such node set")
+    if not model.steps:
+        raise InputError("the model has no load step")
+    for st in model.steps:
+        for part in list(st.displacement_mm) + list(st.force_N):
+            if not model.part(part).rigid:
+                raise InputError(f"step {st.name!r}: loads go on rigid parts' reference nodes; {part!r} is deformable")
+
+
+def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
+    """Write ``model`` as a CalculiX deck at ``path``; returns the global numbering.
+
+    Raises
+    ------
+    InputError
+        Duplicate or malformed part names, inverted elements, a deformable part without a
+        material, a contact or support naming a missing set, a rigid slave, a load on a
+        deformable part, no step.
+    """
+    _check_model(model)
+    L = ["** articular 3-D contact deck (units mm, N, MPa, s), written by articular.fe.solid3d.deck",
+         "*HEADING", model.title]
+    node_offset, elem_offset = {}, {}
+    n_nodes = n_elems = 0
+    for p in model.parts:
+        node_offset[p.name], elem_offset[p.name] = n_nodes, n_elems + 1
+        n_nodes += len(p.nodes_mm)
+        n_elems += len(p.elements)
+    ref, rot = {}, {}
+    extra = n_nodes
+    for p in model.parts:
+        if p.rigid:
+            ref[p.name], rot[p.name] = extra + 1, extra + 2
+            extra += 2
+    L.append("*NODE, NSET=NALL")
+    for p in model.parts:
+        o = node_offset[p.name]
+        L += [f"{o + i + 1}, {_g(x)}, {_g(y)}, {_g(z)}" for i, (x, y, z) in enumerate(np.asarray(p.nodes_mm, float))]
+    for p in model.parts:
+        if p.rigid:
+            c = np.asarray(p.reference_mm if p.reference_mm is not None else np.mean(p.nodes_mm, axis=0), float)
+            L += [f"{ref[p.name]}, {_g(c[0])}, {_g(c[1])}, {_g(c[2])}", f"{rot[p.name]}, {_g(c[0])}, {_g(c[1])}, {_g(c[2])}"]
+    for p in model.parts:
+        L.append(f"*ELEMENT, TYPE={p.element_type}, ELSET={p.name.upper()}")
+        o, e0 = node_offset[p.name], elem_offset[p.name]
+        for i, e in enumerate(np.asarray(p.elements)):
+            conn = [str(int(v) + o + 1) for v in e]
+            # CalculiX reads at most 16 entries on the first line of an element
+            L.append(f"{e0 + i}, " + ", ".join(conn[:15]) + ("," if len(conn) > 15 else ""))
+            if len(conn) > 15:
+                L.append(", ".join(conn[15:]))
+    for p in model.parts:
+        o = node_offset[p.name]
+        L += [f"*NSET, NSET={p.name.upper()}_N"] + _ids(np.arange(len(p.nodes_mm)) + o + 1)
+        for name, ids in p.node_sets.items():
+            L += [f"*NSET, NSET={p.name.upper()}_{name.upper()}"] + _ids(np.asarray(ids) + o + 1)
+    surfaces = {pair for c in model.contacts for pair in (c.slave, c.master)}
+    for part, fs in sorted(surfaces):
+        p = model.part(part)
+        elems, faces = p.face_sets[fs]
+        L.append(f"*SURFACE, NAME={part.upper()}_{fs.upper()}, TYPE=ELEMENT")
+        L += [f"{int(e) + elem_offset[part]}, S{int(f)}" for e, f in zip(elems, faces)]
+    out_nodes = sorted({(part, fs) for c in model.contacts for part, fs in (c.slave, c.master)
+                        if not model.part(part).rigid})
+    if out_nodes:
+        L.append("*NSET, NSET=CONTACT_NODES")
+        for part, fs in out_nodes:
+            L += _ids(np.unique(model.part(part).face_corners(fs)) + node_offset[part] + 1)
+    L += ["*NSET, NSET=REFERENCE_NODES"] + (_ids(list(ref.values())) if ref else [])
+    for p in model.parts:
+        L.append(f"*MATERIAL, NAME=M_{p.name.upper()}")
+        L += list(p.material) if p.material else ["*ELASTIC", "1e6, 0.3"]   # rigid: any stiffness
+        L.append(f"*SOLID SECTION, ELSET={p.name.upper()}, MATERIAL=M_{p.name.upper()}")
+        if p.rigid:
+            L.append(f"*RIGID BODY, NSET={p.name.upper()}_N, REF NODE={ref[p.name]}, ROT NODE={rot[p.name]}")
+    for k, c in enumerate(model.contacts):
+        L += [f"*SURFACE INTERACTION, NAME=SI_{k + 1}", "*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR",
+              _g(c.penalty_MPa_per_mm)]
+        if c.friction > 0:
+            L += ["*FRICTION", f"{_g(c.friction)}, {_g(c.penalty_MPa_per_mm)}"]
+        L += [f"*CONTACT PAIR, INTERACTION=SI_{k + 1}, TYPE=SURFACE TO SURFACE",
+              f"{c.slave[0].upper()}_{c.slave[1].upper()}, {c.master[0].upper()}_{c.master[1].upper()}"]
+    L.append("*BOUNDARY")
+    for s in model.supports:
+        L += [f"{s.part.upper()}_{s.node_set.upper()}, {d}, {d}" for d in s.dofs]
+    if not model.free_rotation:
+        L += [f"{rot[name]}, 1, 3" for name in rot]
+    for i, st in enumerate(model.steps):
+        L.append(f"** step {i + 1}: {st.name}")
+        L += [f"*STEP{', NLGEOM' if st.nlgeom else ''}, INC={int(st.max_increments)}", "*STATIC"]
+        L.append(f"{_g(st.increments[0])}, 1.0, {_g(st.increments[1])}, 1.0")
+        bc, loads = [], []
+        for name in ref:
+            disp = st.displacement_mm.get(name, (None,) * 3)
+            force = st.force_N.get(name, (None,) * 3)
+            for d in range(3):
+                dv, fv = disp[d], force[d]
+                if dv is not None and np.isfinite(dv):
+                    bc.append(f"{ref[name]}, {d + 1}, {d + 1}, {_g(dv)}")
+                elif fv is not None and np.isfinite(fv):
+                    loads.append(f"{ref[name]}, {d + 1}, {_g(fv)}")
+        # OP=NEW replaces every earlier boundary: the supports and held rotations are repeated
+        L.append("*BOUNDARY, OP=NEW")
+        for s in model.supports:
+            L += [f"{s.part.upper()}_{s.node_set.upper()}, {d}, {d}" for d in s.dofs]
+        if not model.free_rotation:
+            L += [f"{rot[name]}, 1, 3" for name in rot]
+        L += bc
+        L.append("*CLOAD, OP=NEW")
+        L += loads
+        if i == 0:
+            L += ["*NODE PRINT, NSET=REFERENCE_NODES", "RF, U"]
+            if out_nodes:
+                L += ["*NODE FILE, NSET=CONTACT_NODES", "U, S", "*CONTACT FILE", "CDIS, CSTR"]
+        L.append("*END STEP")
+    Path(path).write_text("\n".join(L) + "\n")
+    return DeckNumbering(node_offset, {k: v for k, v in elem_offset.items()}, ref, rot)

@@ -1,0 +1,286 @@
+"""Run CalculiX on a :class:`~articular.fe.solid3d.deck.SolidModel` and read what a user reads out.
+
+:func:`run_solid` writes the deck into a private folder (or the one given), runs ``ccx`` with
+a timeout and a thread count from the machine, and returns a :class:`SolidResult`:
+
+* per rigid part and step, the force on its reference node (CalculiX's RF: the reaction along
+  a prescribed direction, the load along a loaded one; N) and its displacement (mm) — the
+  contact force is taken from these, never from CPRESS;
+* per deformable contact surface and step (:class:`SurfaceResult`): nodal contact pressure
+  recovered from the nodal stresses as p = −n·σ·n (n the undeformed outward normal), the
+  nodes CalculiX reports penetrating (COPEN < 0), contact area (each face weighted by the
+  fraction of its corners in contact), peak pressure and where, and the pressure's integral
+  (to compare with the reference node's force);
+* a run that does not finish — a CalculiX error, the timeout, a crash — is returned, not
+  raised: ``converged`` False, the steps that did finish, ``message`` with the step reached and
+  the CalculiX error line, and a hint.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from articular.errors import InputError
+from articular.fe.calculix import read_frd
+from articular.fe.solid3d.deck import DeckNumbering, SolidModel, write_deck
+
+__all__ = ["SurfaceResult", "SolidResult", "run_solid", "ccx_threads"]
+
+_JOB = "solid"
+_FLOAT = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[EeDd][-+]?\d+)?"
+_HEAD = re.compile(r"^\s*(forces|displacements) \(\w+,\w+,\w+\) for set (\S+) and time\s+(" + _FLOAT + ")")
+
+
+def ccx_threads() -> int:
+    """Threads for ``ccx``: the CPUs this process may use, at most 8 (SPOOLES scales little beyond)."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        n = os.cpu_count() or 1
+    return max(1, min(8, n))
+
+
+@dataclass(frozen=True)
+class SurfaceResult:
+    """A deformable contact surface at one step (mm, MPa, N).
+
+    ``nodes`` are the 0-based node indices within the part; ``faces`` index into ``nodes``.
+    """
+
+    part: str
+    face_set: str
+    nodes: np.ndarray
+    coordinates_mm: np.ndarray
+    faces: np.ndarray
+    face_area_mm2: np.ndarray
+    normal: np.ndarray
+    displacement_mm: np.ndarray
+    pressure_MPa: np.ndarray
+    in_contact: np.ndarray
+
+    @property
+    def contact_area_mm2(self) -> float:
+        frac = self.in_contact[self.faces].mean(axis=1)
+        return float(np.sum(frac * self.face_area_mm2))
+
+    @property
+    def face_pressure_MPa(self) -> np.ndarray:
+        """Mean of the corners' pressure, zero on a face none of whose corners is in contact."""
+        p = np.where(self.in_contact, np.clip(self.pressure_MPa, 0.0, None), 0.0)
+        return p[self.faces].mean(axis=1)
+
+    @property
+    def pressure_force_N(self) -> float:
+        """∫ p dA over the surface (the normal force the pressure carries; compare with the reference node's)."""
+        return float(np.sum(self.face_pressure_MPa * self.face_area_mm2))
+
+    @property
+    def peak_pressure_MPa(self) -> float:
+        p = np.where(self.in_contact, self.pressure_MPa, 0.0)
+        return float(p.max()) if len(p) else 0.0
+
+    @property
+    def peak_location_mm(self) -> np.ndarray:
+        p = np.where(self.in_contact, self.pressure_MPa, -np.inf)
+        return self.coordinates_mm[int(np.argmax(p))]
+
+    @property
+    def mean_pressure_MPa(self) -> float:
+        area = self.contact_area_mm2
+        return self.pressure_force_N / area if area > 0 else 0.0
+
+
+@dataclass
+class SolidResult:
+    """What :func:`run_solid` read back (see the module docstring)."""
+
+    converged: bool
+    steps_completed: int
+    message: str
+    reference_force_N: dict[str, np.ndarray]
+    reference_displacement_mm: dict[str, np.ndarray]
+    surfaces: list[dict[tuple[str, str], SurfaceResult]]
+    wall_s: float
+    threads: int
+    workdir: str | None = None
+    extra: dict = field(default_factory=dict)
+
+    def surface(self, part: str, face_set: str, step: int = -1) -> SurfaceResult:
+        return self.surfaces[step][(part, face_set)]
+
+
+def _read_dat_nodes(path: Path) -> dict[str, dict[float, dict[int, np.ndarray]]]:
+    """``{"forces"|"displacements": {total time: {node: (3,)}}}`` from ``*NODE PRINT`` blocks."""
+    out: dict[str, dict[float, dict[int, np.ndarray]]] = {"forces": {}, "displacements": {}}
+    if not path.exists():
+        return out
+    cur = None
+    for line in path.read_text(errors="replace").splitlines():
+        m = _HEAD.match(line)
+        if m:
+            cur = out[m.group(1)].setdefault(float(m.group(3).replace("D", "E")), {})
+            continue
+        parts = line.split()
+        if cur is not None and len(parts) == 4:
+            try:
+                cur[int(parts[0])] = np.array([float(v.replace("D", "E")) for v in parts[1:]])
+            except ValueError:
+                cur = None
+        elif parts and cur is not None and not line.strip():
+            cur = None
+    return out
+
+
+def _step_ends(times, n_steps: int) -> dict[int, float]:
+    """Step (1-based) → its end in total time, for the steps whose end was reported.
+
+    Every step has period 1, so step k ends at total time k; an increment inside an unfinished
+    step never lands on an integer total time.
+    """
+    return {int(round(t)): t for t in times if abs(t - round(t)) < 1e-6 and 1 <= round(t) <= n_steps}
+
+
+def _normals(x: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Face areas and area-weighted nodal unit normals (faces: corner indices into x, outward order)."""
+    if faces.shape[1] == 3:
+        n_f = 0.5 * np.cross(x[faces[:, 1]] - x[faces[:, 0]], x[faces[:, 2]] - x[faces[:, 0]])
+    else:   # a quadrilateral's vector area: half the cross product of its diagonals
+        n_f = 0.5 * np.cross(x[faces[:, 2]] - x[faces[:, 0]], x[faces[:, 3]] - x[faces[:, 1]])
+    area = np.linalg.norm(n_f, axis=1)
+    n_v = np.zeros_like(x)
+    for c in range(faces.shape[1]):
+        np.add.at(n_v, faces[:, c], n_f)
+    n_v /= np.maximum(np.linalg.norm(n_v, axis=1), 1e-300)[:, None]
+    return area, n_v
+
+
+def run_solid(model: SolidModel, *, workdir: str | os.PathLike | None = None, timeout_s: float = 1800,
+              threads: int | None = None, keep_files: bool = False) -> SolidResult:
+    """Solve ``model`` with CalculiX (layout and outputs: module docstrings).
+
+    Parameters
+    ----------
+    model : SolidModel
+    workdir : path, optional
+        Where the deck and CalculiX's files go (created; kept). Default: a private temporary
+        folder, deleted afterwards unless ``keep_files``.
+    timeout_s : float
+        Wall-clock limit for ``ccx``; reaching it gives a partial result.
+    threads : int, optional
+        ``ccx`` threads (default :func:`ccx_threads`).
+
+    Raises
+    ------
+    InputError
+        ``ccx`` is not installed, or the model is malformed (:func:`~articular.fe.solid3d.deck.write_deck`).
+    """
+    exe = shutil.which("ccx")
+    if exe is None:
+        raise InputError("the CalculiX solver 'ccx' was not found on the PATH; install it with "
+                         "`apt-get install calculix-ccx` (Debian/Ubuntu) and retry")
+    n_thr = int(threads) if threads else ccx_threads()
+    own = workdir is None
+    wd = Path(tempfile.mkdtemp(prefix="articular_ccx3d_")) if own else Path(workdir)
+    wd.mkdir(parents=True, exist_ok=True)
+    try:
+        numbering = write_deck(model, wd / f"{_JOB}.inp")
+        env = dict(os.environ)
+        for key in ("OMP_NUM_THREADS", "CCX_NPROC_STIFFNESS", "CCX_NPROC_EQUATION_SOLVER", "CCX_NPROC_RESULTS"):
+            env[key] = str(n_thr)
+        t0 = time.perf_counter()
+        timed_out = False
+        try:
+            proc = subprocess.run([exe, "-i", _JOB], cwd=wd, capture_output=True, text=True, timeout=timeout_s, env=env)
+            stdout = proc.stdout + ("\n" + proc.stderr if proc.stderr else "")
+        except subprocess.TimeoutExpired as exc:
+            timed_out = True
+            stdout = (exc.stdout or b"").decode(errors="replace") if isinstance(exc.stdout, bytes) else (exc.stdout or "")
+        wall = time.perf_counter() - t0
+        (wd / f"{_JOB}.log").write_text(stdout)
+        result = _read_results(model, numbering, wd, stdout, timed_out, timeout_s, wall, n_thr)
+        result.workdir = None if own and not keep_files else str(wd)
+        return result
+    finally:
+        if own and not keep_files:
+            shutil.rmtree(wd, ignore_errors=True)
+
+
+def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout: str, timed_out: bool,
+                  timeout_s: float, wall: float, threads: int) -> SolidResult:
+    n_steps = len(model.steps)
+    dat = _read_dat_nodes(wd / f"{_JOB}.dat")
+    f_steps = _step_ends(dat["forces"], n_steps)
+    u_steps = _step_ends(dat["displacements"], n_steps)
+    finished = "Job finished" in stdout and not timed_out
+    done = 0
+    while done + 1 in f_steps and done + 1 in u_steps:
+        done += 1
+    ref_force, ref_disp = {}, {}
+    for name, node in numbering.reference_node.items():
+        forces, disps = [], []
+        for k in range(1, done + 1):
+            # RF of the reference node: the reaction along a prescribed direction, and the same
+            # internal force (equal to the load at equilibrium) along a loaded one
+            forces.append(dat["forces"][f_steps[k]].get(node, np.full(3, np.nan)))
+            disps.append(dat["displacements"][u_steps[k]].get(node, np.full(3, np.nan)))
+        ref_force[name] = np.array(forces).reshape(-1, 3)
+        ref_disp[name] = np.array(disps).reshape(-1, 3)
+
+    surfaces: list[dict] = []
+    frd = read_frd(wd / f"{_JOB}.frd") if done else []
+    by_name: dict[str, dict[float, dict[int, np.ndarray]]] = {}
+    for t, name, values in frd:
+        by_name.setdefault(name, {})[t] = values
+    pairs = sorted({(part, fs) for c in model.contacts for part, fs in (c.slave, c.master)
+                    if not model.part(part).rigid})
+    for k in range(1, done + 1):
+        step_surfaces = {}
+        for part, fs in pairs:
+            p = model.part(part)
+            corners = p.face_corners(fs)
+            nodes, inv = np.unique(corners, return_inverse=True)
+            faces = inv.reshape(corners.shape)
+            x = np.asarray(p.nodes_mm, float)[nodes]
+            area, normal = _normals(x, faces)
+            gid = nodes + numbering.node_offset[part] + 1
+
+            def at(block: str, ncomp: int) -> np.ndarray:
+                times = _step_ends(by_name.get(block, {}), n_steps)
+                vals = by_name.get(block, {}).get(times.get(k, np.nan), {})
+                return np.array([vals.get(int(g), np.full(ncomp, np.nan))[:ncomp] for g in gid]).reshape(-1, ncomp)
+
+            s = at("STRESS", 6)   # sxx syy szz sxy syz szx (CalculiX .frd order)
+            sig = np.empty((len(gid), 3, 3))
+            sig[:, 0, 0], sig[:, 1, 1], sig[:, 2, 2] = s[:, 0], s[:, 1], s[:, 2]
+            sig[:, 0, 1] = sig[:, 1, 0] = s[:, 3]
+            sig[:, 1, 2] = sig[:, 2, 1] = s[:, 4]
+            sig[:, 2, 0] = sig[:, 0, 2] = s[:, 5]
+            pressure = -np.einsum("ni,nij,nj->n", normal, sig, normal)
+            contact = at("CONTACT", 1)[:, 0]
+            in_contact = np.nan_to_num(contact, nan=0.0) < 0.0
+            step_surfaces[(part, fs)] = SurfaceResult(part, fs, nodes, x, faces, area, normal, at("DISP", 3),
+                                                      pressure, in_contact)
+        surfaces.append(step_surfaces)
+
+    errors = list(dict.fromkeys(line.strip() for line in stdout.splitlines() if "*ERROR" in line))
+    converged = finished and done == n_steps
+    if converged:
+        message = f"CalculiX finished all {n_steps} step(s) in {wall:.1f} s ({threads} thread(s))"
+    else:
+        why = (f"the {timeout_s:g} s timeout" if timed_out else (errors[0] if errors else
+               "CalculiX stopped without an error line (see solid.log)"))
+        message = (f"CalculiX completed {done} of {n_steps} step(s) ({why}); the results hold those steps. Hint: "
+                   + ("raise timeout_s or coarsen the mesh" if timed_out else
+                      "smaller first increments (LoadStep.increments), a softer penalty, or a small prescribed "
+                      "approach step before a force-controlled one"))
+    return SolidResult(converged, done, message, ref_force, ref_disp, surfaces, wall, threads,
+                       extra={"ccx_errors": errors, "stdout_tail": stdout[-2000:]})

@@ -1,0 +1,180 @@
+"""3-D FE contact on CalculiX (articular.fe.solid3d): meshes, the deck, the Hertz check.
+
+The Hertz bounds come from what the model leaves out of the closed form (articular.fe.solid3d.hertz
+and docs/fe3d.md): the FE is stiffer than the half-space because its block ends 30 contact radii
+down (≈ +2 % in force) and because the contact edge is smeared over one element (≈ +2 % at
+a/8); measured +4.2 %. Inside 0.8·a the pressure is not affected by either: measured 0.25 % at
+the axis, 0.5 % RMS of p₀.
+"""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from articular.errors import InputError
+from articular.fe.solid3d import run as run_module
+from articular.fe.solid3d.deck import (
+    FACE_NODES,
+    ContactPair,
+    LoadStep,
+    Part,
+    SolidModel,
+    Support,
+    check_elements,
+    write_deck,
+)
+from articular.fe.solid3d.hertz import HertzCase, hertz_comparison, hertz_model
+from articular.fe.solid3d.mesh import box_mesh, graded_axis, sphere_cap_mesh
+from articular.fe.solid3d.run import _normals, run_solid
+
+needs_ccx = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) not installed")
+
+
+def _hex_volume(x: np.ndarray, el: np.ndarray) -> np.ndarray:
+    """Exact volume of trilinear hexahedra: six tetrahedra around the 0–6 diagonal."""
+    tets = ((0, 1, 2, 6), (0, 2, 3, 6), (0, 3, 7, 6), (0, 7, 4, 6), (0, 4, 5, 6), (0, 5, 1, 6))
+    v = 0.0
+    for a, b, c, d in tets:
+        A, B, C, D = x[el[:, a]], x[el[:, b]], x[el[:, c]], x[el[:, d]]
+        v = v + np.einsum("ij,ij->i", np.cross(B - A, C - A), D - A) / 6.0
+    return v
+
+
+def test_graded_axis_is_fine_then_grows_and_ends_on_the_length():
+    x = graded_axis(30.0, 0.125, 1.3, 1.5)
+    h = np.diff(x)
+    assert x[0] == 0.0 and x[-1] == 30.0
+    assert np.allclose(h[: int(round(1.3 / 0.125))], 0.125)       # uniform where it is fine
+    assert np.all(h[1:-1] / h[:-2] <= 1.5 + 1e-12)                  # never grows faster than asked
+    with pytest.raises(InputError, match="fine"):
+        graded_axis(1.0, 0.5, 2.0)
+
+
+def test_box_mesh_fills_the_box_with_positive_elements():
+    x, z = graded_axis(3.0, 0.25, 1.0, 1.4), -graded_axis(2.0, 0.25, 0.5, 1.4)[::-1]
+    m = box_mesh(x, x, z)
+    check_elements(m.nodes_mm, m.elements, "C3D8")
+    assert _hex_volume(m.nodes_mm, m.elements).sum() == pytest.approx(3.0 * 3.0 * 2.0, rel=1e-12)
+    assert np.allclose(m.nodes_mm[m.node_sets["z1"], 2], 0.0) and np.allclose(m.nodes_mm[m.node_sets["x0"], 0], 0.0)
+    top = Part("b", m.nodes_mm, m.elements, "C3D8", material=["*ELASTIC", "1, 0.3"],
+               face_sets={"top": (m.faces["top"], np.full(len(m.faces["top"]), 2)),
+                          "bottom": (m.faces["bottom"], np.full(len(m.faces["bottom"]), 1))})
+    for name, sign in (("top", 1.0), ("bottom", -1.0)):
+        area, normal = _normals(m.nodes_mm, top.face_corners(name))
+        assert area.sum() == pytest.approx(9.0, rel=1e-12)
+        assert np.allclose(normal[np.unique(top.face_corners(name))], [0.0, 0.0, sign])   # outward
+
+
+def test_face_tables_point_out_of_the_element():
+    tet = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    hexa = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]])
+    for shape, x in (("tet", tet), ("hex", hexa)):
+        for face, local in FACE_NODES[shape].items():
+            f = x[list(local)]
+            n = np.cross(f[1] - f[0], f[2] - f[0])
+            assert n @ (f.mean(axis=0) - x.mean(axis=0)) > 0, (shape, face)
+
+
+def test_inverted_elements_are_refused_by_part():
+    tet = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    check_elements(tet, np.array([[0, 1, 2, 3]]), "C3D4")
+    with pytest.raises(InputError, match=r"part 'femoral'.*1 of 1 C3D4 elements are inverted.*swapped"):
+        check_elements(tet, np.array([[0, 2, 1, 3]]), "C3D4", part="femoral")
+    m = box_mesh(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([0.0, 1.0]))
+    with pytest.raises(InputError, match="inverted"):
+        check_elements(m.nodes_mm, m.elements[:, [4, 5, 6, 7, 0, 1, 2, 3]], "C3D8")
+    with pytest.raises(InputError, match="C3D10 elements need 10 nodes"):
+        check_elements(tet, np.array([[0, 1, 2, 3]]), "C3D10")
+
+
+def test_cap_lies_on_the_sphere_and_faces_down():
+    cap = sphere_cap_mesh(10.0, np.linspace(0, 2, 5), np.linspace(0, 2, 5), thickness_mm=0.5, gap_mm=0.01)
+    lower = cap.nodes_mm[cap.elements[:, :4]].reshape(-1, 3)
+    assert np.allclose(np.linalg.norm(lower - [0.0, 0.0, 10.01], axis=1), 10.0)
+    p = Part("s", cap.nodes_mm, cap.elements, "C3D8", rigid=True, face_sets={"c": (cap.faces["contact"], np.ones(16, int))})
+    _, normal = _normals(cap.nodes_mm, p.face_corners("c"))
+    ids = np.unique(p.face_corners("c"))
+    radial = cap.nodes_mm[ids] - [0.0, 0.0, 10.01]          # the sphere's outward normal: toward the block
+    cos = np.einsum("ij,ij->i", normal[ids], radial / np.linalg.norm(radial, axis=1)[:, None])
+    assert cos.min() > 0.999                                 # area-weighted normals of 0.5 mm faces on R 10
+    with pytest.raises(InputError, match="beyond the radius"):
+        sphere_cap_mesh(1.0, np.linspace(0, 2, 3), np.linspace(0, 2, 3), thickness_mm=0.1)
+
+
+def test_deck_holds_the_rigid_body_contact_and_releasable_steps(tmp_path):
+    model = hertz_model(HertzCase(control="force", element_mm=0.5, domain_mm=4.0))
+    numbering = write_deck(model, tmp_path / "d.inp")
+    text = (tmp_path / "d.inp").read_text()
+    ref = numbering.reference_node["sphere"]
+    assert f"*RIGID BODY, NSET=SPHERE_N, REF NODE={ref}, ROT NODE={numbering.rotation_node['sphere']}" in text
+    assert "*CONTACT PAIR, INTERACTION=SI_1, TYPE=SURFACE TO SURFACE\nBLOCK_TOP, SPHERE_SURFACE" in text
+    steps = text.split("*STEP")[1:]
+    assert len(steps) == 2
+    assert f"{ref}, 3, 3, -0.03" in steps[0] and "*CLOAD, OP=NEW\n*" in steps[0]
+    assert f"{ref}, 3, 3" not in steps[1].split("*CLOAD")[0]        # released in the force step
+    assert f"{ref}, 3, -" in steps[1].split("*CLOAD")[1]             # and loaded
+    assert text.count("BLOCK_X0, 1, 1") == 3                         # supports kept by every OP=NEW
+
+
+def test_malformed_models_are_refused_before_ccx(tmp_path):
+    good = hertz_model(HertzCase(element_mm=0.5, domain_mm=4.0))
+    block, sphere = good.parts
+    bad = [
+        (SolidModel(good.parts, (ContactPair(("sphere", "surface"), ("block", "top"), 1.0),), good.supports, good.steps),
+         "slave sphere.surface is rigid"),
+        (SolidModel(good.parts, (ContactPair(("block", "rim"), ("sphere", "surface"), 1.0),), good.supports, good.steps),
+         "no such face set"),
+        (SolidModel(good.parts, good.contacts, (Support("block", "z9", (3,)),), good.steps), "z9: no such node set"),
+        (SolidModel(good.parts, good.contacts, good.supports, (LoadStep("x", force_N={"block": (0, 0, 1)}),)),
+         "'block' is deformable"),
+        (SolidModel((block, Part("block", sphere.nodes_mm, sphere.elements, "C3D8", rigid=True)), (), (), good.steps),
+         "unique"),
+        (SolidModel(good.parts, good.contacts, good.supports, ()), "no load step"),
+    ]
+    for model, message in bad:
+        with pytest.raises(InputError, match=message):
+            write_deck(model, tmp_path / "x.inp")
+
+
+def test_missing_ccx_is_a_clear_error(monkeypatch):
+    monkeypatch.setattr(run_module.shutil, "which", lambda name: None)
+    with pytest.raises(InputError, match="apt-get install calculix-ccx"):
+        run_solid(hertz_model(HertzCase(element_mm=0.5, domain_mm=4.0)))
+
+
+@needs_ccx
+def test_a_timeout_is_a_partial_result_not_a_crash(tmp_path):
+    r = run_solid(hertz_model(HertzCase()), workdir=tmp_path, timeout_s=0.5)
+    assert not r.converged and r.steps_completed == 0 and r.surfaces == []
+    assert "completed 0 of 1 step(s) (the 0.5 s timeout)" in r.message and "raise timeout_s" in r.message
+    assert (tmp_path / "solid.inp").exists()
+
+
+@needs_ccx
+def test_hertz_sphere_on_block_in_3d():
+    case = HertzCase()
+    r = run_solid(hertz_model(case))
+    assert r.converged, r.message
+    c = hertz_comparison(case, r)
+    assert 0.0 < c["force_rel"] < 0.06                     # stiffer, by the finite block and the edge (+4.2 %)
+    assert abs(c["peak_pressure_rel"]) < 0.02               # measured 0.25 %
+    assert c["profile_rms_of_p0"] < 0.02                    # measured 0.5 % of p0 inside 0.8 a
+    # the contact edge is resolved to an element (nodes in contact weight their faces)
+    assert abs(c["contact_radius_mm"] - c["hertz_contact_radius_mm"]) < c["element_mm"]
+    assert c["pressure_integral_over_force"] == pytest.approx(1.0, abs=0.02)   # recovery balances RF (0.995)
+
+
+@needs_ccx
+@pytest.mark.slow
+def test_force_control_reproduces_displacement_control():
+    disp = HertzCase()
+    d = hertz_comparison(disp, run_solid(hertz_model(disp)))
+    force = HertzCase(control="force", force_N=d["force_N"])
+    r = run_solid(hertz_model(force))
+    assert r.converged and r.steps_completed == 2, r.message
+    f = hertz_comparison(force, r)
+    assert f["force_N"] == pytest.approx(d["force_N"], rel=1e-4)    # the load CalculiX holds is the one asked
+    assert f["depth_mm"] == pytest.approx(disp.depth_mm, rel=0.005)  # same state, within the contact iterations
