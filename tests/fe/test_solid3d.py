@@ -129,7 +129,7 @@ def test_malformed_models_are_refused_before_ccx(tmp_path):
          "no such face set"),
         (SolidModel(good.parts, good.contacts, (Support("block", "z9", (3,)),), good.steps), "z9: no such node set"),
         (SolidModel(good.parts, good.contacts, good.supports, (LoadStep("x", force_N={"block": (0, 0, 1)}),)),
-         "'block' is deformable"),
+         "'block' has none"),
         (SolidModel((block, Part("block", sphere.nodes_mm, sphere.elements, "C3D8", rigid=True)), (), (), good.steps),
          "unique"),
         (SolidModel(good.parts, good.contacts, good.supports, ()), "no load step"),
@@ -178,3 +178,72 @@ def test_force_control_reproduces_displacement_control():
     f = hertz_comparison(force, r)
     assert f["force_N"] == pytest.approx(d["force_N"], rel=1e-4)    # the load CalculiX holds is the one asked
     assert f["depth_mm"] == pytest.approx(disp.depth_mm, rel=0.005)  # same state, within the contact iterations
+
+
+# ----------------------------------------------------------------------------- wedge layers
+def _wedge_volume(x: np.ndarray, el: np.ndarray) -> np.ndarray:
+    """Volume of straight-sided wedges: three tetrahedra."""
+    v = 0.0
+    for a, b, c, d in ((0, 1, 2, 3), (1, 2, 3, 4), (2, 3, 4, 5)):
+        A, B, C, D = x[el[:, a]], x[el[:, b]], x[el[:, c]], x[el[:, d]]
+        v = v + np.abs(np.einsum("ij,ij->i", np.cross(B - A, C - A), D - A)) / 6.0
+    return v
+
+
+def test_extruded_layer_has_its_volume_sets_and_quadratic_nodes():
+    from articular.fe.solid3d.bonded_layer import grid_triangles
+    from articular.fe.solid3d.layer_mesh import extrude_layer
+
+    v, f = grid_triangles(np.linspace(0, 2, 5), np.linspace(0, 1, 3))
+    m = extrude_layer(v, f, np.full(len(v), 1.5), layers=3)
+    check_elements(m.nodes_mm, m.elements, "C3D15")
+    assert m.elements.shape == (3 * len(f), 15) and len(np.unique(m.elements)) == len(m.nodes_mm)   # every node used
+    assert _wedge_volume(m.nodes_mm, m.elements).sum() == pytest.approx(2.0 * 1.0 * 1.5, rel=1e-12)
+    assert np.allclose(m.nodes_mm[m.node_sets["bone"], 2], -1.5) and np.allclose(m.nodes_mm[m.node_sets["articular"], 2], 0)
+    x = m.nodes_mm
+    for i, (a, b) in enumerate(((0, 1), (1, 2), (2, 0), (3, 4), (4, 5), (5, 3), (0, 3), (1, 4), (2, 5))):
+        assert np.allclose(x[m.elements[:, 6 + i]], 0.5 * (x[m.elements[:, a]] + x[m.elements[:, b]]))  # C3D15 mid-nodes
+    top = Part("c", x, m.elements, "C3D15", material=["*ELASTIC", "1, 0.3"], face_sets=m.face_sets)
+    area, normal = _normals(x, top.face_corners("articular"))
+    assert area.sum() == pytest.approx(2.0) and np.allclose(normal[np.unique(top.face_corners("articular"))], [0, 0, 1])
+
+
+def test_extrusion_refuses_missing_thickness_and_a_fold():
+    from articular.fe.solid3d.bonded_layer import grid_triangles
+    from articular.fe.solid3d.layer_mesh import extrude_layer
+
+    v, f = grid_triangles(np.linspace(0, 2, 5), np.linspace(0, 1, 3))
+    t = np.full(len(v), 1.0)
+    t[3] = np.nan
+    with pytest.raises(InputError, match="1 vertices have a missing or negative thickness.*fill_missing_thickness"):
+        extrude_layer(v, f, t)
+    # a cylinder of radius 1 extruded 1.5 mm inwards crosses its axis: the wedges fold
+    ang, zz = np.linspace(0, np.pi, 9), np.linspace(0, 1, 3)
+    A, Z = np.meshgrid(ang, zz, indexing="ij")
+    cyl = np.column_stack([np.cos(A.ravel()), np.sin(A.ravel()), Z.ravel()])
+    _, tri = grid_triangles(ang, zz)
+    with pytest.raises(InputError, match="folds where the surface curves"):
+        extrude_layer(cyl, tri, np.full(len(cyl), 1.5))     # normals point away from the axis
+
+
+@needs_ccx
+def test_wedge_layer_on_a_rigid_bone_matches_the_axisymmetric_solver():
+    """Rigid sphere R 20 on a 2 mm layer (E 10, ν 0.45) bonded to a rigid bone, 0.06 mm deep.
+
+    3-D: three C3D15 layers, a/8 in-plane, the bone side tied to a held reference node.
+    Reference: the own axisymmetric solver (six CAX8R layers, a/30). Measured: force +0.1 %,
+    peak pressure +5.2 % (nodal stresses extrapolated through three layers; +1.3 % with six),
+    the pressure's integral 1.02 of the reference node's force. The issue asks ≤ 3 % in force.
+    """
+    from articular.fe.solid3d.bonded_layer import BondedLayerCase, bonded_layer_axisymmetric, bonded_layer_model
+
+    case = BondedLayerCase()
+    ref = bonded_layer_axisymmetric(case)
+    r = run_solid(bonded_layer_model(case))
+    assert r.converged, r.message
+    force = -4 * r.reference_force_N["sphere"][-1][2]
+    assert force == pytest.approx(ref["force_N"], rel=0.03)
+    assert 4 * r.reference_force_N["layer"][-1][2] == pytest.approx(force, rel=1e-6)   # the bone carries it all
+    s = r.surface("layer", "articular")
+    assert s.peak_pressure_MPa == pytest.approx(ref["peak_pressure_MPa"], rel=0.08)
+    assert 4 * s.pressure_force_N / force == pytest.approx(1.0, abs=0.04)

@@ -56,9 +56,11 @@ __all__ = [
 FACE_NODES: dict[str, dict[int, tuple[int, ...]]] = {
     "hex": {1: (0, 3, 2, 1), 2: (4, 5, 6, 7), 3: (0, 1, 5, 4), 4: (1, 2, 6, 5), 5: (2, 3, 7, 6), 6: (3, 0, 4, 7)},
     "tet": {1: (0, 2, 1), 2: (0, 1, 3), 3: (1, 2, 3), 4: (2, 0, 3)},
+    "wedge": {1: (0, 2, 1), 2: (3, 4, 5), 3: (0, 1, 4, 3), 4: (1, 2, 5, 4), 5: (2, 0, 3, 5)},
 }
 _ELEMENTS = {"C3D8": ("hex", 8), "C3D8I": ("hex", 8), "C3D8R": ("hex", 8), "C3D20": ("hex", 20),
-             "C3D20R": ("hex", 20), "C3D4": ("tet", 4), "C3D10": ("tet", 10)}
+             "C3D20R": ("hex", 20), "C3D4": ("tet", 4), "C3D10": ("tet", 10), "C3D6": ("wedge", 6),
+             "C3D15": ("wedge", 15)}
 _DIRECTIONS = ("x", "y", "z")
 
 
@@ -74,14 +76,18 @@ class Part:
     elements : (m, k) int
         0-based, CalculiX node order for ``element_type``.
     element_type : str
-        ``C3D8``, ``C3D8I``, ``C3D8R``, ``C3D20(R)``, ``C3D4``, ``C3D10``.
+        ``C3D8``, ``C3D8I``, ``C3D8R``, ``C3D20(R)``, ``C3D4``, ``C3D10``, ``C3D6``, ``C3D15``.
     material : list of str or None
         CalculiX material lines (``["*ELASTIC", "10, 0.45"]``, or a law's ``calculix_material()``);
         ``None`` for a rigid part.
     rigid : bool
         Every node tied to a reference node at ``reference_mm``.
+    bone_set : str, optional
+        A deformable part's node set tied to a reference node (the subchondral nodes of a
+        cartilage layer on a rigid bone).
     reference_mm : (3,) float, optional
-        The rigid part's reference node (its force and moment point); default: the centroid.
+        The reference node of a rigid part or bone (its force and moment point); default: the
+        centroid of the tied nodes.
     node_sets : dict
         Name → 0-based node indices (for supports).
     face_sets : dict
@@ -94,6 +100,7 @@ class Part:
     element_type: str
     material: list[str] | None = None
     rigid: bool = False
+    bone_set: str | None = None
     reference_mm: np.ndarray | None = None
     node_sets: dict[str, np.ndarray] = field(default_factory=dict)
     face_sets: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
@@ -101,6 +108,15 @@ class Part:
     @property
     def shape(self) -> str:
         return _ELEMENTS[self.element_type][0]
+
+    @property
+    def has_reference(self) -> bool:
+        """Whether the part (rigid) or its bone set carries a reference node that loads can drive."""
+        return self.rigid or self.bone_set is not None
+
+    def tied_nodes(self) -> np.ndarray:
+        """0-based nodes tied to the reference node (every node of a rigid part, or the bone set)."""
+        return np.arange(len(self.nodes_mm)) if self.rigid else np.asarray(self.node_sets[self.bone_set])
 
     def face_corners(self, face_set: str) -> np.ndarray:
         """(k, 3 or 4) 0-based corner nodes of each face of ``face_set``, outward-ordered."""
@@ -197,11 +213,13 @@ def check_elements(nodes_mm: np.ndarray, elements: np.ndarray, element_type: str
     if el.size and (el.min() < 0 or el.max() >= len(nodes_mm)):
         raise InputError(f"part {part!r}: element node index outside 0…{len(nodes_mm) - 1}")
     x = np.asarray(nodes_mm, float)
+    el = el[:, : {"tet": 4, "hex": 8, "wedge": 6}[shape]]   # the corners decide the orientation
     if shape == "tet":
         a, b, c, d = (x[el[:, i]] for i in range(4))
         vol = np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
-    else:   # every corner's Jacobian: edges to its three neighbours on the hexahedron
-        nb = ((1, 3, 4), (2, 0, 5), (3, 1, 6), (0, 2, 7), (7, 5, 0), (4, 6, 1), (5, 7, 2), (6, 4, 3))
+    else:   # every corner's Jacobian: edges to its three neighbours, right-handed
+        nb = ((1, 3, 4), (2, 0, 5), (3, 1, 6), (0, 2, 7), (7, 5, 0), (4, 6, 1), (5, 7, 2), (6, 4, 3)) \
+            if shape == "hex" else ((1, 2, 3), (2, 0, 4), (0, 1, 5), (5, 4, 0), (3, 5, 1), (4, 3, 2))
         vol = np.min([np.einsum("ij,ij->i", np.cross(x[el[:, i]] - x[el[:, c]], x[el[:, j]] - x[el[:, c]]),
                                 x[el[:, k]] - x[el[:, c]]) for c, (i, j, k) in enumerate(nb)], axis=0)
     bad = np.flatnonzero(vol <= 0)
@@ -230,6 +248,8 @@ def _check_model(model: SolidModel) -> None:
         check_elements(p.nodes_mm, p.elements, p.element_type, part=p.name)
         if not p.rigid and not p.material:
             raise InputError(f"part {p.name!r} is deformable but has no material")
+        if p.bone_set is not None and p.bone_set not in p.node_sets:
+            raise InputError(f"part {p.name!r}: bone set {p.bone_set!r} is not one of its node sets {sorted(p.node_sets)}")
     for c in model.contacts:
         for role, (part, fs) in (("slave", c.slave), ("master", c.master)):
             if fs not in model.part(part).face_sets:
@@ -246,8 +266,9 @@ def _check_model(model: SolidModel) -> None:
         raise InputError("the model has no load step")
     for st in model.steps:
         for part in list(st.displacement_mm) + list(st.force_N):
-            if not model.part(part).rigid:
-                raise InputError(f"step {st.name!r}: loads go on rigid parts' reference nodes; {part!r} is deformable")
+            if not model.part(part).has_reference:
+                raise InputError(f"step {st.name!r}: loads go on reference nodes (rigid parts, bone sets); {part!r} "
+                                 "has none")
 
 
 def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
@@ -272,7 +293,7 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
     ref, rot = {}, {}
     extra = n_nodes
     for p in model.parts:
-        if p.rigid:
+        if p.has_reference:
             ref[p.name], rot[p.name] = extra + 1, extra + 2
             extra += 2
     L.append("*NODE, NSET=NALL")
@@ -280,8 +301,9 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
         o = node_offset[p.name]
         L += [f"{o + i + 1}, {_g(x)}, {_g(y)}, {_g(z)}" for i, (x, y, z) in enumerate(np.asarray(p.nodes_mm, float))]
     for p in model.parts:
-        if p.rigid:
-            c = np.asarray(p.reference_mm if p.reference_mm is not None else np.mean(p.nodes_mm, axis=0), float)
+        if p.has_reference:
+            c = np.asarray(p.reference_mm if p.reference_mm is not None else
+                           np.mean(np.asarray(p.nodes_mm)[p.tied_nodes()], axis=0), float)
             L += [f"{ref[p.name]}, {_g(c[0])}, {_g(c[1])}, {_g(c[2])}", f"{rot[p.name]}, {_g(c[0])}, {_g(c[1])}, {_g(c[2])}"]
     for p in model.parts:
         L.append(f"*ELEMENT, TYPE={p.element_type}, ELSET={p.name.upper()}")
@@ -314,8 +336,9 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
         L.append(f"*MATERIAL, NAME=M_{p.name.upper()}")
         L += list(p.material) if p.material else ["*ELASTIC", "1e6, 0.3"]   # rigid: any stiffness
         L.append(f"*SOLID SECTION, ELSET={p.name.upper()}, MATERIAL=M_{p.name.upper()}")
-        if p.rigid:
-            L.append(f"*RIGID BODY, NSET={p.name.upper()}_N, REF NODE={ref[p.name]}, ROT NODE={rot[p.name]}")
+        if p.has_reference:
+            tied = f"{p.name.upper()}_N" if p.rigid else f"{p.name.upper()}_{p.bone_set.upper()}"
+            L.append(f"*RIGID BODY, NSET={tied}, REF NODE={ref[p.name]}, ROT NODE={rot[p.name]}")
     for k, c in enumerate(model.contacts):
         L += [f"*SURFACE INTERACTION, NAME=SI_{k + 1}", "*SURFACE BEHAVIOR, PRESSURE-OVERCLOSURE=LINEAR",
               _g(c.penalty_MPa_per_mm)]

@@ -1,0 +1,169 @@
+"""Cartilage layers as quadratic wedges: the articular surface extruded through its thickness.
+
+Cartilage is a thin shell (2–3 mm on 30–60 mm joints). A free tetrahedral mesher needs edges
+shorter than a third of the thickness everywhere to put three elements through it (fTetWild on
+one MRI tibial compartment: 41 k tets at 0.8 mm edges, 17 s, every tet returned inverted;
+docs/fe3d.md), while the contact only needs the articular surface resolved. Extruding the
+articular triangles along the thickness gives exactly ``layers`` elements through the
+cartilage everywhere, with the in-plane size of the surface mesh — the layered meshes of
+cartilage FE studies.
+
+:func:`extrude_layer` takes the articular surface (triangles, outward normals pointing into the
+joint), a thickness per vertex and a direction per vertex (into the bone; default −the vertex
+normal), and returns C3D15 wedges: level 0 is the bone side, level ``layers`` the articular
+surface. Node sets ``bone`` (level 0) and ``articular`` (the top); face set ``articular``
+(the top wedges' ``S2``). CalculiX's C3D15 node order: corners 1–3 of the lower triangle,
+4–6 of the upper, mid-edges 7–9 (1-2, 2-3, 3-1) and 10–12 (4-5, 5-6, 6-4) of the triangles,
+13–15 on the vertical edges (1-4, 2-5, 3-6).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from articular.errors import InputError
+
+__all__ = ["LayerMesh", "extrude_layer", "vertex_thickness"]
+
+
+@dataclass(frozen=True)
+class LayerMesh:
+    """Wedge mesh of a cartilage layer (mm).
+
+    Attributes
+    ----------
+    nodes_mm : (n, 3) float
+    elements : (m, 15) int
+        0-based C3D15 connectivity (module docstring).
+    node_sets : dict
+        ``bone``, ``articular``.
+    face_sets : dict
+        ``articular``: (element indices, CalculiX face 2).
+    thickness_mm : (k,) float
+        The thickness used at each surface vertex (after ``min_thickness_mm``).
+    clipped : int
+        Vertices whose thickness was raised to ``min_thickness_mm``.
+    layers : int
+    """
+
+    nodes_mm: np.ndarray
+    elements: np.ndarray
+    node_sets: dict
+    face_sets: dict
+    thickness_mm: np.ndarray
+    clipped: int
+    layers: int
+
+
+def vertex_thickness(faces: np.ndarray, n_vertices: int, face_thickness_mm: np.ndarray, face_area_mm2: np.ndarray) -> np.ndarray:
+    """Area-weighted mean of the adjacent faces' thickness at each vertex (NaN faces skipped)."""
+    t = np.asarray(face_thickness_mm, float)
+    w = np.where(np.isfinite(t), np.asarray(face_area_mm2, float), 0.0)
+    num = np.zeros(n_vertices)
+    den = np.zeros(n_vertices)
+    for c in range(3):
+        np.add.at(num, faces[:, c], w * np.nan_to_num(t))
+        np.add.at(den, faces[:, c], w)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(den > 0, num / den, np.nan)
+
+
+def _vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    n_f = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    n = np.zeros_like(v)
+    for c in range(3):
+        np.add.at(n, f[:, c], n_f)
+    return n / np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
+
+
+def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.ndarray, *, layers: int = 3,
+                  direction: np.ndarray | None = None, min_thickness_mm: float = 0.2, name: str = "cartilage") -> LayerMesh:
+    """Extrude an articular surface into ``layers`` quadratic wedges through its thickness.
+
+    Parameters
+    ----------
+    vertices_mm, faces : arrays
+        The articular surface: triangles whose right-hand normals point away from the bone.
+    thickness_mm : (n,) float
+        Thickness at each vertex (mm); NaN is refused (fill it first: ``geometry.cartilage``).
+    layers : int
+        Elements through the thickness (≥ 1).
+    direction : (n, 3) float, optional
+        Unit direction from each articular vertex into the bone; default −(vertex normal).
+    min_thickness_mm : float
+        Thinner vertices (the tapering rim) are given this thickness, counted in ``clipped``.
+    name : str
+        For messages.
+
+    Raises
+    ------
+    InputError
+        Shapes that disagree, NaN or negative thickness, ``layers`` < 1, or an extrusion that
+        inverts a wedge (the bone side folding where the surface curves more sharply than
+        the thickness: a smaller thickness or a smoother surface is needed).
+    """
+    v = np.asarray(vertices_mm, float)
+    f = np.asarray(faces, np.int64)
+    t = np.asarray(thickness_mm, float)
+    if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3:
+        raise InputError(f"{name}: the surface needs (n, 3) vertices and (m, 3) triangles")
+    if t.shape != (len(v),):
+        raise InputError(f"{name}: thickness has {t.shape} values for {len(v)} vertices")
+    if not np.all(np.isfinite(t)) or np.any(t < 0):
+        bad = int(np.sum(~np.isfinite(t) | (t < 0)))
+        raise InputError(f"{name}: {bad} vertices have a missing or negative thickness; fill them first "
+                         "(articular.geometry.cartilage.fill_missing_thickness)")
+    if int(layers) < 1:
+        raise InputError(f"{name}: layers must be ≥ 1, got {layers}")
+    n_l = int(layers)
+    clipped = int(np.sum(t < min_thickness_mm))
+    t = np.maximum(t, min_thickness_mm)
+    d = -_vertex_normals(v, f) if direction is None else np.asarray(direction, float)
+    d = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+    nv = len(v)
+    # unique undirected edges of the triangles, and each face's edges (0-1, 1-2, 2-0)
+    e_all = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
+    e_sorted = np.sort(e_all, axis=1)
+    edges, e_index = np.unique(e_sorted, axis=0, return_inverse=True)
+    e_index = e_index.reshape(3, len(f)).T
+    ne = len(edges)
+    # node blocks: per level k (0 … 2·n_l in half-layers): vertices on even and odd half-levels,
+    # edge mid-points on even half-levels only (quadratic wedges use them on corner levels)
+    bottom = v + t[:, None] * d                                   # level 0: the bone side
+    half_levels = 2 * n_l + 1
+    s = np.linspace(0.0, 1.0, half_levels)                        # 0 at the bone, 1 at the articular
+    vert_nodes = (bottom[None] + s[:, None, None] * (v - bottom)[None]).reshape(-1, 3)   # (half_levels·nv)
+    mid = 0.5 * (bottom[edges[:, 0]] + bottom[edges[:, 1]]), 0.5 * (v[edges[:, 0]] + v[edges[:, 1]])
+    corner_levels = s[::2]
+    edge_nodes = (mid[0][None] + corner_levels[:, None, None] * (mid[1] - mid[0])[None]).reshape(-1, 3)
+    nodes = np.vstack([vert_nodes, edge_nodes])
+
+    def vid(half_level: int, i: np.ndarray) -> np.ndarray:
+        return half_level * nv + i
+
+    def eid(level: int, j: np.ndarray) -> np.ndarray:
+        return half_levels * nv + level * ne + j
+
+    els = []
+    for k in range(n_l):
+        lo, mid_l, hi = 2 * k, 2 * k + 1, 2 * k + 2
+        a, b, c = f[:, 0], f[:, 1], f[:, 2]
+        els.append(np.column_stack([
+            vid(lo, a), vid(lo, b), vid(lo, c), vid(hi, a), vid(hi, b), vid(hi, c),
+            eid(k, e_index[:, 0]), eid(k, e_index[:, 1]), eid(k, e_index[:, 2]),
+            eid(k + 1, e_index[:, 0]), eid(k + 1, e_index[:, 1]), eid(k + 1, e_index[:, 2]),
+            vid(mid_l, a), vid(mid_l, b), vid(mid_l, c)]))
+    elements = np.vstack(els)
+    top = np.arange((n_l - 1) * len(f), n_l * len(f))
+    node_sets = {"bone": np.r_[vid(0, np.arange(nv)), eid(0, np.arange(ne))],
+                 "articular": np.r_[vid(2 * n_l, np.arange(nv)), eid(n_l, np.arange(ne))]}
+    from articular.fe.solid3d.deck import check_elements
+
+    try:
+        check_elements(nodes, elements, "C3D15", part=name)
+    except InputError as exc:
+        raise InputError(f"{exc}. The extruded layer folds where the surface curves more sharply than its "
+                         "thickness (the rim, or a rough surface): smooth the surface or lower the thickness there")
+    return LayerMesh(nodes, elements, node_sets, {"articular": (top, np.full(len(top), 2))}, t, clipped, n_l)
