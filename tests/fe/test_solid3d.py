@@ -247,3 +247,43 @@ def test_wedge_layer_on_a_rigid_bone_matches_the_axisymmetric_solver():
     s = r.surface("layer", "articular")
     assert s.peak_pressure_MPa == pytest.approx(ref["peak_pressure_MPa"], rel=0.08)
     assert 4 * s.pressure_force_N / force == pytest.approx(1.0, abs=0.04)
+
+
+def test_a_rough_surface_is_extruded_without_folds():
+    """A jagged surface (z noise of 0.3 mm on 0.5 mm triangles, as decimated marching cubes) under
+    2 mm of cartilage folds along its raw vertex normals; smoothing the directions and thinning
+    where needed unfolds it, and says how many vertices it thinned."""
+    from articular.fe.solid3d.bonded_layer import grid_triangles
+    from articular.fe.solid3d.layer_mesh import _folded, _vertex_normals, extrude_layer
+
+    v, f = grid_triangles(np.linspace(0, 10, 21), np.linspace(0, 10, 21))
+    v[:, 2] = np.random.default_rng(3).normal(0.0, 0.3, len(v))
+    t = np.full(len(v), 2.0)
+    assert _folded(v, v - 2.0 * _vertex_normals(v, f), f).any()            # the raw extrusion folds
+    m = extrude_layer(v, f, t, layers=3)
+    check_elements(m.nodes_mm, m.elements, "C3D15")
+    assert m.dropped_faces == 0 and len(m.kept_faces) == len(f)
+    assert m.thickness_mm.mean() > 1.5                                      # thinned locally, not wholesale
+    with pytest.raises(InputError, match="folds"):
+        extrude_layer(v, f, t, layers=3, smoothing_iterations=0, untangle_rounds=0)
+
+
+def test_knee_compartment_model_on_the_mri(shared_data, tmp_path):
+    """The shared MRI's medial compartment becomes a valid wedge model (no ccx run: docs/scripts/knee_fe_vs_ef.py)."""
+    from articular.fe.solid3d.knee import compartment_ef, compartment_model, knee_compartment
+    from articular.geometry.knee import knee_from_label_map
+
+    labels = shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
+    comp = knee_compartment(knee_from_label_map(labels, target_faces=30_000), "medial")
+    near = compartment_ef(comp, depth_mm=0.0)
+    assert near["force_N"] < 2.0                       # the surfaces are set just apart (1 N touch, then 0.05 mm)
+    ef = compartment_ef(comp, force_N=700.0)
+    # the tibial side's resultant: EF balances the femoral side, the two differ by discretisation (0.5 %)
+    assert ef["force_N"] == pytest.approx(700.0, rel=0.01) and 0.3 < ef["depth_mm"] < 1.5
+    model, info = compartment_model(comp, ef["depth_mm"])
+    assert info["layers"] == 3 and info["femoral_wedges"] > 3 * 1000 and info["tibial_wedges"] > 3 * 1000
+    assert sum(info["dropped_faces"].values()) < 0.005 * (info["femoral_wedges"] + info["tibial_wedges"]) / 3
+    numbering = write_deck(model, tmp_path / "knee.inp")
+    assert set(numbering.reference_node) == {"femoral", "tibial"}
+    text = (tmp_path / "knee.inp").read_text()
+    assert "*RIGID BODY, NSET=FEMORAL_BONE" in text and "*RIGID BODY, NSET=TIBIAL_BONE" in text

@@ -20,7 +20,7 @@ Deck layout
   reference node (``*BOUNDARY, OP=NEW`` so a later step can release it) or a force
   (``*CLOAD``); the rotation node is held unless ``free_rotation``.
 * Output: the reference nodes' RF and U (``*NODE PRINT``, .dat), and U and S at the nodes of
-  every contact surface of a deformable part (``*NODE FILE``, .frd), contact COPEN/CPRESS
+  every deformable contact surface (``*NODE FILE``, .frd; the slaves' are read), contact COPEN/CPRESS
   (``*CONTACT FILE``), each at the last increment of every step (``FREQUENCY=1000`` is not
   used: CalculiX's default writes every increment, the reader keeps each step's last).
 

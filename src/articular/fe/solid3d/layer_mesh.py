@@ -46,6 +46,12 @@ class LayerMesh:
     clipped : int
         Vertices whose thickness was raised to ``min_thickness_mm``.
     layers : int
+    thinned : int
+        Vertices whose thickness was reduced to unfold a wedge (``extrude_layer``).
+    kept_faces, kept_vertices : (k,) int
+        The input faces and vertices the mesh holds (faces on a crease of the surface that
+        fold whatever the thickness are left out, ``dropped_faces`` of them); ``thickness_mm`` is per
+        kept vertex, and the top wedges follow ``kept_faces``' order.
     """
 
     nodes_mm: np.ndarray
@@ -55,6 +61,10 @@ class LayerMesh:
     thickness_mm: np.ndarray
     clipped: int
     layers: int
+    thinned: int = 0
+    kept_faces: np.ndarray | None = None
+    kept_vertices: np.ndarray | None = None
+    dropped_faces: int = 0
 
 
 def vertex_thickness(faces: np.ndarray, n_vertices: int, face_thickness_mm: np.ndarray, face_area_mm2: np.ndarray) -> np.ndarray:
@@ -78,8 +88,32 @@ def _vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
     return n / np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
 
 
+def _vertex_average(faces: np.ndarray, n: int):
+    """The operator that replaces each vertex value by the mean over its edge neighbours and itself."""
+    from scipy import sparse
+
+    i = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2], faces[:, 1], faces[:, 2], faces[:, 0], np.arange(n)])
+    j = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0], faces[:, 0], faces[:, 1], faces[:, 2], np.arange(n)])
+    A = sparse.csr_matrix((np.ones(len(i)), (i, j)), shape=(n, n))
+    A.data[:] = 1.0                                     # duplicates (shared edges) count once
+    return sparse.diags(1.0 / np.asarray(A.sum(axis=1)).ravel()) @ A
+
+
+def _folded(top: np.ndarray, bottom: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Faces whose bone-side triangle has turned over relative to the articular one, or whose
+    wedge's corner volumes are not all positive."""
+    n_top = np.cross(top[f[:, 1]] - top[f[:, 0]], top[f[:, 2]] - top[f[:, 0]])
+    bad = np.einsum("ij,ij->i", n_top, np.cross(bottom[f[:, 1]] - bottom[f[:, 0]], bottom[f[:, 2]] - bottom[f[:, 0]])) <= 0
+    x = np.stack([bottom[f[:, 0]], bottom[f[:, 1]], bottom[f[:, 2]], top[f[:, 0]], top[f[:, 1]], top[f[:, 2]]], axis=1)
+    for c, (i, j, k) in enumerate(((1, 2, 3), (2, 0, 4), (0, 1, 5), (5, 4, 0), (3, 5, 1), (4, 3, 2))):
+        e = x[:, [i, j, k]] - x[:, [c]]
+        bad |= np.einsum("ij,ij->i", np.cross(e[:, 0], e[:, 1]), e[:, 2]) <= 0
+    return bad
+
+
 def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.ndarray, *, layers: int = 3,
-                  direction: np.ndarray | None = None, min_thickness_mm: float = 0.2, name: str = "cartilage") -> LayerMesh:
+                  direction: np.ndarray | None = None, min_thickness_mm: float = 0.2,
+                  smoothing_iterations: int = 10, untangle_rounds: int = 30, name: str = "cartilage") -> LayerMesh:
     """Extrude an articular surface into ``layers`` quadratic wedges through its thickness.
 
     Parameters
@@ -94,6 +128,16 @@ def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.n
         Unit direction from each articular vertex into the bone; default −(vertex normal).
     min_thickness_mm : float
         Thinner vertices (the tapering rim) are given this thickness, counted in ``clipped``.
+    smoothing_iterations : int
+        Neighbour averages of the extrusion directions and of the thickness before extruding.
+        A decimated marching-cubes surface is rough: on the MRI knee at 1.1 mm edges the
+        vertex normals of one triangle spread by 8–11° (median) and up to 47°, and 2.5 mm of
+        cartilage extruded along them folds 13–25 % of the wedges; the bone side of real
+        cartilage is smoother than the articular face's facets.
+    untangle_rounds : int
+        Where wedges still fold, the thickness at their vertices is reduced by 20 % per
+        round and their direction turned half-way back to their own normal (the count is
+        ``thinned``); a fold left after the last round is an error.
     name : str
         For messages.
 
@@ -118,10 +162,36 @@ def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.n
     if int(layers) < 1:
         raise InputError(f"{name}: layers must be ≥ 1, got {layers}")
     n_l = int(layers)
+    nv = len(v)
+    d = -_vertex_normals(v, f) if direction is None else np.asarray(direction, float)
+    d_raw = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+    if smoothing_iterations:
+        avg = _vertex_average(f, nv)
+        for _ in range(int(smoothing_iterations)):
+            d = avg @ d
+            d /= np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+            t = avg @ t
+    d = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
     clipped = int(np.sum(t < min_thickness_mm))
     t = np.maximum(t, min_thickness_mm)
-    d = -_vertex_normals(v, f) if direction is None else np.asarray(direction, float)
-    d = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+    thinned = np.zeros(nv, bool)
+    for _ in range(int(untangle_rounds)):
+        bad = _folded(v, v + t[:, None] * d, f)
+        if not bad.any():
+            break
+        corners = np.unique(f[bad])
+        thinned[corners] = True
+        t[corners] = np.maximum(0.8 * t[corners], min_thickness_mm)
+        # and back towards the vertex's own normal: a rim face turned away from the smoothed field
+        d[corners] = d[corners] + d_raw[corners]
+        d[corners] /= np.maximum(np.linalg.norm(d[corners], axis=1), 1e-300)[:, None]
+    # a face still folded at the least thickness and its vertices' own normals sits on a crease of
+    # the surface (a rim folding over): no per-vertex direction extrudes it; it is left out
+    dropped = np.flatnonzero(_folded(v, v + t[:, None] * d, f))
+    kept_faces = np.setdiff1d(np.arange(len(f)), dropped)
+    kept_vertices, f = np.unique(f[kept_faces], return_inverse=True)
+    f = f.reshape(-1, 3)
+    v, t, d, thinned = v[kept_vertices], t[kept_vertices], d[kept_vertices], thinned[kept_vertices]
     nv = len(v)
     # unique undirected edges of the triangles, and each face's edges (0-1, 1-2, 2-0)
     e_all = np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [2, 0]]])
@@ -166,4 +236,5 @@ def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.n
     except InputError as exc:
         raise InputError(f"{exc}. The extruded layer folds where the surface curves more sharply than its "
                          "thickness (the rim, or a rough surface): smooth the surface or lower the thickness there")
-    return LayerMesh(nodes, elements, node_sets, {"articular": (top, np.full(len(top), 2))}, t, clipped, n_l)
+    return LayerMesh(nodes, elements, node_sets, {"articular": (top, np.full(len(top), 2))}, t, clipped, n_l,
+                     int(thinned.sum()), kept_faces, kept_vertices, len(dropped))

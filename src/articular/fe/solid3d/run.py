@@ -6,7 +6,7 @@ a timeout and a thread count from the machine, and returns a :class:`SolidResult
 * per rigid part and step, the force on its reference node (CalculiX's RF: the reaction along
   a prescribed direction, the load along a loaded one; N) and its displacement (mm) — the
   contact force is taken from these, never from CPRESS;
-* per deformable contact surface and step (:class:`SurfaceResult`): nodal contact pressure
+* per contact slave surface and step (:class:`SurfaceResult`): nodal contact pressure
   recovered from the nodal stresses as p = −n·σ·n (n the undeformed outward normal), the
   nodes CalculiX reports penetrating (COPEN < 0), contact area (each face weighted by the
   fraction of its corners in contact), peak pressure and where, and the pressure's integral
@@ -240,8 +240,8 @@ def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout:
     by_name: dict[str, dict[float, dict[int, np.ndarray]]] = {}
     for t, name, values in frd:
         by_name.setdefault(name, {})[t] = values
-    pairs = sorted({(part, fs) for c in model.contacts for part, fs in (c.slave, c.master)
-                    if not model.part(part).rigid})
+    # slave surfaces only: CalculiX reports contact status (COPEN) on the slave side
+    pairs = sorted({c.slave for c in model.contacts})
     for k in range(1, done + 1):
         step_surfaces = {}
         for part, fs in pairs:

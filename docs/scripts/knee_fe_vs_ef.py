@@ -1,0 +1,62 @@
+"""One compartment of the shared MRI knee in 3-D FE (CalculiX) and in EF on the same surfaces.
+
+The femur is driven down along the knee's superior axis (its other translations and rotations
+held, the tibia fixed) to the depth at which EF balances ``--force`` N; FE and EF are then
+compared at that depth and at the FE's force (EF re-solved to carry it). Printed: the mesh,
+FE wall time, and force, contact area, peak and mean pressure of each (docs/fe3d.md).
+
+Run: python3 docs/scripts/knee_fe_vs_ef.py [--compartment medial] [--force 700] [--layers 3]
+     (≈ 10 min on 2 cores at the default mesh)
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+SHARED = Path(__file__).resolve().parents[3] / "shared" / "data"
+LABELS = SHARED / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
+
+
+def main() -> None:
+    from articular.fe.solid3d.knee import compartment_ef, compartment_model, knee_compartment
+    from articular.fe.solid3d.run import run_solid
+    from articular.geometry.knee import knee_from_label_map
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--compartment", default="medial")
+    ap.add_argument("--force", type=float, default=700.0)
+    ap.add_argument("--layers", type=int, default=3)
+    ap.add_argument("--faces", type=int, default=30_000, help="femoral cartilage faces before cropping")
+    ap.add_argument("--linear-geometry", action="store_true")
+    ap.add_argument("--keep", default=None, help="folder for CalculiX's files")
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    comp = knee_compartment(knee_from_label_map(LABELS, target_faces=args.faces), args.compartment)
+    ef_f = compartment_ef(comp, force_N=args.force)
+    model, info = compartment_model(comp, ef_f["depth_mm"], layers=args.layers, nlgeom=not args.linear_geometry)
+    print(f"set-up {time.perf_counter() - t0:.1f} s; mesh {json.dumps(info)}")
+    r = run_solid(model, workdir=args.keep, keep_files=args.keep is not None)
+    print(r.message)
+    if not r.steps_completed:
+        return
+    s = r.surface("tibial", "articular")
+    fe = {"depth_mm": -float(r.reference_displacement_mm["femoral"][-1][2]) - comp.gap_mm,
+          "force_N": -float(r.reference_force_N["femoral"][-1][2]), "contact_area_mm2": s.contact_area_mm2,
+          "peak_pressure_MPa": s.peak_pressure_MPa, "mean_pressure_MPa": s.mean_pressure_MPa}
+    rows = {"FE": fe, "EF at FE depth": compartment_ef(comp, depth_mm=fe["depth_mm"]),
+            "EF at FE force": compartment_ef(comp, force_N=fe["force_N"])}
+    keys = ("depth_mm", "force_N", "contact_area_mm2", "peak_pressure_MPa", "mean_pressure_MPa")
+    print(f"{'':16s}" + "".join(f"{k:>20s}" for k in keys))
+    for name, row in rows.items():
+        print(f"{name:16s}" + "".join(f"{row[k]:20.3f}" for k in keys))
+    ef = rows["EF at FE force"]
+    for k in keys[2:]:
+        print(f"  {k}: % difference FE vs EF at the same force "
+              f"{100 * abs(fe[k] - ef[k]) / (0.5 * (fe[k] + ef[k])):.1f} %")
+
+
+if __name__ == "__main__":
+    main()

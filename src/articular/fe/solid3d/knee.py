@@ -1,0 +1,148 @@
+"""One tibiofemoral compartment of a segmented knee in 3-D FE, and EF on the very same surfaces.
+
+:func:`knee_compartment` crops a :class:`~articular.geometry.knee.KneeGeometry` to one
+compartment (the tibial cartilage of that side, and the femoral articular faces within
+``femoral_margin_mm`` of it), turns it into a knee frame whose z axis is the knee's superior
+direction, and finds where the surfaces first touch along z (EF at 1 N). :func:`compartment_model`
+extrudes both cartilages into wedge layers (:mod:`.layer_mesh`) on rigid bones — the tibia held,
+the femur driven down along z, its other translations and rotations held — and
+:func:`compartment_ef` solves the elastic foundation of the same surfaces and thickness with
+the same constraint. Coordinates stay in the knee frame (``to_knee`` maps the label map's
+into it).
+
+Measured on the shared MRI (docs/fe3d.md): the FE is far softer than EF with the confined
+(aggregate) modulus at ν = 0.45 — the thin-layer EF's known bias that the FE-calibrated EF of
+issue #11 is to remove.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from articular.errors import InputError
+from articular.fe.solid3d.deck import ContactPair, LoadStep, Part, SolidModel
+from articular.fe.solid3d.layer_mesh import LayerMesh, extrude_layer, vertex_thickness
+
+__all__ = ["KneeCompartment", "knee_compartment", "compartment_model", "compartment_ef"]
+
+
+@dataclass(frozen=True)
+class KneeCompartment:
+    """Cropped surfaces of one compartment in the knee frame (mm).
+
+    ``femoral`` is raised so that the surfaces are ``gap_mm`` apart along z where they first
+    touch; ``femoral_thickness_mm`` / ``tibial_thickness_mm`` are per face.
+    """
+
+    name: str
+    femoral: object
+    femoral_thickness_mm: np.ndarray
+    tibial: object
+    tibial_thickness_mm: np.ndarray
+    to_knee: np.ndarray
+    gap_mm: float
+
+
+def knee_compartment(geometry, compartment: str = "medial", *, femoral_margin_mm: float = 5.0,
+                     gap_mm: float = 0.05) -> KneeCompartment:
+    """Crop ``geometry`` (a KneeGeometry, cartilage only) to ``compartment`` (module docstring)."""
+    from scipy.spatial import cKDTree
+
+    from articular.contact.ef import ElasticFoundation, Layer
+    from articular.contact.equilibrium import solve_equilibrium
+    from articular.geometry.segmentation import connected_face_components
+
+    mask = geometry.compartment_mask(compartment) & (geometry.tibial_tissue == "cartilage")
+    if not mask.any():
+        raise InputError(f"the knee has no {compartment} tibial cartilage faces")
+    z = np.asarray(geometry.superior, float)
+    x = np.cross(geometry.medial, z)
+    x /= np.linalg.norm(x)
+    to_knee = np.eye(4)
+    to_knee[:3, :3] = np.vstack([x, np.cross(z, x), z])
+    tib = geometry.tibial.transformed(to_knee).submesh(mask)
+    fem_all = geometry.femoral.transformed(to_knee)
+    near = cKDTree(tib.centroids).query(fem_all.centroids)[0] < femoral_margin_mm
+    fem = fem_all.submesh(near)
+    comp = connected_face_components(fem.faces)
+    keep = comp == np.bincount(comp).argmax()
+    fem = fem.submesh(keep)
+    ft = geometry.femoral_thickness.thickness_mm[near][keep]
+    tt = geometry.tibial_thickness.thickness_mm[mask]
+    ef = ElasticFoundation(fem, tib, layer_a=Layer(ft, 10.0, 0.45), layer_b=Layer(tt, 10.0, 0.45))
+    touch = float(solve_equilibrium(ef, np.array([0.0, 0.0, -1.0]), free_translations=(False, False, True)).q[0])
+    raise_by = np.eye(4)
+    raise_by[2, 3] = gap_mm - touch          # first touch, then the gap
+    return KneeCompartment(compartment, fem.transformed(raise_by), ft, tib, tt, to_knee, gap_mm)
+
+
+def _layers(comp: KneeCompartment, layers: int) -> tuple[LayerMesh, LayerMesh]:
+    out = []
+    for surf, t, name in ((comp.femoral, comp.femoral_thickness_mm, "femoral"),
+                          (comp.tibial, comp.tibial_thickness_mm, "tibial")):
+        tv = vertex_thickness(surf.faces, len(surf.vertices), t, surf.areas)
+        out.append(extrude_layer(surf.vertices, surf.faces, tv, layers=layers, name=name))
+    return out[0], out[1]
+
+
+def compartment_model(comp: KneeCompartment, depth_mm: float, *, modulus_MPa: float = 10.0, poisson: float = 0.45,
+                      layers: int = 3, steps: int = 2, nlgeom: bool = True) -> tuple[SolidModel, dict]:
+    """The FE model: the femur driven ``depth_mm`` down along z beyond the gap, in ``steps`` steps.
+
+    Returns the model and a dict of its mesh facts (wedges, nodes, thinned / dropped faces).
+    The tibial articular surface is the contact slave (its pressure is read out).
+    """
+    if depth_mm <= 0:
+        raise InputError(f"depth must be > 0 mm, got {depth_mm}")
+    fl, tl = _layers(comp, layers)
+    mat = ["*ELASTIC", f"{modulus_MPa:.10g}, {poisson:.10g}"]
+    p_wave = modulus_MPa * (1 - poisson) / ((1 + poisson) * (1 - 2 * poisson))
+    edge = 0.5 * (comp.femoral.mean_edge_mm + comp.tibial.mean_edge_mm)
+    parts = (Part("femoral", fl.nodes_mm, fl.elements, "C3D15", material=mat, bone_set="bone",
+                  node_sets=fl.node_sets, face_sets=fl.face_sets),
+             Part("tibial", tl.nodes_mm, tl.elements, "C3D15", material=mat, bone_set="bone",
+                  node_sets=tl.node_sets, face_sets=tl.face_sets))
+    total = comp.gap_mm + depth_mm
+    st = tuple(LoadStep(f"depth {k}/{steps}", displacement_mm={"femoral": (0.0, 0.0, -total * k / steps),
+                                                              "tibial": (0.0, 0.0, 0.0)},
+                        increments=(0.25, 1e-4), nlgeom=nlgeom) for k in range(1, steps + 1))
+    model = SolidModel(parts, (ContactPair(("tibial", "articular"), ("femoral", "articular"),
+                                           penalty_MPa_per_mm=100.0 * p_wave / edge),), (), st,
+                       title=f"{comp.name} compartment: femur {depth_mm} mm into the tibia")
+    info = {"femoral_wedges": len(fl.elements), "tibial_wedges": len(tl.elements),
+            "nodes": len(fl.nodes_mm) + len(tl.nodes_mm), "layers": layers,
+            "thinned_vertices": {"femoral": fl.thinned, "tibial": tl.thinned},
+            "dropped_faces": {"femoral": fl.dropped_faces, "tibial": tl.dropped_faces},
+            "edge_mm": edge, "thickness_mm": {"femoral": [float(fl.thickness_mm.min()), float(fl.thickness_mm.max())],
+                                              "tibial": [float(tl.thickness_mm.min()), float(tl.thickness_mm.max())]}}
+    return model, info
+
+
+def compartment_ef(comp: KneeCompartment, *, depth_mm: float | None = None, force_N: float | None = None,
+                   modulus_MPa: float = 10.0, poisson: float = 0.45) -> dict:
+    """EF of the same surfaces: at a depth beyond the gap (the FE's pose) or balancing a force along −z.
+
+    Returns the contact force along −z (N), contact area (mm²), peak and mean pressure (MPa),
+    the depth (mm), on the tibial surface.
+    """
+    from articular.contact.ef import ElasticFoundation, Layer
+    from articular.contact.equilibrium import solve_equilibrium
+
+    ef = ElasticFoundation(comp.femoral, comp.tibial, layer_a=Layer(comp.femoral_thickness_mm, modulus_MPa, poisson),
+                           layer_b=Layer(comp.tibial_thickness_mm, modulus_MPa, poisson))
+    if (depth_mm is None) == (force_N is None):
+        raise InputError("give exactly one of depth_mm and force_N")
+    if force_N is not None:
+        eq = solve_equilibrium(ef, np.array([0.0, 0.0, -float(force_N)]), free_translations=(False, False, True))
+        state, depth = eq.state, -float(eq.q[0]) - comp.gap_mm
+    else:
+        pose = np.eye(4)
+        pose[2, 3] = -(comp.gap_mm + depth_mm)
+        state, depth = ef.evaluate(pose), float(depth_mm)
+    b = state.side("b")
+    area = float(b.areas_mm2[b.in_contact].sum())
+    return {"depth_mm": depth, "force_N": float(-b.force_N[2]),
+            "contact_area_mm2": area, "peak_pressure_MPa": float(b.pressure_MPa.max()),
+            "mean_pressure_MPa": float((b.pressure_MPa * b.areas_mm2).sum() / area) if area else 0.0}
