@@ -269,7 +269,7 @@ def test_a_rough_surface_is_extruded_without_folds():
 
 
 def test_knee_compartment_model_on_the_mri(shared_data, tmp_path):
-    """The shared MRI's medial compartment becomes a valid wedge model (no ccx run: docs/scripts/knee_fe_vs_ef.py)."""
+    """The shared MRI's medial compartment becomes a valid wedge model (no ccx run: benchmarks/knee_fe_vs_ef.py)."""
     from articular.fe.solid3d.knee import compartment_ef, compartment_model, knee_compartment
     from articular.geometry.knee import knee_from_label_map
 

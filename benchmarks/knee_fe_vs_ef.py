@@ -1,11 +1,14 @@
-"""One compartment of the shared MRI knee in 3-D FE (CalculiX) and in EF on the same surfaces.
+"""One compartment of the shared MRI knee in 3-D FE (CalculiX) and in EF on the same surfaces (#11).
 
 The femur is driven down along the knee's superior axis (its other translations and rotations
 held, the tibia fixed) to the depth at which EF balances ``--force`` N; FE and EF are then
-compared at that depth and at the FE's force (EF re-solved to carry it). Printed: the mesh,
-FE wall time, and force, contact area, peak and mean pressure of each (docs/fe3d.md).
+compared at that depth and at the FE's force (EF re-solved to carry it). Printed: the set-up
+(surfaces, crop, wedge meshing) time, the mesh (wedges, nodes, DOF, elements through the
+thickness), FE wall time per load case against EF's for the same case and their ratio, and
+force, contact area, peak and mean pressure of each (docs/fe3d.md). Target of the issue: a
+load case with ≥ 3 elements through the cartilage in ≤ 2 min wall.
 
-Run: python3 docs/scripts/knee_fe_vs_ef.py [--compartment medial] [--force 700] [--layers 3]
+Run: python3 benchmarks/knee_fe_vs_ef.py [--compartment medial] [--force 700] [--layers 3]
      (≈ 10 min on 2 cores at the default mesh)
 """
 
@@ -16,7 +19,7 @@ import json
 import time
 from pathlib import Path
 
-SHARED = Path(__file__).resolve().parents[3] / "shared" / "data"
+SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
 LABELS = SHARED / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
 
 
@@ -35,11 +38,16 @@ def main() -> None:
     args = ap.parse_args()
     t0 = time.perf_counter()
     comp = knee_compartment(knee_from_label_map(LABELS, target_faces=args.faces), args.compartment)
+    t_ef = time.perf_counter()
     ef_f = compartment_ef(comp, force_N=args.force)
+    ef_s = time.perf_counter() - t_ef
     model, info = compartment_model(comp, ef_f["depth_mm"], layers=args.layers, nlgeom=not args.linear_geometry)
-    print(f"set-up {time.perf_counter() - t0:.1f} s; mesh {json.dumps(info)}")
+    print(f"set-up (surfaces, crop, wedges) {time.perf_counter() - t0 - ef_s:.1f} s; mesh {json.dumps(info)}; "
+          f"{3 * info['nodes']} DOF, {info['layers']} elements through the cartilage")
     r = run_solid(model, workdir=args.keep, keep_files=args.keep is not None)
     print(r.message)
+    print(f"FE {r.wall_s:.1f} s per load case (target 120 s: ratio {120 / r.wall_s:.2f}); EF {ef_s:.3f} s for the "
+          f"same case: FE / EF = {r.wall_s / ef_s:.0f}")
     if not r.steps_completed:
         return
     s = r.surface("tibial", "articular")
