@@ -8,7 +8,7 @@ thickness), FE wall time per load case against EF's for the same case and their 
 force, contact area, peak and mean pressure of each (docs/fe3d.md). Target of the issue: a
 load case with ≥ 3 elements through the cartilage in ≤ 2 min wall.
 
-Run: python3 benchmarks/knee_fe_vs_ef.py [--compartment medial] [--force 700] [--layers 3]
+Run: python3 benchmarks/knee_fe_vs_ef.py [--compartment medial] [--force 700] [--layers 3] [--nlgeom] [--steps 2] [--first-increment 0.25]
      (≈ 10 min on 2 cores at the default mesh)
 """
 
@@ -33,7 +33,9 @@ def main() -> None:
     ap.add_argument("--force", type=float, default=700.0)
     ap.add_argument("--layers", type=int, default=3)
     ap.add_argument("--faces", type=int, default=30_000, help="femoral cartilage faces before cropping")
-    ap.add_argument("--linear-geometry", action="store_true")
+    ap.add_argument("--nlgeom", action="store_true", help="finite strains (St Venant-Kirchhoff: softens in compression)")
+    ap.add_argument("--steps", type=int, default=2)
+    ap.add_argument("--first-increment", type=float, default=0.25)
     ap.add_argument("--keep", default=None, help="folder for CalculiX's files")
     args = ap.parse_args()
     t0 = time.perf_counter()
@@ -41,7 +43,8 @@ def main() -> None:
     t_ef = time.perf_counter()
     ef_f = compartment_ef(comp, force_N=args.force)
     ef_s = time.perf_counter() - t_ef
-    model, info = compartment_model(comp, ef_f["depth_mm"], layers=args.layers, nlgeom=not args.linear_geometry)
+    model, info = compartment_model(comp, ef_f["depth_mm"], layers=args.layers, nlgeom=args.nlgeom,
+                                    steps=args.steps, first_increment=args.first_increment)
     print(f"set-up (surfaces, crop, wedges) {time.perf_counter() - t0 - ef_s:.1f} s; mesh {json.dumps(info)}; "
           f"{3 * info['nodes']} DOF, {info['layers']} elements through the cartilage")
     r = run_solid(model, workdir=args.keep, keep_files=args.keep is not None)

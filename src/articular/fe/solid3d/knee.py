@@ -88,10 +88,16 @@ def _layers(comp: KneeCompartment, layers: int) -> tuple[LayerMesh, LayerMesh]:
 
 
 def compartment_model(comp: KneeCompartment, depth_mm: float, *, modulus_MPa: float = 10.0, poisson: float = 0.45,
-                      layers: int = 3, steps: int = 2, nlgeom: bool = True) -> tuple[SolidModel, dict]:
+                      layers: int = 3, steps: int = 2, nlgeom: bool = False,
+                      first_increment: float = 0.25) -> tuple[SolidModel, dict]:
     """The FE model: the femur driven ``depth_mm`` down along z beyond the gap, in ``steps`` steps.
 
-    Returns the model and a dict of its mesh facts (wedges, nodes, thinned / dropped faces).
+    Linear geometry by default, the small-strain elasticity EF's linear law assumes; with
+    ``nlgeom`` CalculiX's ``*ELASTIC`` is St Venant–Kirchhoff, which softens in compression
+    (406 N against 517 N linear at the same 0.7 mm on the MRI knee, where the rim is 0.2 mm
+    thin): give a hyperelastic law for finite strains. ``first_increment`` is each step's first increment as a fraction of it (CalculiX cuts it back
+    when it fails). Returns the model and a dict of its mesh facts (wedges, nodes, thinned /
+    dropped faces).
     The tibial articular surface is the contact slave (its pressure is read out).
     """
     if depth_mm <= 0:
@@ -107,7 +113,7 @@ def compartment_model(comp: KneeCompartment, depth_mm: float, *, modulus_MPa: fl
     total = comp.gap_mm + depth_mm
     st = tuple(LoadStep(f"depth {k}/{steps}", displacement_mm={"femoral": (0.0, 0.0, -total * k / steps),
                                                               "tibial": (0.0, 0.0, 0.0)},
-                        increments=(0.25, 1e-4), nlgeom=nlgeom) for k in range(1, steps + 1))
+                        increments=(first_increment, 1e-4), nlgeom=nlgeom) for k in range(1, steps + 1))
     model = SolidModel(parts, (ContactPair(("tibial", "articular"), ("femoral", "articular"),
                                            penalty_MPa_per_mm=100.0 * p_wave / edge),), (), st,
                        title=f"{comp.name} compartment: femur {depth_mm} mm into the tibia")
