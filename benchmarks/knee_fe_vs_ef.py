@@ -8,8 +8,9 @@ thickness), FE wall time per load case against EF's for the same case and their 
 force, contact area, peak and mean pressure of each (docs/fe3d.md). Target of the issue: a
 load case with ≥ 3 elements through the cartilage in ≤ 2 min wall.
 
-Run: python3 benchmarks/knee_fe_vs_ef.py [--compartment medial] [--force 700] [--layers 3] [--nlgeom] [--steps 2] [--first-increment 0.25]
-     (≈ 10 min on 2 cores at the default mesh)
+Run: python3 benchmarks/knee_fe_vs_ef.py [--compartment medial] [--force 700] [--layers 3] [--nlgeom] [--steps 1] [--first-increment 1]
+     [--force-control]
+     (≈ 1.5 min on 2 cores at the default mesh)
 """
 
 from __future__ import annotations
@@ -34,8 +35,10 @@ def main() -> None:
     ap.add_argument("--layers", type=int, default=3)
     ap.add_argument("--faces", type=int, default=30_000, help="femoral cartilage faces before cropping")
     ap.add_argument("--nlgeom", action="store_true", help="finite strains (St Venant-Kirchhoff: softens in compression)")
-    ap.add_argument("--steps", type=int, default=2)
-    ap.add_argument("--first-increment", type=float, default=0.25)
+    ap.add_argument("--steps", type=int, default=1)
+    ap.add_argument("--first-increment", type=float, default=1.0)
+    ap.add_argument("--force-control", action="store_true",
+                    help="approach to half the EF depth, then push with --force (instead of driving to EF's depth)")
     ap.add_argument("--keep", default=None, help="folder for CalculiX's files")
     args = ap.parse_args()
     t0 = time.perf_counter()
@@ -43,8 +46,10 @@ def main() -> None:
     t_ef = time.perf_counter()
     ef_f = compartment_ef(comp, force_N=args.force)
     ef_s = time.perf_counter() - t_ef
-    model, info = compartment_model(comp, ef_f["depth_mm"], layers=args.layers, nlgeom=args.nlgeom,
-                                    steps=args.steps, first_increment=args.first_increment)
+    depth = 0.5 * ef_f["depth_mm"] if args.force_control else ef_f["depth_mm"]
+    model, info = compartment_model(comp, depth, layers=args.layers, nlgeom=args.nlgeom, steps=args.steps,
+                                    first_increment=args.first_increment,
+                                    force_N=args.force if args.force_control else None)
     print(f"set-up (surfaces, crop, wedges) {time.perf_counter() - t0 - ef_s:.1f} s; mesh {json.dumps(info)}; "
           f"{3 * info['nodes']} DOF, {info['layers']} elements through the cartilage")
     r = run_solid(model, workdir=args.keep, keep_files=args.keep is not None)

@@ -88,9 +88,13 @@ def _layers(comp: KneeCompartment, layers: int) -> tuple[LayerMesh, LayerMesh]:
 
 
 def compartment_model(comp: KneeCompartment, depth_mm: float, *, modulus_MPa: float = 10.0, poisson: float = 0.45,
-                      layers: int = 3, steps: int = 2, nlgeom: bool = False,
-                      first_increment: float = 0.25) -> tuple[SolidModel, dict]:
+                      layers: int = 3, steps: int = 1, nlgeom: bool = False, first_increment: float = 1.0,
+                      force_N: float | None = None) -> tuple[SolidModel, dict]:
     """The FE model: the femur driven ``depth_mm`` down along z beyond the gap, in ``steps`` steps.
+
+    With ``force_N`` the model is force-controlled: the femur is first driven to ``depth_mm``
+    (an approach that puts the surfaces in contact: a rigid femur without contact is free),
+    then its z is released and ``force_N`` pushes it along −z.
 
     Linear geometry by default, the small-strain elasticity EF's linear law assumes; with
     ``nlgeom`` CalculiX's ``*ELASTIC`` is St Venant–Kirchhoff, which softens in compression
@@ -114,6 +118,10 @@ def compartment_model(comp: KneeCompartment, depth_mm: float, *, modulus_MPa: fl
     st = tuple(LoadStep(f"depth {k}/{steps}", displacement_mm={"femoral": (0.0, 0.0, -total * k / steps),
                                                               "tibial": (0.0, 0.0, 0.0)},
                         increments=(first_increment, 1e-4), nlgeom=nlgeom) for k in range(1, steps + 1))
+    if force_N is not None:
+        st = st + (LoadStep("force", displacement_mm={"femoral": (0.0, 0.0, None), "tibial": (0.0, 0.0, 0.0)},
+                            force_N={"femoral": (None, None, -float(force_N))}, increments=(first_increment, 1e-4),
+                            nlgeom=nlgeom),)
     model = SolidModel(parts, (ContactPair(("tibial", "articular"), ("femoral", "articular"),
                                            penalty_MPa_per_mm=100.0 * p_wave / edge),), (), st,
                        title=f"{comp.name} compartment: femur {depth_mm} mm into the tibia")
