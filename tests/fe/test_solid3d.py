@@ -287,3 +287,29 @@ def test_knee_compartment_model_on_the_mri(shared_data, tmp_path):
     assert set(numbering.reference_node) == {"femoral", "tibial"}
     text = (tmp_path / "knee.inp").read_text()
     assert "*RIGID BODY, NSET=FEMORAL_BONE" in text and "*RIGID BODY, NSET=TIBIAL_BONE" in text
+
+
+@needs_ccx
+@pytest.mark.slow
+def test_knee_compartment_fe_against_ef_on_the_mri(shared_data):
+    """The medial compartment in CalculiX (one increment, ≈ 80 s) at EF's 700 N depth.
+
+    Measured: FE 516 N where EF carries 696 N (EF with the aggregate modulus is stiffer: the
+    layer is not confined), FE peak 4.03 MPa, the pressure's integral within 2 % of the femur's
+    reference-node force. The bounds guard the sign and size of that bias and the recovery.
+    """
+    from articular.fe.solid3d.knee import compartment_ef, compartment_model, knee_compartment
+    from articular.geometry.knee import knee_from_label_map
+
+    labels = shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
+    comp = knee_compartment(knee_from_label_map(labels, target_faces=30_000), "medial")
+    ef = compartment_ef(comp, force_N=700.0)
+    model, _ = compartment_model(comp, ef["depth_mm"])
+    r = run_solid(model)
+    assert r.converged, r.message
+    force = -r.reference_force_N["femoral"][-1][2]
+    assert 0.6 * ef["force_N"] < force < 0.9 * ef["force_N"]
+    s = r.surface("tibial", "articular")
+    # the tibial pressure carries the femur's force, less its shear part on the tilted plateau
+    assert 0.9 < s.pressure_force_N / np.linalg.norm(r.reference_force_N["femoral"][-1]) < 1.1
+    assert 3.0 < s.peak_pressure_MPa < ef["peak_pressure_MPa"]
