@@ -222,8 +222,11 @@ def test_extrusion_refuses_missing_thickness_and_a_fold():
     A, Z = np.meshgrid(ang, zz, indexing="ij")
     cyl = np.column_stack([np.cos(A.ravel()), np.sin(A.ravel()), Z.ravel()])
     _, tri = grid_triangles(ang, zz)
-    with pytest.raises(InputError, match="folds where the surface curves"):
-        extrude_layer(cyl, tri, np.full(len(cyl), 1.5))     # normals point away from the axis
+    with pytest.raises(InputError, match="folds where the surface curves"):   # normals point away from the axis
+        extrude_layer(cyl, tri, np.full(len(cyl), 1.5), smoothing_iterations=0, untangle_rounds=0)
+    m = extrude_layer(cyl, tri, np.full(len(cyl), 1.5))      # thinned where it folded
+    check_elements(m.nodes_mm, m.elements, "C3D15")
+    assert 0 < m.thinned < len(cyl) and m.thickness_mm.min() < 1.0 and m.dropped_faces == 0
 
 
 @needs_ccx

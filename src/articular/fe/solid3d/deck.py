@@ -122,6 +122,10 @@ class Part:
         """(k, 3 or 4) 0-based corner nodes of each face of ``face_set``, outward-ordered."""
         elems, faces = self.face_sets[face_set]
         table = FACE_NODES[self.shape]
+        corners = {len(table[int(f)]) for f in np.asarray(faces)}
+        if len(corners) > 1:
+            raise InputError(f"part {self.name!r}, face set {face_set!r}: mixes triangular and quadrilateral faces; "
+                             "split it into one set of each")
         local = np.array([table[int(f)] for f in np.asarray(faces)], dtype=np.int64).reshape(len(faces), -1)
         rows = np.asarray(self.elements)[np.asarray(elems, dtype=np.int64)]
         return np.take_along_axis(rows, local, axis=1)
@@ -279,7 +283,7 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
     InputError
         Duplicate or malformed part names, inverted elements, a deformable part without a
         material, a contact or support naming a missing set, a rigid slave, a load on a
-        deformable part, no step.
+        part without a reference node, no step.
     """
     _check_model(model)
     L = ["** articular 3-D contact deck (units mm, N, MPa, s), written by articular.fe.solid3d.deck",

@@ -25,7 +25,11 @@ import numpy as np
 
 from articular.errors import InputError
 
-__all__ = ["LayerMesh", "extrude_layer", "vertex_thickness"]
+__all__ = ["LayerMesh", "extrude_layer", "vertex_thickness", "MAX_DROPPED_FRACTION"]
+
+#: Faces that still fold after the thinning rounds are left out up to this fraction of the
+#: surface (creases of a rough rim: 5 of 2452 on the MRI's medial tibial cartilage); more is an error.
+MAX_DROPPED_FRACTION = 0.01
 
 
 @dataclass(frozen=True)
@@ -137,7 +141,8 @@ def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.n
     untangle_rounds : int
         Where wedges still fold, the thickness at their vertices is reduced by 20 % per
         round and their direction turned half-way back to their own normal (the count is
-        ``thinned``); a fold left after the last round is an error.
+        ``thinned``). Faces still folded after the last round are left out (``dropped_faces``)
+        up to :data:`MAX_DROPPED_FRACTION` of them; more is an error.
     name : str
         For messages.
 
@@ -188,6 +193,10 @@ def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.n
     # a face still folded at the least thickness and its vertices' own normals sits on a crease of
     # the surface (a rim folding over): no per-vertex direction extrudes it; it is left out
     dropped = np.flatnonzero(_folded(v, v + t[:, None] * d, f))
+    if len(dropped) > MAX_DROPPED_FRACTION * len(f):
+        raise InputError(f"{name}: {len(dropped)} of {len(f)} wedges fold after {untangle_rounds} rounds of thinning. "
+                         "The extruded layer folds where the surface curves more sharply than its thickness (the "
+                         "rim, or a rough surface): smooth the surface or lower the thickness there")
     kept_faces = np.setdiff1d(np.arange(len(f)), dropped)
     kept_vertices, f = np.unique(f[kept_faces], return_inverse=True)
     f = f.reshape(-1, 3)

@@ -130,12 +130,13 @@ def _read_dat_nodes(path: Path) -> dict[str, dict[float, dict[int, np.ndarray]]]
             cur = out[m.group(1)].setdefault(float(m.group(3).replace("D", "E")), {})
             continue
         parts = line.split()
-        if cur is not None and len(parts) == 4:
-            try:
-                cur[int(parts[0])] = np.array([float(v.replace("D", "E")) for v in parts[1:]])
-            except ValueError:
-                cur = None
-        elif parts and cur is not None and not line.strip():
+        if cur is None or not parts:          # blank lines separate a header from its rows
+            continue
+        try:
+            if len(parts) != 4:
+                raise ValueError
+            cur[int(parts[0])] = np.array([float(v.replace("D", "E")) for v in parts[1:]])
+        except ValueError:                    # any other line ends the block
             cur = None
     return out
 
