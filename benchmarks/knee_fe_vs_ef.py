@@ -9,7 +9,7 @@ force, contact area, peak and mean pressure of each (docs/fe3d.md). Target of th
 load case with ≥ 3 elements through the cartilage in ≤ 2 min wall.
 
 Run: python3 benchmarks/knee_fe_vs_ef.py [--compartment medial] [--force 700] [--layers 3] [--nlgeom] [--steps 1] [--first-increment 1]
-     [--force-control]
+     [--force-control] [--out DIR]
      (≈ 1.5 min on 2 cores at the default mesh)
 """
 
@@ -40,6 +40,7 @@ def main() -> None:
     ap.add_argument("--force-control", action="store_true",
                     help="approach to half the EF depth, then push with --force (instead of driving to EF's depth)")
     ap.add_argument("--keep", default=None, help="folder for CalculiX's files")
+    ap.add_argument("--out", default=None, help="folder for knee_fe_vs_ef.json and knee_fe_vs_ef.png (tibial maps)")
     args = ap.parse_args()
     t0 = time.perf_counter()
     comp = knee_compartment(knee_from_label_map(LABELS, target_faces=args.faces), args.compartment)
@@ -69,9 +70,41 @@ def main() -> None:
     for name, row in rows.items():
         print(f"{name:16s}" + "".join(f"{row[k]:20.3f}" for k in keys))
     ef = rows["EF at FE force"]
-    for k in keys[2:]:
-        print(f"  {k}: % difference FE vs EF at the same force "
-              f"{100 * abs(fe[k] - ef[k]) / (0.5 * (fe[k] + ef[k])):.1f} %")
+    diff = {k: 100 * abs(fe[k] - ef[k]) / (0.5 * (fe[k] + ef[k])) for k in keys[2:]}
+    for k, v in diff.items():
+        print(f"  {k}: % difference FE vs EF at the same force {v:.1f} %")
+    if args.out:
+        write_outputs(Path(args.out), comp, s, fe, rows, diff, info, r)
+
+
+def write_outputs(out: Path, comp, surf, fe: dict, rows: dict, diff: dict, info: dict, result) -> None:
+    """The table as JSON and the tibial pressure of FE and of EF at the FE's force, one colour range."""
+    import numpy as np
+
+    from articular.contact.ef import ElasticFoundation, Layer
+    from articular.contact.equilibrium import solve_equilibrium
+    from articular.geometry.surface import Surface
+    from articular.reports.figures import surface_maps_png
+
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "knee_fe_vs_ef.json").write_text(json.dumps(
+        {"compartment": comp.name, "rows": rows, "percent_difference_at_equal_force": diff, "mesh": info,
+         "fe_wall_s": result.wall_s, "fe_message": result.message, "frame": "knee frame: z superior, y medial",
+         "units": {"depth": "mm", "force": "N", "area": "mm2", "pressure": "MPa"}}, indent=2))
+    ef_model = ElasticFoundation(comp.femoral, comp.tibial, layer_a=Layer(comp.femoral_thickness_mm, 10.0, 0.45),
+                                 layer_b=Layer(comp.tibial_thickness_mm, 10.0, 0.45))
+    b = solve_equilibrium(ef_model, np.array([0.0, 0.0, -fe["force_N"]]),
+                          free_translations=(False, False, True)).state.side("b")
+    fe_surface = Surface(surf.coordinates_mm, surf.faces)
+    view = dict(view_dir=(0.0, 0.0, -1.0), up=(1.0, 0.0, 0.0), label="contact pressure (MPa)",
+                orientation={"medial": (0.0, 1.0, 0.0)})
+    panels = [dict(surface=fe_surface, values=surf.face_pressure_MPa, marker=surf.peak_location_mm,
+                   title=f"FE (CalculiX): {fe['force_N']:.0f} N, peak {fe['peak_pressure_MPa']:.2f} MPa", **view),
+              dict(surface=comp.tibial, values=b.pressure_MPa,
+                   title=f"EF at the same force: peak {rows['EF at FE force']['peak_pressure_MPa']:.2f} MPa", **view)]
+    path = surface_maps_png(out / "knee_fe_vs_ef.png", panels,
+                            title=f"{comp.name} tibial cartilage of the shared MRI knee, seen from above")
+    print(f"wrote {out / 'knee_fe_vs_ef.json'} and {path}")
 
 
 if __name__ == "__main__":
