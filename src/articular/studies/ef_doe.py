@@ -1,0 +1,132 @@
+"""Design of experiments of the elastic foundation's (E, ν) against FE references (SPEC §8).
+
+The hip study's method: for several cases (joints, load instants) one FE solve is the
+reference; EF is solved on the same anatomy and load for every (E, ν) of a grid, and the pair
+whose EF lies closest to FE — the mean over cases and quantities of the % difference
+100·|FE − EF| / ((FE + EF)/2) — is picked. :func:`ef_doe` is the pure computation (the EF is a
+callable, so any joint and any EF set-up can be swept); :func:`doe_heatmap_png` draws the grid.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from articular.errors import InputError
+
+__all__ = ["EfDoe", "ef_doe", "percent_difference", "doe_heatmap_png"]
+
+
+def percent_difference(fe: float, ef: float) -> float:
+    """100·|FE − EF| / ((FE + EF)/2) (SPEC §8); 0 when both are 0."""
+    mean = 0.5 * (fe + ef)
+    return 0.0 if fe == ef else float(100.0 * abs(fe - ef) / mean) if mean else float("inf")
+
+
+@dataclass(frozen=True)
+class EfDoe:
+    """The swept grid and its verdict.
+
+    ``percent[q][i, j]``: mean over cases of the % difference of quantity ``q`` at
+    (``moduli_MPa[i]``, ``poissons[j]``); ``mean_percent`` the mean over the quantities;
+    ``best`` the (E, ν) minimising it, with each case's rows there.
+    """
+
+    moduli_MPa: np.ndarray
+    poissons: np.ndarray
+    quantities: tuple[str, ...]
+    percent: dict[str, np.ndarray]
+    mean_percent: np.ndarray
+    best_modulus_MPa: float
+    best_poisson: float
+    best_cases: list[dict]
+
+    def to_dict(self) -> dict:
+        return {"moduli_MPa": self.moduli_MPa.tolist(), "poissons": self.poissons.tolist(),
+                "quantities": list(self.quantities), "mean_percent": self.mean_percent.tolist(),
+                "percent": {q: v.tolist() for q, v in self.percent.items()},
+                "best": {"modulus_MPa": self.best_modulus_MPa, "poisson": self.best_poisson,
+                         "mean_percent": float(self.mean_percent.min()), "cases": self.best_cases}}
+
+
+def ef_doe(references: Sequence[Mapping[str, float]], ef: Callable[[int, float, float], Mapping[str, float]],
+           moduli_MPa: Sequence[float], poissons: Sequence[float],
+           quantities: Sequence[str] = ("peak_pressure_MPa", "contact_area_mm2")) -> EfDoe:
+    """Sweep EF's (E, ν) against one FE reference per case.
+
+    Parameters
+    ----------
+    references : sequence of mappings
+        Per case, the FE values of ``quantities`` (and whatever else; ignored).
+    ef : callable
+        ``ef(case_index, E_MPa, nu) -> mapping`` with the same quantities, EF solved for that case
+        (at the FE's load).
+    moduli_MPa, poissons : sequences
+        The grid (MPa; ν in [0, 0.5)).
+    quantities : sequence of str
+        What is compared (default: peak pressure and contact area, the hip study's).
+
+    Raises
+    ------
+    InputError
+        No case, an empty grid, ν outside [0, 0.5), a quantity missing from a reference.
+    """
+    E = np.asarray(moduli_MPa, float)
+    nu = np.asarray(poissons, float)
+    if not len(references):
+        raise InputError("the DOE needs at least one FE reference case")
+    if not len(E) or not len(nu) or np.any(E <= 0) or np.any((nu < 0) | (nu >= 0.5)):
+        raise InputError("the DOE grid needs moduli > 0 MPa and Poisson's ratios in [0, 0.5)")
+    for k, ref in enumerate(references):
+        missing = [q for q in quantities if q not in ref]
+        if missing:
+            raise InputError(f"FE reference case {k} has no {missing}")
+    pct = {q: np.zeros((len(E), len(nu))) for q in quantities}
+    rows: dict[tuple[int, int], list[dict]] = {}
+    for i, e in enumerate(E):
+        for j, n in enumerate(nu):
+            cases = []
+            for k, ref in enumerate(references):
+                got = ef(k, float(e), float(n))
+                row = {"case": k}
+                for q in quantities:
+                    d = percent_difference(float(ref[q]), float(got[q]))
+                    pct[q][i, j] += d / len(references)
+                    row.update({f"fe_{q}": float(ref[q]), f"ef_{q}": float(got[q]), f"percent_{q}": d})
+                cases.append(row)
+            rows[(i, j)] = cases
+    mean = np.mean([pct[q] for q in quantities], axis=0)
+    i, j = np.unravel_index(int(np.argmin(mean)), mean.shape)
+    return EfDoe(E, nu, tuple(quantities), pct, mean, float(E[i]), float(nu[j]), rows[(i, j)])
+
+
+def doe_heatmap_png(path: str | Path, doe: EfDoe, *, title: str = "") -> Path:
+    """One heat map per quantity and one of their mean, % difference over the (E, ν) grid; the best marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = [(q, doe.percent[q]) for q in doe.quantities] + [("mean of the quantities", doe.mean_percent)]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.4 * len(panels), 3.8), squeeze=False)
+    top = max(float(np.nanmax(v)) for _, v in panels)
+    for ax, (name, values) in zip(axes[0], panels):
+        im = ax.imshow(values, origin="lower", aspect="auto", cmap="viridis", vmin=0.0, vmax=top,
+                       extent=(-0.5, len(doe.poissons) - 0.5, -0.5, len(doe.moduli_MPa) - 0.5))
+        ax.set_xticks(range(len(doe.poissons)), [f"{v:g}" for v in doe.poissons], fontsize=7)
+        ax.set_yticks(range(len(doe.moduli_MPa)), [f"{v:g}" for v in doe.moduli_MPa], fontsize=7)
+        ax.set_xlabel("EF Poisson's ratio ν")
+        ax.set_ylabel("EF modulus E (MPa)")
+        bi, bj = np.unravel_index(int(np.argmin(values)), values.shape)
+        ax.plot(bj, bi, marker="+", color="red", markersize=12, mew=2)
+        ax.set_title(f"{name}: min {values.min():.1f} %", fontsize=9)
+        fig.colorbar(im, ax=ax, label="% difference FE vs EF")
+    fig.suptitle(title or f"EF (E, ν) against FE: best E {doe.best_modulus_MPa:g} MPa, ν {doe.best_poisson:g}")
+    fig.tight_layout()
+    out = Path(path)
+    fig.savefig(out, dpi=130)
+    plt.close(fig)
+    return out
