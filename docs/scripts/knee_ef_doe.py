@@ -2,8 +2,8 @@
 
 FE references: the medial compartment in CalculiX (E 10 MPa, ν 0.45, linear, wedge layers on
 rigid bones) driven to the depths at which EF with those constants carries each of ``--loads``
-N. For every (E, ν) of the grid EF is re-solved at each FE force, and peak pressure and
-contact area are compared by % difference (SPEC §8); the grid's mean is minimised.
+N. For every (E, ν) of the grid EF is re-solved at each FE force, and the 2 mm² peak pressure
+(a single face's peak is noisy over the grid) and the contact area are compared by % difference (SPEC §8); the grid's mean is minimised.
 
 Run: python3 docs/scripts/knee_ef_doe.py [--loads 350 700] [--out results/knee_ef_doe]   (≈ 3 min)
 """
@@ -41,11 +41,13 @@ def main() -> None:
             raise SystemExit(f"FE at {load} N: {r.message}")
         s = r.surface("tibial", "articular")
         refs.append({"depth_mm": depth, "force_N": -float(r.reference_force_N["femoral"][-1][2]),
-                     "peak_pressure_MPa": s.peak_pressure_MPa, "contact_area_mm2": s.contact_area_mm2,
+                     "peak_pressure_MPa": s.peak_pressure_MPa, "peak_pressure_2mm2_MPa": s.peak_pressure_2mm2_MPa,
+                     "contact_area_mm2": s.contact_area_mm2,
                      "fe_wall_s": r.wall_s})
         print(f"FE reference: {refs[-1]}")
     doe = ef_doe(refs, lambda k, E, nu: compartment_ef(comp, force_N=refs[k]["force_N"], modulus_MPa=E, poisson=nu),
-                 moduli_MPa=np.arange(2.0, 16.1, 2.0), poissons=[0.0, 0.15, 0.3, 0.4, 0.45])
+                 moduli_MPa=np.arange(2.0, 16.1, 2.0), poissons=[0.0, 0.15, 0.3, 0.4, 0.45],
+                 quantities=("peak_pressure_2mm2_MPa", "contact_area_mm2"))
     (out / "knee_ef_doe.json").write_text(json.dumps({"references": refs, "doe": doe.to_dict()}, indent=2))
     forces = ", ".join(f"{r_['force_N']:.0f}" for r_ in refs)
     png = doe_heatmap_png(out / "knee_ef_doe.png", doe,

@@ -165,6 +165,12 @@ def test_hertz_sphere_on_block_in_3d():
     # the contact edge is resolved to an element (nodes in contact weight their faces)
     assert abs(c["contact_radius_mm"] - c["hertz_contact_radius_mm"]) < c["element_mm"]
     assert c["pressure_integral_over_force"] == pytest.approx(1.0, abs=0.02)   # recovery balances RF (0.995)
+    # the 2 mm² peak against Hertz's mean over a 2 mm² disc on the axis, p0·(2/3)(1 − (1 − ρ²)^1.5)/ρ²
+    # with ρ = r/a = 0.80: measured 0.94 of it (the disc is centred on the face nearest the axis,
+    # 0.09 mm off, and a face's value is the mean of its corners' on a concave profile)
+    rho2 = 2.0 / np.pi / case.contact_radius_mm ** 2
+    disc_mean = c["hertz_peak_pressure_MPa"] * (2 / 3) * (1 - (1 - rho2) ** 1.5) / rho2
+    assert 0.88 < r.surface("block", "top").peak_pressure_2mm2_MPa / disc_mean < 1.0
 
 
 @needs_ccx

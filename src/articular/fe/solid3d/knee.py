@@ -138,8 +138,8 @@ def compartment_ef(comp: KneeCompartment, *, depth_mm: float | None = None, forc
                    modulus_MPa: float = 10.0, poisson: float = 0.45) -> dict:
     """EF of the same surfaces: at a depth beyond the gap (the FE's pose) or balancing a force along −z.
 
-    Returns the contact force along −z (N), contact area (mm²), peak and mean pressure (MPa),
-    the depth (mm), on the tibial surface.
+    Returns the contact force along −z (N), contact area (mm²), peak, 2 mm² peak and mean
+    pressure (MPa), the depth (mm), on the tibial surface.
     """
     from articular.contact.ef import ElasticFoundation, Layer
     from articular.contact.equilibrium import solve_equilibrium
@@ -155,8 +155,12 @@ def compartment_ef(comp: KneeCompartment, *, depth_mm: float | None = None, forc
         pose = np.eye(4)
         pose[2, 3] = -(comp.gap_mm + depth_mm)
         state, depth = ef.evaluate(pose), float(depth_mm)
+    from articular.contact.metrics import PEAK_DISC_MM2, neighbourhood_peak
+
     b = state.side("b")
     area = float(b.areas_mm2[b.in_contact].sum())
     return {"depth_mm": depth, "force_N": float(-b.force_N[2]),
             "contact_area_mm2": area, "peak_pressure_MPa": float(b.pressure_MPa.max()),
+            "peak_pressure_2mm2_MPa": float(neighbourhood_peak(b.centroids_mm, b.areas_mm2, b.pressure_MPa,
+                                                               PEAK_DISC_MM2)[0]),
             "mean_pressure_MPa": float((b.pressure_MPa * b.areas_mm2).sum() / area) if area else 0.0}

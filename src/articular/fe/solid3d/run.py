@@ -94,6 +94,15 @@ class SurfaceResult:
         return self.coordinates_mm[int(np.argmax(p))]
 
     @property
+    def peak_pressure_2mm2_MPa(self) -> float:
+        """The largest face pressure averaged over a 2 mm² disc (as EF's: a pressure sensor's
+        element; :func:`articular.contact.metrics.neighbourhood_peak`)."""
+        from articular.contact.metrics import PEAK_DISC_MM2, neighbourhood_peak
+
+        centroids = self.coordinates_mm[self.faces].mean(axis=1)
+        return float(neighbourhood_peak(centroids, self.face_area_mm2, self.face_pressure_MPa, PEAK_DISC_MM2)[0])
+
+    @property
     def mean_pressure_MPa(self) -> float:
         area = self.contact_area_mm2
         return self.pressure_force_N / area if area > 0 else 0.0
