@@ -263,12 +263,14 @@ def test_a_rough_surface_is_extruded_without_folds():
     2 mm of cartilage folds along its raw vertex normals; smoothing the directions and thinning
     where needed unfolds it, and says how many vertices it thinned."""
     from articular.fe.solid3d.bonded_layer import grid_triangles
-    from articular.fe.solid3d.layer_mesh import _folded, _vertex_normals, extrude_layer
+    from articular.fe.solid3d.layer_mesh import _folded, extrude_layer
+    from articular.geometry.cartilage import vertex_normals
+    from articular.geometry.surface import Surface
 
     v, f = grid_triangles(np.linspace(0, 10, 21), np.linspace(0, 10, 21))
     v[:, 2] = np.random.default_rng(3).normal(0.0, 0.3, len(v))
     t = np.full(len(v), 2.0)
-    assert _folded(v, v - 2.0 * _vertex_normals(v, f), f).any()            # the raw extrusion folds
+    assert _folded(v, v - 2.0 * vertex_normals(Surface(v, f)), f).any()    # the raw extrusion folds
     m = extrude_layer(v, f, t, layers=3)
     check_elements(m.nodes_mm, m.elements, "C3D15")
     assert m.dropped_faces == 0 and len(m.kept_faces) == len(f)

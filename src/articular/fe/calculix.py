@@ -548,6 +548,40 @@ def _implausible_step(force: np.ndarray, vm: dict[str, np.ndarray]) -> tuple[int
     return bad, why
 
 
+def ccx_executable() -> str:
+    """The ``ccx`` on the PATH.
+
+    Raises
+    ------
+    InputError
+        It is not installed, with how to install it.
+    """
+    exe = shutil.which("ccx")
+    if exe is None:
+        raise InputError(
+            "the CalculiX solver 'ccx' was not found on the PATH; install it with "
+            "`apt-get install calculix-ccx` (Debian/Ubuntu) and retry"
+        )
+    return exe
+
+
+def run_ccx_job(exe: str, job: str, workdir: Path, *, threads: int, timeout_s: float) -> tuple[str, str, int | None, bool, float]:
+    """Run ``ccx -i job`` in ``workdir`` with ``threads`` for every CalculiX stage and a wall-clock limit.
+
+    Returns (stdout, stderr, return code or None, timed out, wall seconds); a timeout kills
+    ``ccx`` and is reported, never raised.
+    """
+    env = dict(os.environ)
+    for key in ("OMP_NUM_THREADS", "CCX_NPROC_STIFFNESS", "CCX_NPROC_EQUATION_SOLVER", "CCX_NPROC_RESULTS"):
+        env[key] = str(int(threads))
+    t0 = time.perf_counter()
+    try:
+        proc = subprocess.run([exe, "-i", job], cwd=workdir, capture_output=True, text=True, timeout=timeout_s, env=env)
+        return proc.stdout, proc.stderr, proc.returncode, False, time.perf_counter() - t0
+    except subprocess.TimeoutExpired as exc:
+        return _text(exc.stdout), _text(exc.stderr), None, True, time.perf_counter() - t0
+
+
 def run_calculix(
     problem: IndentationProblem,
     *,
@@ -583,12 +617,7 @@ def run_calculix(
         ``ccx`` is not on the PATH (install it: ``apt-get install calculix-ccx``), or an
         unknown element / setting.
     """
-    exe = shutil.which("ccx")
-    if exe is None:
-        raise InputError(
-            "the CalculiX solver 'ccx' was not found on the PATH; install it with "
-            "`apt-get install calculix-ccx` (Debian/Ubuntu) and retry"
-        )
+    exe = ccx_executable()
     s = settings or CalculixSettings()
     _check(element, s)
     own_dir = workdir is None
@@ -598,18 +627,7 @@ def run_calculix(
     n = int(problem.steps)
     try:
         write_calculix_deck(problem, deck, element=element, settings=s)
-        env = dict(os.environ)
-        for key in ("OMP_NUM_THREADS", "CCX_NPROC_STIFFNESS", "CCX_NPROC_EQUATION_SOLVER", "CCX_NPROC_RESULTS"):
-            env[key] = str(int(threads))
-        timed_out = False
-        t0 = time.perf_counter()
-        try:
-            proc = subprocess.run([exe, "-i", _JOB], cwd=wd, capture_output=True, text=True, timeout=timeout_s, env=env)
-            stdout, stderr, rc = proc.stdout, proc.stderr, proc.returncode
-        except subprocess.TimeoutExpired as exc:
-            timed_out = True
-            stdout, stderr, rc = _text(exc.stdout), _text(exc.stderr), None
-        wall = time.perf_counter() - t0
+        stdout, stderr, rc, timed_out, wall = run_ccx_job(exe, _JOB, wd, threads=threads, timeout_s=timeout_s)
         out_text = stdout + ("\n" + stderr if stderr else "")
         (wd / f"{_JOB}.log").write_text(out_text)
 

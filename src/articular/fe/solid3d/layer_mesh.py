@@ -84,14 +84,6 @@ def vertex_thickness(faces: np.ndarray, n_vertices: int, face_thickness_mm: np.n
         return np.where(den > 0, num / den, np.nan)
 
 
-def _vertex_normals(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    n_f = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
-    n = np.zeros_like(v)
-    for c in range(3):
-        np.add.at(n, f[:, c], n_f)
-    return n / np.maximum(np.linalg.norm(n, axis=1), 1e-300)[:, None]
-
-
 def _vertex_average(faces: np.ndarray, n: int):
     """The operator that replaces each vertex value by the mean over its edge neighbours and itself."""
     from scipy import sparse
@@ -168,7 +160,13 @@ def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.n
         raise InputError(f"{name}: layers must be ≥ 1, got {layers}")
     n_l = int(layers)
     nv = len(v)
-    d = -_vertex_normals(v, f) if direction is None else np.asarray(direction, float)
+    if direction is None:
+        from articular.geometry.cartilage import vertex_normals
+        from articular.geometry.surface import Surface
+
+        d = -vertex_normals(Surface(v, f, name=name, check=False))
+    else:
+        d = np.asarray(direction, float)
     d_raw = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
     if smoothing_iterations:
         avg = _vertex_average(f, nv)

@@ -21,16 +21,13 @@ from __future__ import annotations
 import os
 import re
 import shutil
-import subprocess
 import tempfile
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from articular.errors import InputError
-from articular.fe.calculix import read_frd
+from articular.fe.calculix import ccx_executable, read_frd, run_ccx_job
 from articular.fe.solid3d.deck import DeckNumbering, SolidModel, write_deck
 
 __all__ = ["SurfaceResult", "SolidResult", "run_solid", "ccx_threads"]
@@ -193,28 +190,15 @@ def run_solid(model: SolidModel, *, workdir: str | os.PathLike | None = None, ti
     InputError
         ``ccx`` is not installed, or the model is malformed (:func:`~articular.fe.solid3d.deck.write_deck`).
     """
-    exe = shutil.which("ccx")
-    if exe is None:
-        raise InputError("the CalculiX solver 'ccx' was not found on the PATH; install it with "
-                         "`apt-get install calculix-ccx` (Debian/Ubuntu) and retry")
+    exe = ccx_executable()
     n_thr = int(threads) if threads else ccx_threads()
     own = workdir is None
     wd = Path(tempfile.mkdtemp(prefix="articular_ccx3d_")) if own else Path(workdir)
     wd.mkdir(parents=True, exist_ok=True)
     try:
         numbering = write_deck(model, wd / f"{_JOB}.inp")
-        env = dict(os.environ)
-        for key in ("OMP_NUM_THREADS", "CCX_NPROC_STIFFNESS", "CCX_NPROC_EQUATION_SOLVER", "CCX_NPROC_RESULTS"):
-            env[key] = str(n_thr)
-        t0 = time.perf_counter()
-        timed_out = False
-        try:
-            proc = subprocess.run([exe, "-i", _JOB], cwd=wd, capture_output=True, text=True, timeout=timeout_s, env=env)
-            stdout = proc.stdout + ("\n" + proc.stderr if proc.stderr else "")
-        except subprocess.TimeoutExpired as exc:
-            timed_out = True
-            stdout = (exc.stdout or b"").decode(errors="replace") if isinstance(exc.stdout, bytes) else (exc.stdout or "")
-        wall = time.perf_counter() - t0
+        stdout, stderr, _, timed_out, wall = run_ccx_job(exe, _JOB, wd, threads=n_thr, timeout_s=timeout_s)
+        stdout = stdout + ("\n" + stderr if stderr else "")
         (wd / f"{_JOB}.log").write_text(stdout)
         result = _read_results(model, numbering, wd, stdout, timed_out, timeout_s, wall, n_thr)
         result.workdir = None if own and not keep_files else str(wd)
