@@ -438,6 +438,48 @@ def knee_frames_cmd(
         typer.echo(f"{key}: {path}")
 
 
+@app.command("ef-vs-fe")
+def ef_vs_fe_cmd(
+    label_map: Path = typer.Argument(..., help="Knee label map (the shared MRI's labels: femoral cartilage 1, tibial "
+                                     "2/3, femur 5, tibia 6, fibula 8)."),
+    compartment: str = typer.Option("medial", help="medial or lateral."),
+    force: float = typer.Option(700.0, "--force", help="Compartment force (N) along the knee's superior axis."),
+    modulus: float = typer.Option(10.0, "--modulus", help="Cartilage E (MPa), both engines."),
+    poisson: float = typer.Option(0.45, "--poisson", help="Cartilage Poisson's ratio, both engines."),
+    layers: int = typer.Option(3, "--layers", help="FE elements through the cartilage."),
+    force_control: bool = typer.Option(False, "--force-control", help="Push the femur with the force itself "
+                                       "(default: drive it to the depth at which EF carries the force)."),
+    timeout: float = typer.Option(1800.0, "--timeout", help="CalculiX wall-clock limit (s)."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Folder for ef_vs_fe.json and ef_vs_fe.png."),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+) -> None:
+    """One knee compartment in 3-D FE (CalculiX) and in EF on the same surfaces, side by side (≈ 1.5 min)."""
+    from articular.errors import ArticularError
+    from articular.pipelines.knee_fe_vs_ef import QUANTITIES, knee_ef_vs_fe
+
+    try:
+        summary = knee_ef_vs_fe(label_map, compartment=compartment, force_N=force, out=out, modulus_MPa=modulus,
+                                poisson=poisson, layers=layers, force_control=force_control, timeout_s=timeout)
+    except ArticularError as exc:
+        _fail(exc)
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2, default=float))
+        return
+    typer.echo(f"{compartment} compartment, {summary['control']}; {summary['fe']['message']}")
+    if "rows" not in summary:
+        typer.secho("no comparison: the FE run did not finish (see the message)", fg=typer.colors.YELLOW, err=True)
+        raise typer.Exit(code=1)
+    typer.echo(f"{'':16s}" + "".join(f"{q:>24s}" for q in QUANTITIES))
+    for name, row in summary["rows"].items():
+        typer.echo(f"{name:16s}" + "".join(f"{row[q]:24.3f}" for q in QUANTITIES))
+    typer.echo("% difference FE vs EF at the same force: " + ", ".join(
+        f"{q} {d['percent']:.1f} %" for q, d in summary["difference_at_equal_force"].items()))
+    t = summary["timings_s"]
+    typer.echo(f"FE {t['fe']:.1f} s, EF {t['ef']:.3f} s (FE / EF {t['fe_over_ef']:.0f})")
+    for key, path in summary.get("files", {}).items():
+        typer.echo(f"{key}: {path}")
+
+
 def _fmt_vec(v, spec: str = ".1f") -> str:
     return "(" + ", ".join(format(x, spec) for x in v) + ")"
 
