@@ -100,30 +100,23 @@ def knee_ef_vs_fe(label_map, *, compartment: str = "medial", force_N: float = 70
         folder = prepare_output_dir(out)
         files = {"json": str(folder / "ef_vs_fe.json")}
         if figures and result.converged:
-            files["png"] = str(_maps(folder / "ef_vs_fe.png", comp, surf, fe, rows["ef_at_fe_force"], material))
+            files["png"] = str(_maps(folder / "ef_vs_fe.png", comp, surf, fe, rows["ef_at_fe_force"]))
         summary["files"] = files
         (folder / "ef_vs_fe.json").write_text(json.dumps(summary, indent=2))
     return summary
 
 
-def _maps(path: Path, comp, surf, fe: dict, ef: dict, material: dict) -> Path:
-    """The tibial pressure of FE and of EF at the FE's force, seen from above, one colour range."""
-    from articular.contact.ef import ElasticFoundation, Layer
-    from articular.contact.equilibrium import solve_equilibrium
+def _maps(path: Path, comp, surf, fe: dict, ef: dict) -> Path:
+    """The tibial pressure of FE and of EF at the FE's force (``ef``), seen from above, one colour range."""
     from articular.geometry.surface import Surface
     from articular.reports.figures import surface_maps_png
 
-    E, nu = material["modulus_MPa"], material["poisson"]
-    model = ElasticFoundation(comp.femoral, comp.tibial, layer_a=Layer(comp.femoral_thickness_mm, E, nu),
-                              layer_b=Layer(comp.tibial_thickness_mm, E, nu))
-    b = solve_equilibrium(model, np.array([0.0, 0.0, -fe["force_N"]]),
-                          free_translations=(False, False, True)).state.side("b")
     view = dict(view_dir=(0.0, 0.0, -1.0), up=(1.0, 0.0, 0.0), label="contact pressure (MPa)",
                 orientation={"medial": (0.0, 1.0, 0.0)})
     panels = [dict(surface=Surface(surf.coordinates_mm, surf.faces, check=False), values=surf.face_pressure_MPa,
                    marker=surf.peak_location_mm,
                    title=f"FE (CalculiX): {fe['force_N']:.0f} N, 2 mm² peak {fe['peak_pressure_2mm2_MPa']:.2f} MPa",
                    **view),
-              dict(surface=comp.tibial, values=b.pressure_MPa,
+              dict(surface=comp.tibial, values=ef["tibial_pressure_MPa"],
                    title=f"EF at the same force: 2 mm² peak {ef['peak_pressure_2mm2_MPa']:.2f} MPa", **view)]
     return surface_maps_png(path, panels, title=f"{comp.name} tibial cartilage, seen from above")

@@ -42,6 +42,11 @@ class BondedLayerCase:
         """√(2 R δ): the thin-layer contact radius (the rigid sphere's intersection with the surface)."""
         return float(np.sqrt(2.0 * self.radius_mm * self.depth_mm))
 
+    @property
+    def element_size_mm(self) -> float:
+        """``element_mm``, or a/8 when not given."""
+        return self.element_mm or self.contact_radius_mm / 8.0
+
 
 def grid_triangles(x: np.ndarray, y: np.ndarray, z: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """The grid ``x`` × ``y`` at height ``z`` split into triangles whose normals point to +z."""
@@ -57,7 +62,7 @@ def bonded_layer_model(case: BondedLayerCase = BondedLayerCase()) -> SolidModel:
     if not 0 < case.depth_mm < 0.5 * case.thickness_mm:
         raise InputError(f"bonded layer: depth {case.depth_mm} mm must be positive and below half the thickness")
     a = case.contact_radius_mm
-    h_el = case.element_mm or a / 8.0
+    h_el = case.element_size_mm
     x = graded_axis(case.extent * a, h_el, 1.3 * a, 1.3)
     v, f = grid_triangles(x, x)
     layer = extrude_layer(v, f, np.full(len(v), case.thickness_mm), layers=case.layers,

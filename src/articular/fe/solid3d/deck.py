@@ -43,6 +43,7 @@ __all__ = [
     "FACE_NODES",
     "ContactPair",
     "DeckNumbering",
+    "corner_volumes",
     "LoadStep",
     "Part",
     "SolidModel",
@@ -196,6 +197,25 @@ class DeckNumbering:
     rotation_node: dict[str, int]
 
 
+#: Per corner of a hexahedron / wedge, its three neighbours in right-handed order.
+_CORNER_NEIGHBOURS = {
+    "hex": ((1, 3, 4), (2, 0, 5), (3, 1, 6), (0, 2, 7), (7, 5, 0), (4, 6, 1), (5, 7, 2), (6, 4, 3)),
+    "wedge": ((1, 2, 3), (2, 0, 4), (0, 1, 5), (5, 4, 0), (3, 5, 1), (4, 3, 2)),
+}
+
+
+def corner_volumes(corners_mm: np.ndarray, shape: str) -> np.ndarray:
+    """(m,) the smallest signed corner volume of each element ((m, k, 3) corner coordinates, CalculiX
+    order): the tetrahedron's volume, or for hexahedra and wedges the triple product of the edges to
+    each corner's three neighbours. Positive for a valid element."""
+    x = np.asarray(corners_mm, float)
+    if shape == "tet":
+        a, b, c, d = (x[:, i] for i in range(4))
+        return np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
+    return np.min([np.einsum("ij,ij->i", np.cross(x[:, i] - x[:, c], x[:, j] - x[:, c]), x[:, k] - x[:, c])
+                   for c, (i, j, k) in enumerate(_CORNER_NEIGHBOURS[shape])], axis=0)
+
+
 def check_elements(nodes_mm: np.ndarray, elements: np.ndarray, element_type: str, *, part: str = "") -> None:
     """Refuse a mesh with inverted or degenerate elements (signed volume ≤ 0 at the corners).
 
@@ -216,16 +236,8 @@ def check_elements(nodes_mm: np.ndarray, elements: np.ndarray, element_type: str
         raise InputError(f"part {part!r}: {element_type} elements need {n} nodes each, got shape {el.shape}")
     if el.size and (el.min() < 0 or el.max() >= len(nodes_mm)):
         raise InputError(f"part {part!r}: element node index outside 0…{len(nodes_mm) - 1}")
-    x = np.asarray(nodes_mm, float)
-    el = el[:, : {"tet": 4, "hex": 8, "wedge": 6}[shape]]   # the corners decide the orientation
-    if shape == "tet":
-        a, b, c, d = (x[el[:, i]] for i in range(4))
-        vol = np.einsum("ij,ij->i", np.cross(b - a, c - a), d - a) / 6.0
-    else:   # every corner's Jacobian: edges to its three neighbours, right-handed
-        nb = ((1, 3, 4), (2, 0, 5), (3, 1, 6), (0, 2, 7), (7, 5, 0), (4, 6, 1), (5, 7, 2), (6, 4, 3)) \
-            if shape == "hex" else ((1, 2, 3), (2, 0, 4), (0, 1, 5), (5, 4, 0), (3, 5, 1), (4, 3, 2))
-        vol = np.min([np.einsum("ij,ij->i", np.cross(x[el[:, i]] - x[el[:, c]], x[el[:, j]] - x[el[:, c]]),
-                                x[el[:, k]] - x[el[:, c]]) for c, (i, j, k) in enumerate(nb)], axis=0)
+    corners = np.asarray(nodes_mm, float)[el[:, : {"tet": 4, "hex": 8, "wedge": 6}[shape]]]
+    vol = corner_volumes(corners, shape)        # the corners decide the orientation
     bad = np.flatnonzero(vol <= 0)
     if len(bad):
         raise InputError(f"part {part!r}: {len(bad)} of {len(el)} {element_type} elements are inverted or "

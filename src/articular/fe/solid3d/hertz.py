@@ -50,6 +50,11 @@ class HertzCase:
         return hertz_contact_radius(self.depth_mm, self.radius_mm)
 
     @property
+    def element_size_mm(self) -> float:
+        """``element_mm``, or a/8 when not given."""
+        return self.element_mm or self.contact_radius_mm / 8.0
+
+    @property
     def E_star_MPa(self) -> float:
         return effective_modulus(self.modulus_MPa, self.poisson)
 
@@ -62,7 +67,7 @@ def hertz_model(case: HertzCase = HertzCase()) -> SolidModel:
         raise InputError(f"Hertz case: depth {case.depth_mm} mm must be positive and below a tenth of the radius "
                          f"({case.radius_mm} mm) for Hertz's small-contact assumptions")
     a = case.contact_radius_mm
-    h = case.element_mm or a / 8.0
+    h = case.element_size_mm
     L = case.domain_mm or 30.0 * a
     x = graded_axis(L, h, 1.3 * a, 1.5)
     z = -graded_axis(L, h, 1.0 * a, 1.5)[::-1]
@@ -125,4 +130,4 @@ def hertz_comparison(case: HertzCase, result: SolidResult, step: int = -1) -> di
             "peak_pressure_MPa": float(surf.pressure_MPa[on_axis]), "hertz_peak_pressure_MPa": p_h,
             "peak_pressure_rel": rel(float(surf.pressure_MPa[on_axis]), p_h), "profile_rms_of_p0": rms,
             "pressure_integral_over_force": SYMMETRY * surf.pressure_force_N / force,
-            "element_mm": case.element_mm or case.contact_radius_mm / 8.0}
+            "element_mm": case.element_size_mm}

@@ -139,7 +139,8 @@ def compartment_ef(comp: KneeCompartment, *, depth_mm: float | None = None, forc
     """EF of the same surfaces: at a depth beyond the gap (the FE's pose) or balancing a force along −z.
 
     Returns the contact force along −z (N), contact area (mm²), peak, 2 mm² peak and mean
-    pressure (MPa), the depth (mm), on the tibial surface.
+    pressure (MPa), the depth (mm), on the tibial surface, and its per-face pressure
+    (``tibial_pressure_MPa``, (m,) over ``comp.tibial``).
     """
     from articular.contact.ef import ElasticFoundation, Layer
     from articular.contact.equilibrium import solve_equilibrium
@@ -163,4 +164,5 @@ def compartment_ef(comp: KneeCompartment, *, depth_mm: float | None = None, forc
             "contact_area_mm2": area, "peak_pressure_MPa": float(b.pressure_MPa.max()),
             "peak_pressure_2mm2_MPa": float(neighbourhood_peak(b.centroids_mm, b.areas_mm2, b.pressure_MPa,
                                                                PEAK_DISC_MM2)[0]),
-            "mean_pressure_MPa": float((b.pressure_MPa * b.areas_mm2).sum() / area) if area else 0.0}
+            "mean_pressure_MPa": float((b.pressure_MPa * b.areas_mm2).sum() / area) if area else 0.0,
+            "tibial_pressure_MPa": np.asarray(b.pressure_MPa, float)}

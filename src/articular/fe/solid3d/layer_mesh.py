@@ -100,11 +100,10 @@ def _folded(top: np.ndarray, bottom: np.ndarray, f: np.ndarray) -> np.ndarray:
     wedge's corner volumes are not all positive."""
     n_top = np.cross(top[f[:, 1]] - top[f[:, 0]], top[f[:, 2]] - top[f[:, 0]])
     bad = np.einsum("ij,ij->i", n_top, np.cross(bottom[f[:, 1]] - bottom[f[:, 0]], bottom[f[:, 2]] - bottom[f[:, 0]])) <= 0
-    x = np.stack([bottom[f[:, 0]], bottom[f[:, 1]], bottom[f[:, 2]], top[f[:, 0]], top[f[:, 1]], top[f[:, 2]]], axis=1)
-    for c, (i, j, k) in enumerate(((1, 2, 3), (2, 0, 4), (0, 1, 5), (5, 4, 0), (3, 5, 1), (4, 3, 2))):
-        e = x[:, [i, j, k]] - x[:, [c]]
-        bad |= np.einsum("ij,ij->i", np.cross(e[:, 0], e[:, 1]), e[:, 2]) <= 0
-    return bad
+    from articular.fe.solid3d.deck import corner_volumes
+
+    wedge = np.concatenate([bottom[f], top[f]], axis=1)          # (m, 6, 3): corners 1–3 below, 4–6 above
+    return bad | (corner_volumes(wedge, "wedge") <= 0)
 
 
 def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.ndarray, *, layers: int = 3,
