@@ -162,8 +162,11 @@ def test_hertz_sphere_on_block_in_3d():
     assert 0.0 < c["force_rel"] < 0.06                     # stiffer, by the finite block and the edge (+4.2 %)
     assert abs(c["peak_pressure_rel"]) < 0.02               # measured 0.25 %
     assert c["profile_rms_of_p0"] < 0.02                    # measured 0.5 % of p0 inside 0.8 a
-    # the contact edge is resolved to an element (nodes in contact weight their faces)
-    assert abs(c["contact_radius_mm"] - c["hertz_contact_radius_mm"]) < c["element_mm"]
+    # the contact edge is resolved to an element; the all-corners area rule lands within half of
+    # one (measured +1.7 % in radius, 0.14 h; the corner-fraction rule was +9.5 %, 0.76 h)
+    assert abs(c["contact_radius_mm"] - c["hertz_contact_radius_mm"]) < 0.5 * c["element_mm"]
+    rules = r.surface("block", "top").contact_area_rules_mm2
+    assert rules["all_corners"] < rules["corner_fraction"] < rules["any_corner"]
     assert c["pressure_integral_over_force"] == pytest.approx(1.0, abs=0.02)   # recovery balances RF (0.995)
     # the 2 mm² peak against Hertz's mean over a 2 mm² disc on the axis, p0·(2/3)(1 − (1 − ρ²)^1.5)/ρ²
     # with ρ = r/a = 0.80: measured 0.94 of it (the disc is centred on the face nearest the axis,
@@ -242,7 +245,8 @@ def test_wedge_layer_on_a_rigid_bone_matches_the_axisymmetric_solver():
     3-D: three C3D15 layers, a/8 in-plane, the bone side tied to a held reference node.
     Reference: the own axisymmetric solver (six CAX8R layers, a/30). Measured: force +0.1 %,
     peak pressure +5.2 % (nodal stresses extrapolated through three layers; +1.3 % with six),
-    the pressure's integral 1.02 of the reference node's force. The issue asks ≤ 3 % in force.
+    the pressure's integral 1.02 of the reference node's force, contact area +8.9 % (radius
+    +4.4 %, 0.3 of an element; +5.1 % at a/12). The issue asks ≤ 3 % in force.
     """
     from articular.fe.solid3d.bonded_layer import BondedLayerCase, bonded_layer_axisymmetric, bonded_layer_model
 
@@ -256,6 +260,8 @@ def test_wedge_layer_on_a_rigid_bone_matches_the_axisymmetric_solver():
     s = r.surface("layer", "articular")
     assert s.peak_pressure_MPa == pytest.approx(ref["peak_pressure_MPa"], rel=0.08)
     assert 4 * s.pressure_force_N / force == pytest.approx(1.0, abs=0.04)
+    radius = np.sqrt(4 * s.contact_area_mm2 / np.pi)
+    assert abs(radius - ref["contact_radius_mm"]) < 0.5 * case.element_size_mm   # the edge within half an element
 
 
 def test_a_rough_surface_is_extruded_without_folds():
@@ -324,3 +330,48 @@ def test_knee_compartment_fe_against_ef_on_the_mri(shared_data):
     # the tibial pressure carries the femur's force, less its shear part on the tilted plateau
     assert 0.9 < s.pressure_force_N / np.linalg.norm(r.reference_force_N["femoral"][-1]) < 1.1
     assert 3.0 < s.peak_pressure_MPa < ef["peak_pressure_MPa"]
+
+
+@needs_ccx
+@pytest.mark.parametrize("element", ["C3D8I", "C3D15"])
+def test_flat_punch_patch_test_recovers_a_uniform_pressure(element):
+    """Patch test of the contact and the pressure recovery: a rigid flat plate, wider than the block and meshed
+    on another grid, pressed δ into a block free to expand sideways (frictionless; quarter model) — a hexahedral
+    block, and the extruded wedge layer the knee uses. Uniaxial compression: p = δ / (H/E + 1/k) on every node,
+    k the penalty slope (its compliance is 0.5 % of the block's here), the force p·A, the whole top in contact.
+    Bounds: CalculiX's contact iterations (1e-3)."""
+    from articular.fe.solid3d.bonded_layer import grid_triangles
+    from articular.fe.solid3d.layer_mesh import extrude_layer
+
+    E, nu, H, delta = 10.0, 0.3, 1.0, 0.01
+    k = 100.0 * E / 0.5
+    if element == "C3D8I":
+        block = box_mesh(np.linspace(0, 2, 5), np.linspace(0, 2, 5), np.linspace(-H, 0, 3))
+        nodes, elements, top = block.nodes_mm, block.elements, block.faces["top"]
+        face_numbers = np.full(len(top), 2)
+        bottom = block.node_sets["z0"]
+    else:
+        v, f = grid_triangles(np.linspace(0, 2, 6), np.linspace(0, 2, 6))
+        m = extrude_layer(v, f, np.full(len(v), H), layers=3)
+        nodes, elements = m.nodes_mm, m.elements
+        top, face_numbers = m.face_sets["articular"]
+        bottom = m.node_sets["bone"]
+    sets = {"x0": np.flatnonzero(np.abs(nodes[:, 0]) < 1e-9), "y0": np.flatnonzero(np.abs(nodes[:, 1]) < 1e-9),
+            "z0": bottom}
+    plate = box_mesh(np.linspace(0, 3, 4), np.linspace(0, 3, 4), np.array([0.0, 0.3]))
+    parts = (Part("block", nodes, elements, element, material=["*ELASTIC", f"{E}, {nu}"], node_sets=sets,
+                  face_sets={"top": (top, face_numbers)}),
+             Part("plate", plate.nodes_mm, plate.elements, "C3D8", rigid=True, reference_mm=np.array([1.0, 1.0, 1.0]),
+                  face_sets={"bottom": (plate.faces["bottom"], np.full(len(plate.faces["bottom"]), 1))}))
+    model = SolidModel(parts, (ContactPair(("block", "top"), ("plate", "bottom"), penalty_MPa_per_mm=k),),
+                       (Support("block", "x0", (1,)), Support("block", "y0", (2,)), Support("block", "z0", (3,))),
+                       (LoadStep("press", displacement_mm={"plate": (0.0, 0.0, -delta)}),))
+    r = run_solid(model)
+    assert r.converged, r.message
+    p = delta / (H / E + 1.0 / k)
+    s = r.surface("block", "top")
+    np.testing.assert_allclose(s.pressure_MPa, p, rtol=1e-3)
+    assert s.in_contact.all() and s.contact_area_mm2 == pytest.approx(4.0, rel=1e-12)
+    assert -r.reference_force_N["plate"][-1][2] == pytest.approx(4.0 * p, rel=1e-3)
+    assert s.pressure_force_N == pytest.approx(4.0 * p, rel=1e-3)
+    assert s.peak_pressure_2mm2_MPa == pytest.approx(p, rel=1e-3)

@@ -8,8 +8,9 @@ a timeout and a thread count from the machine, and returns a :class:`SolidResult
   contact force is taken from these, never from CPRESS;
 * per contact slave surface and step (:class:`SurfaceResult`): nodal contact pressure
   recovered from the nodal stresses as p = −n·σ·n (n the undeformed outward normal), the
-  nodes CalculiX reports penetrating (COPEN < 0), contact area (each face weighted by the
-  fraction of its corners in contact), peak pressure and where, and the pressure's integral
+  nodes CalculiX reports penetrating (COPEN < 0), contact area (the faces all of whose corners
+  are in contact; :attr:`SurfaceResult.contact_area_rules_mm2` has two other rules), peak
+  pressure and where, and the pressure's integral
   (to compare with the reference node's force);
 * a run that does not finish — a CalculiX error, the timeout, a crash — is returned, not
   raised: ``converged`` False, the steps that did finish, ``message`` with the step reached and
@@ -66,8 +67,24 @@ class SurfaceResult:
 
     @property
     def contact_area_mm2(self) -> float:
-        frac = self.in_contact[self.faces].mean(axis=1)
-        return float(np.sum(frac * self.face_area_mm2))
+        """Area of the faces all of whose corners are in contact (mm²).
+
+        COPEN reaches about one element beyond the true contact edge; dropping the faces on
+        the edge cancels most of that. Measured against references (docs/fe3d.md): Hertz at
+        a/8 +3.5 %; the bonded layer against the axisymmetric solver +8.9 % at a/8 and +5.1 %
+        at a/12, where the corner-fraction rule gave +20 %, +28 % and +18.5 %.
+        """
+        return self.contact_area_rules_mm2["all_corners"]
+
+    @property
+    def contact_area_rules_mm2(self) -> dict[str, float]:
+        """Contact area by three face rules (mm²): ``all_corners`` (the one reported),
+        ``corner_fraction`` (each face weighted by the fraction of its corners in contact) and
+        ``any_corner``; their spread is the area's discretisation uncertainty."""
+        c = self.in_contact[self.faces]
+        a = self.face_area_mm2
+        return {"all_corners": float(a[c.all(axis=1)].sum()), "corner_fraction": float(np.sum(c.mean(axis=1) * a)),
+                "any_corner": float(a[c.any(axis=1)].sum())}
 
     @property
     def face_pressure_MPa(self) -> np.ndarray:
