@@ -97,3 +97,26 @@ def test_a_layer_of_two_tissues_takes_each_tissue_modulus(law):
         np.testing.assert_allclose(st.b.pressure_MPa[mask], expect, rtol=1e-9)
     with pytest.raises(Exception, match="one value per face"):
         ElasticFoundation(punch, plane, layer_a=None, layer_b=Layer(H, E_face[:-1], 0.45))
+
+
+@pytest.mark.parametrize("n", [1.0, 1.5, 2.0])
+def test_power_law_sphere_force_matches_its_closed_form(n):
+    """p = K(d/h)^n on the engine's faceted meshes against the exact cap integral; n = 1 is the linear law.
+    1 % as the linear and log laws on this mesh (faceting and centroid sampling)."""
+    plane = plane_grid(30.0, 120, jitter=0.3, seed=1)
+    model = ElasticFoundation(ball(60), plane, layer_a=None, layer_b=Layer(H, E, NU, exponent=n), law="power")
+    got = -model.evaluate(translation([0, 0, R - 0.4])).b.force_N[2]
+    exact = sphere_on_layer_force(0.4, R, H, K, law="power", exponent=n)
+    assert got == pytest.approx(exact, rel=0.01)
+    if n == 1.0:
+        assert exact == pytest.approx(sphere_on_layer_force(0.4, R, H, K), rel=1e-12)
+
+
+def test_a_layer_exponent_out_of_range_or_of_the_wrong_shape_is_refused():
+    from articular.errors import InputError
+
+    plane = plane_grid(30.0, 10)
+    with pytest.raises(InputError, match=r"exponent must lie in \[0.5, 3\]"):
+        ElasticFoundation(ball(10), plane, layer_a=None, layer_b=Layer(H, E, NU, exponent=5.0), law="power")
+    with pytest.raises(InputError, match="one value per face"):
+        ElasticFoundation(ball(10), plane, layer_a=None, layer_b=Layer(H, E, NU, exponent=np.ones(3)), law="power")

@@ -70,3 +70,41 @@ def test_series_log_solves_its_equation(h1, h2, K1, K2, frac):
     if d > e:
         pp = series_layers(np.array([d - e, d + e]), h1, K1, h2, K2, "log").pressure
         assert r.stiffness[0] == pytest.approx((pp[1] - pp[0]) / (2 * e), rel=1e-4)
+
+
+def test_power_law_values_and_its_linear_case():
+    d = np.array([0.0, 0.4, 1.0, 1.6])
+    r = single_layer(d, 2.0, 30.0, "power", exponent=1.5)
+    np.testing.assert_allclose(r.pressure, 30.0 * (d / 2.0) ** 1.5, rtol=1e-14)
+    np.testing.assert_allclose(r.stiffness[1:], 1.5 * 30.0 * (d[1:] / 2.0) ** 0.5 / 2.0, rtol=1e-14)
+    lin = single_layer(d, 2.0, 30.0, "linear")
+    one = single_layer(d, 2.0, 30.0, "power", exponent=1.0)
+    np.testing.assert_allclose(one.pressure, lin.pressure, rtol=1e-14)
+    np.testing.assert_allclose(one.stiffness, lin.stiffness, rtol=1e-14)
+    s = series_layers(d, 1.2, 40.0, 0.8, 20.0, "power", exponent1=1.0, exponent2=1.0)
+    np.testing.assert_allclose(s.pressure, series_layers(d, 1.2, 40.0, 0.8, 20.0, "linear").pressure, rtol=1e-12)
+
+
+@settings(max_examples=60, deadline=None)
+@given(h1=st.floats(0.2, 5.0), h2=st.floats(0.2, 5.0), K1=st.floats(1.0, 500.0), K2=st.floats(1.0, 500.0),
+       n1=st.floats(0.5, 3.0), n2=st.floats(0.5, 3.0), frac=st.floats(0.01, 0.99))
+def test_series_power_solves_its_equation(h1, h2, K1, K2, n1, n2, frac):
+    """h₁(p/K₁)^(1/n₁) + h₂(p/K₂)^(1/n₂) = d, each layer compressed by its share; the stiffness is dp/dd."""
+    d = np.array([frac * (h1 + h2)])
+    r = series_layers(d, h1, K1, h2, K2, "power", exponent1=n1, exponent2=n2)
+    p = r.pressure[0]
+    assert h1 * (p / K1) ** (1 / n1) + h2 * (p / K2) ** (1 / n2) == pytest.approx(d[0], rel=1e-9)
+    eps = 1e-7 * d[0]
+    up = series_layers(d + eps, h1, K1, h2, K2, "power", exponent1=n1, exponent2=n2).pressure[0]
+    dn = series_layers(d - eps, h1, K1, h2, K2, "power", exponent1=n1, exponent2=n2).pressure[0]
+    assert r.stiffness[0] == pytest.approx((up - dn) / (2 * eps), rel=1e-4)   # central difference, O(eps²)
+
+
+def test_power_exponents_outside_the_range_are_refused():
+    from articular.contact.laws import check_exponent
+
+    check_exponent(np.array([1.0, 2.0]))
+    with pytest.raises(InputError, match=r"exponent must lie in \[0.5, 3\].*got 4"):
+        check_exponent(np.array([1.0, 4.0]), "medial")
+    with pytest.raises(InputError, match="got nan"):
+        check_exponent(float("nan"))

@@ -6,7 +6,9 @@ modulus K), depth measured along the layer normal:
 * paraboloid approximation (a² ≈ 2Rδ): linear ``F = πKRδ²/h``;
   log ``F = 2πKR[δ + (h − δ)ln(1 − δ/h)]``;
 * exact spherical cap: linear ``F = πKδ²(R − δ/3)/h``; log by quadrature of
-  ``F = 2π∫₀^δ p(s)(s + R − δ) ds`` (the substitution w = √(R² − r²), s = w − R + δ).
+  ``F = 2π∫₀^δ p(s)(s + R − δ) ds`` (the substitution w = √(R² − r²), s = w − R + δ);
+  power ``p = K(d/h)^n``: ``F = 2πK h^(−n) [δ^(n+2)/(n+2) + (R − δ) δ^(n+1)/(n+1)]``
+  (paraboloid: ``2πKR δ^(n+1) / ((n+1) h^n)``).
 
 Hertz (SPEC §5.4): sphere on an elastic half-space, ``F = 4/3 E* √R δ^{3/2}``.
 """
@@ -17,11 +19,16 @@ import numpy as np
 from scipy import integrate, optimize
 
 
-def sphere_on_layer_force(depth_mm: float, radius_mm: float, thickness_mm: float, K_MPa: float, *, law: str = "linear", exact: bool = True) -> float:
-    """EF force (N) of a rigid sphere indenting a flat layer by ``depth_mm``."""
+def sphere_on_layer_force(depth_mm: float, radius_mm: float, thickness_mm: float, K_MPa: float, *, law: str = "linear", exact: bool = True, exponent: float = 1.0) -> float:
+    """EF force (N) of a rigid sphere indenting a flat layer by ``depth_mm`` (``exponent``: the power law's n)."""
     d, R, h, K = float(depth_mm), float(radius_mm), float(thickness_mm), float(K_MPa)
     if d <= 0:
         return 0.0
+    if law == "power":
+        n = float(exponent)
+        if not exact:
+            return 2 * np.pi * K * R * d ** (n + 1) / ((n + 1) * h ** n)
+        return 2 * np.pi * K * h ** (-n) * (d ** (n + 2) / (n + 2) + (R - d) * d ** (n + 1) / (n + 1))
     if law == "linear":
         return np.pi * K * d**2 / h * ((R - d / 3.0) if exact else R)
     if law == "log":

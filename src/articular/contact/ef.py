@@ -36,6 +36,7 @@ from articular.contact.laws import (
     Layering,
     LawResult,
     aggregate_modulus,
+    check_exponent,
     series_layers,
     single_layer,
 )
@@ -59,11 +60,15 @@ class Layer:
         cartilage and the menisci).
     poisson : float or (m,) float
         Poisson's ratio ν in [0, 0.5), likewise.
+    exponent : float or (m,) float
+        n of the power law p = K (d/h)^n (``law="power"``; 1 is the linear law), likewise;
+        ignored by the other laws.
     """
 
     thickness_mm: float | np.ndarray
     modulus_MPa: float | np.ndarray
     poisson: float | np.ndarray
+    exponent: float | np.ndarray = 1.0
 
     @property
     def aggregate_modulus_MPa(self) -> float | np.ndarray:
@@ -203,8 +208,9 @@ class ElasticFoundation:
         Articular surfaces in their body frames (mm), normals towards the opposing surface.
     layer_a, layer_b : Layer or None
         Deformable layer on each surface; ``None`` makes that surface rigid (at most one).
-    law : {"linear", "log"}
-        Pressure law: ``p = K d/h`` or Blankevoort's ``p = −K ln(1 − d/h)``.
+    law : {"linear", "log", "power"}
+        Pressure law: ``p = K d/h``, Blankevoort's ``p = −K ln(1 − d/h)``, or ``p = K (d/h)^n``
+        with each layer's ``exponent`` n (:mod:`articular.contact.laws`).
     layering : {"series", "lumped"}
         With two deformable layers: in series (each compressed by its own share) or lumped
         (E and ν averaged, h = h₁ + h₂).
@@ -230,8 +236,8 @@ class ElasticFoundation:
                 "both surfaces are rigid: give at least one of them a deformable layer "
                 "(thickness, modulus, Poisson's ratio)"
             )
-        if law not in ("linear", "log"):
-            raise InputError(f"law: expected 'linear' or 'log', got {law!r}")
+        if law not in ("linear", "log", "power"):
+            raise InputError(f"law: expected 'linear', 'log' or 'power', got {law!r}")
         if layering not in ("series", "lumped"):
             raise InputError(f"layering: expected 'series' or 'lumped', got {layering!r}")
         self.surfaces = {"a": surface_a, "b": surface_b}
@@ -247,6 +253,14 @@ class ElasticFoundation:
             for s, lay in self.layers.items()
         }
         self.K = {s: (lay.aggregate_modulus_MPa if lay else None) for s, lay in self.layers.items()}
+        self.exponent = {s: (np.asarray(lay.exponent, float) if lay else None) for s, lay in self.layers.items()}
+        for s, n in self.exponent.items():
+            if n is None:
+                continue
+            check_exponent(n, f"{self.surfaces[s].name}: layer exponent")
+            if n.ndim and n.shape != (self.surfaces[s].n_faces,):
+                raise InputError(f"{self.surfaces[s].name}: the layer exponent must be a number or one value per "
+                                 f"face ({self.surfaces[s].n_faces}), got shape {n.shape}")
         for s, K in self.K.items():
             if K is not None and np.ndim(K) and np.shape(K) != (self.surfaces[s].n_faces,):
                 raise InputError(f"{self.surfaces[s].name}: modulus and Poisson's ratio must be numbers or one value "
@@ -275,15 +289,18 @@ class ElasticFoundation:
         K_s, K_o = self.K[side], self.K[other]
         K_s = K_s[faces] if K_s is not None and np.ndim(K_s) else K_s       # per-face moduli
         K_o = K_o[target_faces] if K_o is not None and np.ndim(K_o) else K_o
+        n_s, n_o = self.exponent[side], self.exponent[other]
+        n_s = n_s[faces] if n_s is not None and n_s.ndim else n_s
+        n_o = n_o[target_faces] if n_o is not None and n_o.ndim else n_o
         if h_o is None:
-            return single_layer(depth, h_s, K_s, self.law)
+            return single_layer(depth, h_s, K_s, self.law, n_s)
         if h_s is None:
-            return single_layer(depth, h_o, K_o, self.law)
+            return single_layer(depth, h_o, K_o, self.law, n_o)
         if self.layering == "series":
-            return series_layers(depth, h_s, K_s, h_o, K_o, self.law)
+            return series_layers(depth, h_s, K_s, h_o, K_o, self.law, exponent1=n_s, exponent2=n_o)
         la, lb = self.layers[side], self.layers[other]
         K = aggregate_modulus(0.5 * (la.modulus_MPa + lb.modulus_MPa), 0.5 * (la.poisson + lb.poisson))
-        return single_layer(depth, h_s + h_o, K, self.law)
+        return single_layer(depth, h_s + h_o, K, self.law, 0.5 * (n_s + n_o))
 
     # --- one side, many frames ---------------------------------------------------------------
     def _side(self, side: Side, poses_s: np.ndarray, poses_o: np.ndarray) -> list[FaceResults]:

@@ -15,6 +15,19 @@ also flagged when ``d ≥ h``. Flagged faces are counted in the results and repo
 
 References
 ----------
+Power law
+---------
+``p = K (d/h)^n`` (``law="power"``, an exponent per face) is the FE-calibrated EF's law
+(:mod:`articular.studies.ef_calibration`). With n = 1 it is the linear law. A thin bonded
+layer under a sphere has p ∝ (a² − r²) = 2R·d when compressible and p ∝ (a² − r²)² ∝ d² when
+incompressible (Barber 1990, Jaffar 1989); an exponent between 1 and 2 lets a local law take
+the FE's pressure profile between the two, with K and n fitted to FE solves of the same joint.
+
+Barber JR (1990). Contact problems for the thin elastic layer. Int J Mech Sci 32(2):129–132.
+doi:10.1016/0020-7403(90)90077-Y
+Jaffar MJ (1989). Asymptotic behaviour of thin elastic layers bonded and unbonded to a rigid
+foundation. Int J Mech Sci 31(3):229–235. doi:10.1016/0020-7403(89)90113-5
+
 Blankevoort L, Kuiper JH, Huiskes R, Grootenboer HJ (1991). Articular contact in a
 three-dimensional model of the knee. J Biomech 24(11):1019–1031.
 doi:10.1016/0021-9290(91)90019-J
@@ -32,7 +45,11 @@ import numpy as np
 
 from articular.errors import InputError
 
-Law = Literal["linear", "log"]
+Law = Literal["linear", "log", "power"]
+
+#: Exponents accepted by the power law p = K (d/h)^n (1: the linear law; 2: the local form of the
+#: bonded incompressible thin layer's p ∝ (a² − r²)² under a sphere).
+POWER_EXPONENT_RANGE = (0.5, 3.0)
 Layering = Literal["lumped", "series"]
 
 #: Strain d/h above which log laws continue linearly (see module docstring).
@@ -96,7 +113,18 @@ def aggregate_modulus(modulus_MPa: float, poisson: float) -> float:
     return (1 - poisson) * modulus_MPa / ((1 + poisson) * (1 - 2 * poisson))
 
 
-def single_layer(depth_mm: np.ndarray, thickness_mm: np.ndarray, K: np.ndarray | float, law: Law) -> LawResult:
+def check_exponent(exponent, where: str = "exponent") -> None:
+    """Refuse power-law exponents outside :data:`POWER_EXPONENT_RANGE` (or not finite)."""
+    n = np.asarray(exponent, float)
+    lo, hi = POWER_EXPONENT_RANGE
+    if not np.all(np.isfinite(n)) or np.any((n < lo) | (n > hi)):
+        bad = n[~(np.isfinite(n) & (n >= lo) & (n <= hi))].ravel()[0] if n.ndim else float(n)
+        raise InputError(f"{where}: the power law's exponent must lie in [{lo:g}, {hi:g}] (1 is the linear law), "
+                         f"got {bad:g}")
+
+
+def single_layer(depth_mm: np.ndarray, thickness_mm: np.ndarray, K: np.ndarray | float, law: Law,
+                 exponent: np.ndarray | float = 1.0) -> LawResult:
     """Pressure of one deformable layer (on a rigid opposing body, or lumped layers).
 
     Parameters
@@ -107,8 +135,10 @@ def single_layer(depth_mm: np.ndarray, thickness_mm: np.ndarray, K: np.ndarray |
         Layer thickness h > 0 at each face.
     K : float or (k,) float, MPa
         Aggregate modulus.
-    law : {"linear", "log"}
-        ``p = K d / h`` or ``p = −K ln(1 − d/h)``.
+    law : {"linear", "log", "power"}
+        ``p = K d / h``, ``p = −K ln(1 − d/h)`` or ``p = K (d/h)^n``.
+    exponent : float or (k,) float
+        n of the power law (ignored by the others).
     """
     d = np.asarray(depth_mm, float)
     h = np.broadcast_to(np.asarray(thickness_mm, float), d.shape)
@@ -123,7 +153,11 @@ def single_layer(depth_mm: np.ndarray, thickness_mm: np.ndarray, K: np.ndarray |
         k = K / (h * (1.0 - s))
         p = np.where(crushed, p + k * (d - MAX_LOG_STRAIN * h), p)
         return LawResult(p, k, crushed)
-    raise InputError(f"law: expected 'linear' or 'log', got {law!r}")
+    if law == "power":
+        n = np.broadcast_to(np.asarray(exponent, float), d.shape)
+        s = np.clip(strain, 0.0, None)
+        return LawResult(K * s ** n, K * n * np.maximum(s, 1e-12) ** (n - 1.0) / h, strain >= 1.0)
+    raise InputError(f"law: expected 'linear', 'log' or 'power', got {law!r}")
 
 
 def series_layers(
@@ -134,6 +168,8 @@ def series_layers(
     K2: np.ndarray | float,
     law: Law,
     *,
+    exponent1: np.ndarray | float = 1.0,
+    exponent2: np.ndarray | float = 1.0,
     tol_MPa: float = 1e-10,
     max_iter: int = 60,
 ) -> LawResult:
@@ -143,6 +179,8 @@ def series_layers(
     log: solve ``h₁(1 − e^(−p/K₁)) + h₂(1 − e^(−p/K₂)) = d`` for p (vectorised Newton from
     p = 0, monotone for this concave function). Beyond ``d/(h₁ + h₂) = MAX_LOG_STRAIN`` the
     log response continues linearly (module docstring).
+    power: ``h₁(p/K₁)^(1/n₁) + h₂(p/K₂)^(1/n₂) = d``; with n₁ = n₂ = n in closed form,
+    ``p = (d / (h₁K₁^(−1/n) + h₂K₂^(−1/n)))^n``, otherwise by Newton in log p.
 
     Parameters
     ----------
@@ -159,8 +197,11 @@ def series_layers(
     if law == "linear":
         k = 1.0 / (h1 / K1 + h2 / K2)
         return LawResult(k * d, k, d >= H)
+    if law == "power":
+        return _series_power(d, h1, K1, h2, K2, np.broadcast_to(np.asarray(exponent1, float), d.shape),
+                             np.broadcast_to(np.asarray(exponent2, float), d.shape), tol_MPa, max_iter)
     if law != "log":
-        raise InputError(f"law: expected 'linear' or 'log', got {law!r}")
+        raise InputError(f"law: expected 'linear', 'log' or 'power', got {law!r}")
     crushed = d > MAX_LOG_STRAIN * H
     target = np.minimum(d, MAX_LOG_STRAIN * H)
     p = np.zeros_like(d)
@@ -178,3 +219,28 @@ def series_layers(
     k = 1.0 / (h1 / K1 * e1 + h2 / K2 * e2)
     p = np.where(crushed, p + k * (d - target), p)
     return LawResult(p, k, crushed)
+
+
+def _series_power(d, h1, K1, h2, K2, n1, n2, tol, max_iter) -> LawResult:
+    """Two power-law layers in series (:func:`series_layers`)."""
+    dd = np.clip(d, 0.0, None)
+    n = 0.5 * (n1 + n2)
+    C = h1 * K1 ** (-1.0 / n) + h2 * K2 ** (-1.0 / n)
+    p = (dd / C) ** n                              # exact where n1 = n2, the start elsewhere
+    mixed = (n1 != n2) & (dd > 0)
+    if np.any(mixed):
+        i = np.flatnonzero(mixed)
+        u = np.log(p[i])                            # g(u) = Σ hᵢ exp((u − ln Kᵢ)/nᵢ) − d: increasing, convex
+        a1, a2 = np.log(K1[i]), np.log(K2[i])
+        for _ in range(max_iter):
+            t1, t2 = h1[i] * np.exp((u - a1) / n1[i]), h2[i] * np.exp((u - a2) / n2[i])
+            step = -(t1 + t2 - dd[i]) / (t1 / n1[i] + t2 / n2[i])
+            u = u + step
+            if np.all(np.abs(step) <= 1e-13 + tol):
+                break
+        p[i] = np.exp(u)
+    # dp/dd = 1 / (dd/dp) with dd/dp = Σ hᵢ (p/Kᵢ)^(1/nᵢ) / (nᵢ p)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dd_dp = (h1 * (p / K1) ** (1.0 / n1) / n1 + h2 * (p / K2) ** (1.0 / n2) / n2) / p
+        k = np.where(p > 0, 1.0 / dd_dp, np.where(n <= 1.0, 1.0 / (h1 / K1 + h2 / K2), 0.0))
+    return LawResult(p, k, d >= h1 + h2)
