@@ -182,8 +182,34 @@ def test_gait_cli_runs_the_knee(shared_data, tmp_path):
         assert (tmp_path / "knee" / s["files"][key].split("/")[-1]).is_file(), key
     rows = (tmp_path / "knee" / "knee_timeseries.csv").read_text().splitlines()
     assert rows[0].startswith("percent_stance,time_s") and len(rows) == 7
+    # an FE-calibrated EF (softer than the default's K 37.9 MPa in both compartments): the same loads on a
+    # softer foundation spread wider and press less
+    cal = tmp_path / "ef_calibration.json"
+    cal.write_text(json.dumps({"format": "articular-ef-calibration", "version": 1, "joint": "knee", "law": "linear",
+                               "aggregate_modulus_MPa": {"medial": 12.0, "lateral": 15.0}}))
+    p = subprocess.run([*base, *knee, "--frames", "6", "--out", str(tmp_path / "calibrated"), "--json",
+                        "--ef-calibration", str(cal)], capture_output=True, text=True, timeout=600, check=False)
+    assert p.returncode == 0, p.stderr
+    c = json.loads(p.stdout)
+    assert c["ef_calibration"]["aggregate_modulus_MPa"] == {"medial": 12.0, "lateral": 15.0}
+    assert any("no FE case was held out" in w for w in c["warnings"])
+    assert c["peak_pressure_MPa"] < 0.8 * s["peak_pressure_MPa"]      # K ÷ 2.5–3: p ∝ √K for a thin layer
+    # the power law this knee's FE calibrates to (docs/fe3d.md): the stance balances on it as on the linear law
+    cal.write_text(json.dumps({"format": "articular-ef-calibration", "version": 1, "joint": "knee", "law": "power",
+                               "aggregate_modulus_MPa": {"medial": 24.3, "lateral": 80.4},
+                               "exponent": {"medial": 1.18, "lateral": 1.62}}))
+    p = subprocess.run([*base, *knee, "--frames", "6", "--out", str(tmp_path / "power"), "--json",
+                        "--ef-calibration", str(cal)], capture_output=True, text=True, timeout=600, check=False)
+    assert p.returncode == 0, p.stderr
+    c = json.loads(p.stdout)
+    assert c["cartilage"]["law"].startswith("power") and c["cartilage"]["exponent"] == {"medial": 1.18, "lateral": 1.62}
+    assert c["balanced_frames"] >= s["balanced_frames"] and 1.0 < c["peak_pressure_MPa"] < 30.0
     p = subprocess.run([*base, "--out", str(tmp_path / "bad")], capture_output=True, text=True, timeout=300, check=False)
     assert p.returncode == 2 and "needs --label-map" in p.stderr and "Traceback" not in p.stderr
+    p = subprocess.run([*base[:-2], "--ef-calibration", str(cal), "--out", str(tmp_path / "hip")], capture_output=True,
+                       text=True, timeout=300, check=False)        # the default joint, hip_r
+    assert p.returncode == 2 and "FE calibrations exist for the knee" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "hip").exists()
     assert not (tmp_path / "bad" / "opensim").exists()
     # a left knee asked of this right-knee MRI: refused by its frames, before OpenSim runs
     left = [a if a != "knee_r" else "knee_l" for a in base]
@@ -191,3 +217,36 @@ def test_gait_cli_runs_the_knee(shared_data, tmp_path):
                        check=False)
     assert p.returncode == 2 and "is it a left leg" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "left").exists()
+
+
+def test_a_calibrated_modulus_per_compartment_reaches_the_right_faces(shared_data):
+    """``cartilage_moduli``: each compartment's cartilage faces (tibial, and femoral by their nearest tibial face)
+    get the E whose aggregate modulus at ν is the calibrated one; the other faces keep E; the menisci are
+    left to the caller."""
+    from articular.contact.laws import aggregate_modulus
+    from articular.geometry.knee import MENISCI, knee_from_label_map
+    from articular.pipelines.knee_stance import cartilage_moduli
+
+    g = knee_from_label_map(shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd",
+                            menisci=MENISCI)
+    assert cartilage_moduli(g, 10.0, 0.45, None) == (10.0, 10.0)
+    fem, tib = cartilage_moduli(g, 10.0, 0.45, {"medial": 18.0})
+    cart = g.tibial_tissue == "cartilage"
+    medial = cart & g.compartment_mask("medial")
+    K = lambda E: aggregate_modulus(E, 0.45)  # noqa: E731
+    assert K(tib[medial][0]) == pytest.approx(18.0, rel=1e-12) and np.ptp(tib[medial]) < 1e-12
+    assert np.all(tib[~medial] == 10.0)                       # lateral cartilage and the menisci untouched
+    changed = fem != 10.0
+    assert K(fem[changed][0]) == pytest.approx(18.0, rel=1e-12)
+    # the femoral faces that can touch (within 3 mm of the tibial cartilage) follow the tibial face beneath
+    from scipy.spatial import cKDTree
+
+    for name, expect in (("medial", True), ("lateral", False)):
+        d = cKDTree(g.tibial.centroids[cart & g.compartment_mask(name)]).query(g.femoral.centroids)[0]
+        assert np.all(changed[d < 3.0] == expect)
+    assert 0.1 < changed.mean() < 0.9
+    from articular.pipelines.knee_stance import per_compartment_faces
+
+    fn, tn = per_compartment_faces(g, 1.0, {"medial": 1.3, "lateral": 1.7})
+    assert np.all(tn[medial] == 1.3) and np.all(tn[cart & g.compartment_mask("lateral")] == 1.7)
+    assert np.all(tn[g.meniscus_mask] == 1.0) and np.all(fn[changed] == 1.3) and np.all(fn[~changed] == 1.7)

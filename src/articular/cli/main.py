@@ -480,6 +480,81 @@ def ef_vs_fe_cmd(
         typer.echo(f"{key}: {path}")
 
 
+def _float_list(text: str, what: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise typer.BadParameter(f"{what}: expected comma-separated numbers like 350,700,1050, got {text!r}")
+
+
+@app.command("ef-calibrate")
+def ef_calibrate_cmd(
+    label_map: Path = typer.Argument(..., help="Knee label map (the shared MRI's labels: femoral cartilage 1, tibial "
+                                     "2/3, femur 5, tibia 6, fibula 8)."),
+    out: Path = typer.Option(..., "--out", help="Folder for ef_calibration.json (the file gait --ef-calibration "
+                             "reads), fe_references.json (rerun to resume) and the figures."),
+    compartments: str = typer.Option("medial,lateral", "--compartments", help="Comma-separated: medial, lateral."),
+    forces: str = typer.Option("350,700,1050", "--forces", help="Loads per compartment (N, comma-separated); the "
+                               "FE is driven to the depth at which EF with its own constants carries each."),
+    modulus: float = typer.Option(10.0, "--modulus", help="The FE's cartilage E (MPa)."),
+    poisson: float = typer.Option(0.45, "--poisson", help="The FE's cartilage Poisson's ratio."),
+    layers: int = typer.Option(3, "--layers", help="FE elements through the cartilage."),
+    timeout: float = typer.Option(1800.0, "--timeout", help="CalculiX wall-clock limit per case (s)."),
+    linear: bool = typer.Option(False, "--linear", help="Fit the linear law p = K d/h (K alone) instead of the "
+                                "power law p = K (d/h)^n."),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+) -> None:
+    """Calibrate the knee's EF against 3-D FE of the same knee: its law per compartment, held-out errors, DOE.
+
+    \b
+    Each FE case takes about a minute (CalculiX); EF's fit and the (E, ν) DOE take seconds.
+    Writes DIR/ef_calibration.json, fe_references.json (+ fe_*.npz), ef_calibration.png
+    (fit and held-out errors), ef_doe.png (the hip study's DOE) and ef_calibration_maps.png.
+    """
+    from articular.errors import ArticularError
+    from articular.pipelines.knee_ef_calibration import knee_ef_calibration
+
+    comps = tuple(c.strip() for c in compartments.split(",") if c.strip())
+    loads = _float_list(forces, "--forces")
+    try:
+        s = knee_ef_calibration(label_map, out, compartments=comps, forces_N=loads, modulus_MPa=modulus,
+                                poisson=poisson, layers=layers, timeout_s=timeout,
+                                **({"exponent_bounds": None} if linear else {}),
+                                progress=None if as_json else (lambda msg: typer.echo(f"… {msg}", err=True)))
+    except ArticularError as exc:
+        _fail(exc)
+    if as_json:
+        typer.echo(json.dumps(s, indent=2, default=float))
+        return
+    cal = s["calibration"]
+    for f in s["fe"]["failed"]:
+        typer.secho(f"FE case {f['name']} left out: {f['message']}", fg=typer.colors.YELLOW, err=True)
+    typer.echo(f"FE material's own aggregate modulus {s['fe']['aggregate_modulus_MPa']:.1f} MPa; calibrated "
+               f"({s['law_formula']}): " + ", ".join(f"{c} K {k:.1f} MPa, n {s['exponent'][c]:.2f}"
+                                                     for c, k in s["aggregate_modulus_MPa"].items()))
+    quantities = cal["quantities"]
+    held = {r["case"]: r for r in cal["held_out"]}
+    own = {r["case"]: r for r in s["ef_at_fe_constants"]}
+    typer.echo(f"{'case':16s}{'FE force (N)':>14s}" + "".join(
+        f"{q + ' %: own/fit/held':>40s}" for q in quantities))
+    for r in cal["fitted"]:
+        i = r["case"]
+        cells = []
+        for q in quantities:
+            h = held.get(i, {}).get(f"percent_{q}")
+            cells.append(f"{own[i][f'percent_{q}']:.1f} / {r[f'percent_{q}']:.1f} / " + ("–" if h is None else f"{h:.1f}"))
+        typer.echo(f"{r['name']:16s}{s['fe']['cases'][i]['fe']['force_N']:14.0f}"
+                   + "".join(f"{c:>40s}" for c in cells))
+    worst = cal["held_out_max_percent"]
+    verdict = {True: "met", False: "NOT met", None: "not measured (one case per compartment)"}[cal["goal_met"]]
+    typer.echo("held out, worst: " + ", ".join(f"{q} {'–' if v is None else f'{v:.1f} %'}" for q, v in worst.items())
+               + f"; goal ≤ {cal['goal_percent']:g} %: {verdict}")
+    b = s["doe"]["best"]
+    typer.echo(f"DOE over (E, ν): best E {b['modulus_MPa']:g} MPa, ν {b['poisson']:g}, mean {b['mean_percent']:.1f} %")
+    for key, path in s["files"].items():
+        typer.echo(f"{key}: {path}")
+
+
 def _fmt_vec(v, spec: str = ".1f") -> str:
     return "(" + ", ".join(format(x, spec) for x in v) + ")"
 
@@ -667,6 +742,9 @@ def gait(
     femoral_thickness: float = typer.Option(1.6, "--femoral-thickness", help="Femoral cartilage thickness of a user mesh (mm)."),
     acetabular_thickness: float = typer.Option(1.5, "--acetabular-thickness", help="Acetabular cartilage thickness of a user mesh (mm)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout (nothing else goes to stdout)."),
+    ef_calibration: Optional[Path] = typer.Option(None, "--ef-calibration", help="Knee: an FE-calibrated EF "
+                                                  "(ef_calibration.json of `articular ef-calibrate`): its modulus per "
+                                                  "compartment replaces --modulus there."),
     html_report: bool = typer.Option(False, "--report", help=REPORT_HELP),
 ) -> None:
     """Motion capture to hip (or knee) cartilage pressure over stance: IK → SO → JR (OpenSim) → EF contact.
@@ -701,7 +779,7 @@ def gait(
             reserves=reserves, so_setup=so_setup, id_setup=id_setup, cost=cost.value, n_frames=frames, head_radius_mm=head_radius,
             modulus_MPa=modulus, poisson=poisson, maps_at_percent=percents, series_every=series_every, iterations=iterate,
             progress=None if as_json else (lambda msg: typer.echo(f"… {msg}", err=True)),
-            knee_label_map=label_map, ligaments=ligaments,
+            knee_label_map=label_map, ligaments=ligaments, ef_calibration=ef_calibration,
         )
     except (ArticularError, ValueError, FileNotFoundError) as exc:
         _fail(exc)

@@ -203,6 +203,7 @@ def run_gait(
     progress: Callable[[str], None] | None = None,
     knee_label_map: str | Path | None = None,
     ligaments: str | Path | None = None,
+    ef_calibration: str | Path | None = None,
 ) -> dict:
     """Run IK → stance → SO → JR → contact for one trial; returns the summary (also JSON).
 
@@ -220,6 +221,11 @@ def run_gait(
     knee_label_map, ligaments : path, optional
         For the knee: its label map (cartilage and bones, the shared MRI's labels) and
         ``lenhart2015.osim`` (its ligaments are mapped onto the knee).
+    ef_calibration : path, optional
+        For the knee: an FE-calibrated EF (``ef_calibration.json`` of ``articular ef-calibrate``,
+        :mod:`articular.io.ef_calibration`): its law per compartment (aggregate modulus, and the
+        power law's exponent) replaces ``modulus_MPa`` there. Its held-out errors go into the summary; a calibration fitted on
+        another label map, or one that missed its goal, is a warning.
     ik_setup : path, optional
         OpenSim IK setup, run by OpenSim's InverseKinematicsTool as written (marker and
         coordinate tasks, weights, time range, accuracy); default weight 1 on every model marker
@@ -291,6 +297,14 @@ def run_gait(
     elif not joint.startswith("hip_"):
         raise InputError(f"--joint {joint!r}: the contact stage has the hip (hip_r, hip_l, parametric or user meshes) "
                          "and the knee (knee_r, knee_l with --label-map and --ligaments)")
+    calibration = None
+    if ef_calibration is not None:
+        from articular.io.ef_calibration import read_ef_calibration
+
+        calibration = read_ef_calibration(ef_calibration)
+        if not knee:
+            raise InputError(f"--ef-calibration {ef_calibration}: a {calibration.joint} calibration, but --joint is "
+                             f"{joint}; FE calibrations exist for the knee (--joint knee_r/knee_l) only")
     # every option of the contact stage is checked before any OpenSim work starts
     if surfaces is None and not knee:
         check_hip_dimensions(head_radius_mm=head_radius_mm, femoral_thickness_mm=femoral_thickness_mm,
@@ -421,7 +435,7 @@ def run_gait(
                                     grf_setup=grf_setup, ik_setup=ik_setup, ik_motion=ik_motion, so_setup=so_setup,
                                     id_setup=id_setup,
                                     label_map=knee_label_map, ligaments=ligaments), cost, n_frames,
-                               maps_at_percent, series_every)
+                               maps_at_percent, series_every, calibration)
 
         t0 = time.perf_counter()
         say("contact over stance")
@@ -482,7 +496,8 @@ def run_gait(
 
 def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, so, joint: str, t_stance, stance, bw: float,
                 wall: dict, t_all: float, figures: bool, ik_info: dict, say, modulus_MPa: float, poisson: float,
-                inputs: dict, cost: str, n_frames: int, maps_at_percent=(), series_every: int = 5) -> dict:
+                inputs: dict, cost: str, n_frames: int, maps_at_percent=(), series_every: int = 5,
+                calibration=None) -> dict:
     """The knee's contact stage (:mod:`articular.pipelines.knee_stance`), its files and summary."""
     from articular.io.tables import write_json
     from articular.pipelines.knee_stance import knee_stance, knee_stance_summary
@@ -494,7 +509,9 @@ def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, so, joint: 
     label_map, frames = label_map
     result = knee_stance(label_map, model_path, ik, jr.loads, side=side, ligaments_osim=ligaments, times_s=t_stance,
                          modulus_MPa=modulus_MPa, poisson=poisson, body_weight_N=bw, joint=joint,
-                         muscle_forces=so.forces, frames=frames)
+                         muscle_forces=so.forces, frames=frames,
+                         cartilage_aggregate_MPa=calibration.aggregate_modulus_MPa if calibration else None,
+                         cartilage_exponent=calibration.exponent if calibration and calibration.law == "power" else None)
     wall["contact"] = time.perf_counter() - t0
     files = write_knee_stance(out, result, stance[0], stance[1], figures=figures, maps_at_percent=maps_at_percent,
                               series_every=series_every)
@@ -513,16 +530,39 @@ def _knee_stage(out: Path, model_path, label_map, ligaments, ik, jr, so, joint: 
         warnings_out.append(f"{crushed} balanced frame(s) have cartilage faces beyond the pressure law's range "
                             "(crushed_faces in knee_timeseries.csv): their pressures are capped there, so a peak "
                             "at such a frame is not a result")
+    if calibration is not None:
+        warnings_out.extend(_calibration_warnings(calibration, label_map))
     summary.update({
+        "ef_calibration": calibration.to_dict() if calibration is not None else None,
         "so_cost": cost, "ik": ik_info, "wall_s": wall, "warnings": warnings_out,
         "files": {**files, "summary_json": str(out / "summary.json")},
         "provenance": provenance(command="articular gait", inputs=inputs,
                                  parameters={"joint": joint, "cost": cost, "frames": n_frames,
-                                             "modulus_MPa": modulus_MPa, "poisson": poisson},
+                                             "modulus_MPa": modulus_MPa, "poisson": poisson,
+                                             "ef_calibration": calibration.path if calibration else None},
                                  engines=("opensim",)),
     })
     write_json(out / "summary.json", summary)
     return summary
+
+
+def _calibration_warnings(calibration, label_map) -> list[str]:
+    """What the reader of a calibrated run must know: another anatomy, a goal missed, nothing held out."""
+    from articular.io.provenance import file_sha256
+
+    out = []
+    source = getattr(label_map, "source", None)
+    if calibration.label_map_sha256 and source and Path(str(source)).is_file() \
+            and file_sha256(source) != calibration.label_map_sha256:
+        out.append(f"--ef-calibration {calibration.path} was fitted on another label map than {source}: its moduli "
+                   "are this knee's only if the two share cartilage and geometry")
+    if calibration.goal_met is False:
+        worst = ", ".join(f"{q} {v:.0f} %" for q, v in calibration.held_out_max_percent.items() if v is not None)
+        out.append(f"--ef-calibration {calibration.path}: its held-out errors ({worst}) miss its goal")
+    elif calibration.goal_met is None:
+        out.append(f"--ef-calibration {calibration.path}: no FE case was held out (one load per compartment), so "
+                   "its accuracy away from the fitted loads is unmeasured")
+    return out
 
 
 def _knee_checked_up_front(label_map, model_path, joint: str) -> dict:

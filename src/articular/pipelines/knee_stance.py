@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from articular.contact.ef import ElasticFoundation, Layer
+from articular.contact.laws import aggregate_modulus
 from articular.errors import EquilibriumError, InputError
 from articular.geometry.anatomical_frames import AnatomicalFrame
 from articular.geometry.knee import MENISCI, KneeGeometry
@@ -109,6 +110,38 @@ def knee_reaction_in_image(jr_loads: TimeSeries, tibia_to_model: np.ndarray) -> 
     return F @ R.T, M @ R.T, p @ R.T + back[:3, 3]
 
 
+def cartilage_moduli(geometry, modulus_MPa: float, poisson: float,
+                     aggregate_MPa: dict[str, float] | None) -> tuple[np.ndarray | float, np.ndarray | float]:
+    """Young's modulus (MPa) of the femoral and tibial cartilage faces: ``modulus_MPa`` everywhere, or per
+    compartment the E whose aggregate modulus at ``poisson`` is ``aggregate_MPa[compartment]``
+    (femoral faces: the compartment of the nearest tibial cartilage face)."""
+    if not aggregate_MPa:
+        return modulus_MPa, modulus_MPa
+    to_E = (1.0 + poisson) * (1.0 - 2.0 * poisson) / (1.0 - poisson)
+    return per_compartment_faces(geometry, modulus_MPa, {k: K * to_E for k, K in aggregate_MPa.items()})
+
+
+def per_compartment_faces(geometry, default: float, values: dict[str, float] | None
+                          ) -> tuple[np.ndarray | float, np.ndarray | float]:
+    """(femoral, tibial) per-face arrays: ``values[compartment]`` on that compartment's cartilage faces, ``default``
+    elsewhere (the menisci included); femoral faces take the compartment of the nearest tibial cartilage face.
+    ``values`` None or empty: ``default`` for both."""
+    if not values:
+        return default, default
+    from scipy.spatial import cKDTree
+
+    cart = geometry.tibial_tissue == "cartilage"
+    tib_comp = np.asarray(geometry.tibial_compartment)
+    nearest = cKDTree(geometry.tibial.centroids[cart]).query(geometry.femoral.centroids)[1]
+    fem_comp = tib_comp[cart][nearest]
+    tibial = np.full(geometry.tibial.n_faces, float(default))
+    femoral = np.full(geometry.femoral.n_faces, float(default))
+    for name, v in values.items():
+        tibial[cart & (tib_comp == name)] = v
+        femoral[fem_comp == name] = v
+    return femoral, tibial
+
+
 def knee_stance(
     label_map_path: str | Path,
     model_path: str | Path,
@@ -129,6 +162,8 @@ def knee_stance(
     menisci: tuple[int, int] | None = MENISCI,
     ligament_slack: str = "scan",
     frames: dict | None = None,
+    cartilage_aggregate_MPa: dict[str, float] | None = None,
+    cartilage_exponent: dict[str, float] | None = None,
 ) -> KneeStance:
     """Balance the MRI knee at every frame of a joint-reaction series.
 
@@ -178,6 +213,15 @@ def knee_stance(
     frames : dict, optional
         :func:`~articular.pipelines.knee_frames.knee_frames` of this label map, already
         computed (the gait pipeline checks them before OpenSim's stages).
+    cartilage_aggregate_MPa : dict, optional
+        Compartment → aggregate modulus K (MPa) of both cartilage layers there, e.g. an
+        FE-calibrated EF (:mod:`articular.io.ef_calibration`); E per face is set so that the
+        layer's K is this at ``poisson`` (EF's linear law sees only K). A compartment not given
+        keeps ``modulus_MPa``. Femoral faces take the compartment of the nearest tibial
+        cartilage face; the menisci keep their own constants.
+    cartilage_exponent : dict, optional
+        Compartment → exponent n of the power law p = K (d/h)^n there (the calibrated EF's);
+        given, the EF's law is ``"power"`` (n = 1 elsewhere, which is the linear law).
     """
     from articular.geometry.knee import knee_from_label_map
     from articular.io.labelmap import read_label_map
@@ -205,11 +249,14 @@ def knee_stance(
     geometry = knee_from_label_map(label_map, menisci=use_menisci,
                                    **({"target_faces": surface_faces} if surface_faces else {}))
     m = geometry.meniscus_mask
+    femoral_E, tibial_E = cartilage_moduli(geometry, modulus_MPa, poisson, cartilage_aggregate_MPa)
+    femoral_n, tibial_n = per_compartment_faces(geometry, 1.0, cartilage_exponent)
     model = ElasticFoundation(geometry.femoral, geometry.tibial,
-                              layer_a=Layer(geometry.femoral_thickness.thickness_mm, modulus_MPa, poisson),
+                              layer_a=Layer(geometry.femoral_thickness.thickness_mm, femoral_E, poisson, femoral_n),
                               layer_b=Layer(geometry.tibial_thickness.thickness_mm,
-                                            np.where(m, MENISCUS_MODULUS_MPa, modulus_MPa),
-                                            np.where(m, MENISCUS_POISSON, poisson)))
+                                            np.where(m, MENISCUS_MODULUS_MPa, tibial_E),
+                                            np.where(m, MENISCUS_POISSON, poisson), tibial_n),
+                              law="power" if cartilage_exponent else "linear")
     cartilage = Path(ligament_cartilage) if ligament_cartilage is not None else \
         Path(ligaments_osim).with_name("lenhart2015-R-tibia-cartilage.stl")
     bundles = read_ligament_bundles(ligaments_osim)   # once: the ligaments and the patellar tendon's insertion
@@ -322,6 +369,12 @@ def knee_stance(
                                                             f"label(s) {absent_menisci} of {list(menisci)} absent; "
                                                             "both menisci need their label") +
                     "): cartilage on cartilage only"),
+        "cartilage": {"modulus_MPa": modulus_MPa, "poisson": poisson,
+                      "law": "power, p = K (d/h)^n" if cartilage_exponent else "linear",
+                      "exponent": dict(cartilage_exponent) if cartilage_exponent else 1.0,
+                      "aggregate_modulus_MPa": ({k: float(v) for k, v in cartilage_aggregate_MPa.items()}
+                                                if cartilage_aggregate_MPa else
+                                                aggregate_modulus(modulus_MPa, poisson))},
         "held": f"flexion ({knee.coordinate} from IK)",
         "free": "three translations, adduction (about the tibia's anterior axis) and internal rotation (its long axis)",
         "balance": "load = contact + ligaments on the tibia, residual per frame in residual_N / residual_Nmm",

@@ -135,27 +135,41 @@ def compartment_model(comp: KneeCompartment, depth_mm: float, *, modulus_MPa: fl
 
 
 def compartment_ef(comp: KneeCompartment, *, depth_mm: float | None = None, force_N: float | None = None,
-                   modulus_MPa: float = 10.0, poisson: float = 0.45) -> dict:
+                   modulus_MPa: float = 10.0, poisson: float = 0.45, exponent: float = 1.0,
+                   warn: bool = True) -> dict:
     """EF of the same surfaces: at a depth beyond the gap (the FE's pose) or balancing a force along −z.
 
+    ``exponent`` ≠ 1 uses the power law p = K (d/h)^n (:mod:`articular.contact.laws`) with the
+    aggregate modulus K of (``modulus_MPa``, ``poisson``); ``warn`` False silences the crushed-layer
+    warning (a calibration's scan passes through moduli that crush the layer).
+
     Returns the contact force along −z (N), contact area (mm²), peak, 2 mm² peak and mean
-    pressure (MPa), the depth (mm), on the tibial surface, and its per-face pressure
-    (``tibial_pressure_MPa``, (m,) over ``comp.tibial``).
+    pressure (MPa), the depth (mm), on the tibial surface, the number of crushed faces
+    (``crushed_faces``, both surfaces) and the tibial per-face pressure (``tibial_pressure_MPa``,
+    (m,) over ``comp.tibial``).
     """
+    import warnings
+
     from articular.contact.ef import ElasticFoundation, Layer
     from articular.contact.equilibrium import solve_equilibrium
+    from articular.contact.laws import CrushedLayerWarning
 
-    ef = ElasticFoundation(comp.femoral, comp.tibial, layer_a=Layer(comp.femoral_thickness_mm, modulus_MPa, poisson),
-                           layer_b=Layer(comp.tibial_thickness_mm, modulus_MPa, poisson))
+    law = "linear" if exponent == 1.0 else "power"
+    ef = ElasticFoundation(comp.femoral, comp.tibial,
+                           layer_a=Layer(comp.femoral_thickness_mm, modulus_MPa, poisson, exponent),
+                           layer_b=Layer(comp.tibial_thickness_mm, modulus_MPa, poisson, exponent), law=law)
     if (depth_mm is None) == (force_N is None):
         raise InputError("give exactly one of depth_mm and force_N")
-    if force_N is not None:
-        eq = solve_equilibrium(ef, np.array([0.0, 0.0, -float(force_N)]), free_translations=(False, False, True))
-        state, depth = eq.state, -float(eq.q[0]) - comp.gap_mm
-    else:
-        pose = np.eye(4)
-        pose[2, 3] = -(comp.gap_mm + depth_mm)
-        state, depth = ef.evaluate(pose), float(depth_mm)
+    with warnings.catch_warnings():
+        if not warn:
+            warnings.simplefilter("ignore", CrushedLayerWarning)
+        if force_N is not None:
+            eq = solve_equilibrium(ef, np.array([0.0, 0.0, -float(force_N)]), free_translations=(False, False, True))
+            state, depth = eq.state, -float(eq.q[0]) - comp.gap_mm
+        else:
+            pose = np.eye(4)
+            pose[2, 3] = -(comp.gap_mm + depth_mm)
+            state, depth = ef.evaluate(pose, warn=warn), float(depth_mm)
     from articular.contact.metrics import PEAK_DISC_MM2, neighbourhood_peak
 
     b = state.side("b")
@@ -165,4 +179,5 @@ def compartment_ef(comp: KneeCompartment, *, depth_mm: float | None = None, forc
             "peak_pressure_2mm2_MPa": float(neighbourhood_peak(b.centroids_mm, b.areas_mm2, b.pressure_MPa,
                                                                PEAK_DISC_MM2)[0]),
             "mean_pressure_MPa": float((b.pressure_MPa * b.areas_mm2).sum() / area) if area else 0.0,
+            "crushed_faces": int(state.a.crushed.sum() + b.crushed.sum()),
             "tibial_pressure_MPa": np.asarray(b.pressure_MPa, float)}

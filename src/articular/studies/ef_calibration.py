@@ -1,0 +1,257 @@
+"""An elastic foundation calibrated against a few FE solves of the same joint (issue #11).
+
+EF's linear law p = K·d/h sees the cartilage only through the aggregate modulus
+K = (1 − ν)E/((1 + ν)(1 − 2ν)) (the valleys of the (E, ν) DOE follow lines of constant K,
+docs/fe3d.md), so fitting (E, ν) is a one-dimensional search. With one parameter the knee's
+lateral compartment could not be matched in peak pressure and contact area at once (18–32 %
+off in area, docs/fe3d.md): FE's pressure under a contact a few thicknesses wide is more
+peaked than the linear law's. The calibrated law is therefore the power law p = K (d/h)^n
+(:mod:`articular.contact.laws`), n between 1 (a compressible thin layer) and 2 (the local form
+of an incompressible one), with K and n fitted per group of faces (a knee compartment): the
+pair whose EF, solved at each FE reference's force, lies closest to FE in the % difference
+100·|FE − EF| / ((FE + EF)/2) (SPEC §8). ``exponent_bounds=None`` fits K alone (n = 1).
+
+*Closest* is by default the largest % difference over cases and quantities (``"max"``), because
+the goal is every quantity within a bound. The mean (``"mean"``, the hip study's DOE criterion)
+is available, but with one parameter it tends to match one quantity exactly and leave the other
+far off: the symmetric % difference is concave in log(EF/FE), so a sum of two that pull in
+opposite directions is least at an end (tested).
+
+What the fit is worth is measured on cases it did not see: each case is left out in turn, K is
+refitted on the rest of its group, and the left-out case's errors are reported
+(:attr:`EfCalibration.held_out`). A group with a single case has no held-out error.
+
+:func:`calibrate_aggregate_modulus` is pure: the EF is a callable, so any joint can be calibrated.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from articular.errors import InputError
+from articular.studies.ef_doe import percent_difference
+
+__all__ = ["EfCalibration", "EfFit", "calibrate_ef", "fit_ef", "CALIBRATED_QUANTITIES", "GOAL_PERCENT",
+           "OBJECTIVES", "EXPONENT_BOUNDS"]
+
+#: Compared by default: the 2 mm² peak pressure (as the knee stance reports; a pressure sensor's
+#: element) and the contact area.
+CALIBRATED_QUANTITIES = ("peak_pressure_2mm2_MPa", "contact_area_mm2")
+
+#: The issue's goal on held-out FE solves: peak pressure and contact area within 10 %.
+GOAL_PERCENT = 10.0
+
+#: Aggregate moduli searched (MPa): the coarse scan's log-spaced grid, then a bounded refinement.
+SEARCH_BOUNDS_MPa = (1.0, 1000.0)
+SCAN_POINTS = 13
+#: Power-law exponents searched: a grid of EXPONENT_GRID_POINTS, then a bounded refinement.
+EXPONENT_BOUNDS = (1.0, 2.0)
+EXPONENT_GRID_POINTS = 5
+#: Brent's tolerances: 0.1 % in K (1e-3 in log K) and 0.02 in n.
+EXPONENT_XATOL = 0.02
+
+#: How the cases' and quantities' % differences are combined into the fitted objective.
+OBJECTIVES = ("max", "mean")
+
+
+def _case_errors(reference: Mapping[str, float], ef: Mapping[str, float], quantities: Sequence[str]) -> dict:
+    row: dict = {}
+    for q in quantities:
+        row[f"fe_{q}"] = float(reference[q])
+        row[f"ef_{q}"] = float(ef[q])
+        row[f"percent_{q}"] = percent_difference(float(reference[q]), float(ef[q]))
+    return row
+
+
+@dataclass(frozen=True)
+class EfFit:
+    """One group's fitted law: ``aggregate_modulus_MPa`` K, ``exponent`` n, the objective there (%), and the
+    scan of K at that n as a (SCAN_POINTS, 2) array (K MPa, objective %)."""
+
+    aggregate_modulus_MPa: float
+    exponent: float
+    objective_percent: float
+    scan: np.ndarray = field(repr=False)
+
+
+def _fit_modulus(references, cases, ef, quantities, combine, n: float, bounds_MPa) -> tuple[float, float, np.ndarray]:
+    from scipy.optimize import minimize_scalar
+
+    def of(log_k: float) -> float:
+        k = float(np.exp(log_k))
+        return float(combine([percent_difference(float(references[i][q]), float(ef(i, k, n)[q]))
+                              for i in cases for q in quantities]))
+
+    grid = np.linspace(np.log(bounds_MPa[0]), np.log(bounds_MPa[1]), SCAN_POINTS)
+    values = np.array([of(g) for g in grid])
+    i = int(np.argmin(values))
+    lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, len(grid) - 1)]
+    best_log, best = grid[i], values[i]
+    res = minimize_scalar(of, bounds=(lo, hi), method="bounded", options={"xatol": 1e-3})
+    if res.fun < best:
+        best_log, best = float(res.x), float(res.fun)
+    return float(np.exp(best_log)), float(best), np.column_stack([np.exp(grid), values])
+
+
+def fit_ef(references: Sequence[Mapping[str, float]], cases: Sequence[int],
+           ef: Callable[[int, float, float], Mapping[str, float]],
+           quantities: Sequence[str] = CALIBRATED_QUANTITIES, *, objective: str = "max",
+           exponent_bounds: tuple[float, float] | None = EXPONENT_BOUNDS,
+           bounds_MPa: tuple[float, float] = SEARCH_BOUNDS_MPa) -> EfFit:
+    """The (K, n) minimising the largest (``objective="max"``) or the mean (``"mean"``) % difference over
+    ``cases`` and ``quantities``.
+
+    For each n (a grid over ``exponent_bounds``, then a bounded Brent refinement of the best
+    one's neighbourhood; n = 1 when ``exponent_bounds`` is None) K is found by a log-spaced
+    scan of :data:`SCAN_POINTS` — EF's contact area is a sum over discrete faces, so the
+    objective is piecewise smooth with shallow local minima — and a bounded Brent refinement
+    between the best scan point's neighbours.
+
+    ``ef(case_index, K_MPa, n) -> mapping`` is EF of that case at the FE's load.
+    """
+    from scipy.optimize import minimize_scalar
+
+    if not cases:
+        raise InputError("the calibration needs at least one FE reference case to fit")
+    if objective not in OBJECTIVES:
+        raise InputError(f"objective: expected one of {OBJECTIVES}, got {objective!r}")
+    combine = np.max if objective == "max" else np.mean
+    fits: dict[float, tuple[float, float, np.ndarray]] = {}
+
+    def at(n: float) -> float:
+        n = float(n)
+        if n not in fits:
+            fits[n] = _fit_modulus(references, cases, ef, quantities, combine, n, bounds_MPa)
+        return fits[n][1]
+
+    if exponent_bounds is None:
+        at(1.0)
+    else:
+        lo, hi = (float(b) for b in exponent_bounds)
+        grid = np.linspace(lo, hi, EXPONENT_GRID_POINTS) if hi > lo else np.array([lo])
+        values = [at(n) for n in grid]
+        j = int(np.argmin(values))
+        if len(grid) > 1:
+            a, b = grid[max(j - 1, 0)], grid[min(j + 1, len(grid) - 1)]
+            minimize_scalar(at, bounds=(a, b), method="bounded", options={"xatol": EXPONENT_XATOL})
+    n = min(fits, key=lambda k: fits[k][1])
+    K, value, scan = fits[n]
+    return EfFit(K, n, value, scan)
+
+
+@dataclass(frozen=True)
+class EfCalibration:
+    """A fitted law per group and what it is worth.
+
+    Attributes
+    ----------
+    fits : dict
+        Group → :class:`EfFit` on all its cases.
+    fitted : list of dict
+        Per case (in input order): ``case``, ``group``, ``aggregate_modulus_MPa``, ``exponent`` and,
+        per quantity, ``fe_*``, ``ef_*``, ``percent_*`` at the group's law.
+    held_out : list of dict
+        Per case whose group has another case: the same, with the law refitted without it.
+    held_out_max_percent : dict
+        Quantity → the largest held-out % difference (NaN when nothing was held out).
+    objective : str
+        ``"max"`` or ``"mean"`` (module docstring).
+    """
+
+    quantities: tuple[str, ...]
+    fits: dict[str, EfFit]
+    fitted: list[dict]
+    held_out: list[dict]
+    held_out_max_percent: dict[str, float]
+    goal_percent: float = GOAL_PERCENT
+    objective: str = "max"
+    exponent_bounds: tuple[float, float] | None = EXPONENT_BOUNDS
+
+    @property
+    def aggregate_modulus_MPa(self) -> dict[str, float]:
+        return {g: f.aggregate_modulus_MPa for g, f in self.fits.items()}
+
+    @property
+    def exponent(self) -> dict[str, float]:
+        return {g: f.exponent for g, f in self.fits.items()}
+
+    @property
+    def goal_met(self) -> bool | None:
+        """Every held-out quantity within :attr:`goal_percent` (None when nothing was held out)."""
+        if not self.held_out:
+            return None
+        return all(v <= self.goal_percent for v in self.held_out_max_percent.values())
+
+    def to_dict(self) -> dict:
+        return {"quantities": list(self.quantities), "objective": self.objective,
+                "law": "power" if self.exponent_bounds is not None else "linear",
+                "exponent_bounds": list(self.exponent_bounds) if self.exponent_bounds is not None else None,
+                "aggregate_modulus_MPa": self.aggregate_modulus_MPa, "exponent": self.exponent,
+                "fitted": self.fitted, "held_out": self.held_out,
+                "held_out_max_percent": {q: (None if not np.isfinite(v) else v)
+                                         for q, v in self.held_out_max_percent.items()},
+                "goal_percent": self.goal_percent, "goal_met": self.goal_met,
+                "scans": {g: {"exponent": f.exponent, "aggregate_modulus_MPa": f.scan[:, 0].tolist(),
+                              "objective_percent": f.scan[:, 1].tolist()} for g, f in self.fits.items()}}
+
+
+def calibrate_ef(references: Sequence[Mapping[str, float]], groups: Sequence[str],
+                 ef: Callable[[int, float, float], Mapping[str, float]],
+                 quantities: Sequence[str] = CALIBRATED_QUANTITIES, *, goal_percent: float = GOAL_PERCENT,
+                 objective: str = "max",
+                 exponent_bounds: tuple[float, float] | None = EXPONENT_BOUNDS) -> EfCalibration:
+    """Fit the law (K, n) per group against FE references and measure it on held-out cases.
+
+    Parameters
+    ----------
+    references : sequence of mappings
+        Per case, the FE values of ``quantities`` (more keys are ignored).
+    groups : sequence of str
+        Per case, the group whose law it informs (e.g. the knee compartment).
+    ef : callable
+        ``ef(case_index, K_MPa, n) -> mapping`` with the same quantities: EF of that case at the
+        FE's load with the power law p = K (d/h)^n.
+    quantities : sequence of str
+        What is compared (default :data:`CALIBRATED_QUANTITIES`).
+    goal_percent : float
+        The held-out % difference counted as met.
+    objective : {"max", "mean"}
+        What the fit minimises (module docstring).
+    exponent_bounds : (float, float) or None
+        Range of n searched; None fits K alone with n = 1 (the linear law).
+
+    Raises
+    ------
+    InputError
+        No case, ``groups`` of another length, a quantity missing from a reference or not a
+        positive finite number there.
+    """
+    n_cases = len(references)
+    if not n_cases:
+        raise InputError("the calibration needs at least one FE reference case")
+    if len(groups) != n_cases:
+        raise InputError(f"{len(groups)} groups given for {n_cases} FE reference cases")
+    for k, ref in enumerate(references):
+        for q in quantities:
+            v = ref.get(q)
+            if v is None or not np.isfinite(float(v)) or float(v) <= 0:
+                raise InputError(f"FE reference case {k}: {q} is {v!r}; it must be a positive number "
+                                 "(a case without contact cannot calibrate an EF)")
+    names = list(dict.fromkeys(groups))
+    members = {g: [i for i in range(n_cases) if groups[i] == g] for g in names}
+    opts = dict(objective=objective, exponent_bounds=exponent_bounds)
+    fits = {g: fit_ef(references, members[g], ef, quantities, **opts) for g in names}
+
+    def row(i: int, fit: EfFit) -> dict:
+        return {"case": i, "group": groups[i], "aggregate_modulus_MPa": fit.aggregate_modulus_MPa,
+                "exponent": fit.exponent,
+                **_case_errors(references[i], ef(i, fit.aggregate_modulus_MPa, fit.exponent), quantities)}
+
+    fitted = [row(i, fits[groups[i]]) for i in range(n_cases)]
+    held_out = [row(i, fit_ef(references, [j for j in members[g] if j != i], ef, quantities, **opts))
+                for g in names if len(members[g]) > 1 for i in members[g]]
+    worst = {q: (max(r[f"percent_{q}"] for r in held_out) if held_out else float("nan")) for q in quantities}
+    return EfCalibration(tuple(quantities), fits, fitted, held_out, worst, goal_percent, objective, exponent_bounds)
