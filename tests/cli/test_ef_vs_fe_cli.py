@@ -59,3 +59,9 @@ def test_ef_vs_fe_on_the_mri_writes_the_table_and_maps(labels, tmp_path):
     d = s["difference_at_equal_force"]["peak_pressure_MPa"]
     assert d["percent"] == pytest.approx(100 * abs(fe["peak_pressure_MPa"] - ef["peak_pressure_MPa"]) /
                                          (0.5 * (fe["peak_pressure_MPa"] + ef["peak_pressure_MPa"])))
+    # ParaView files; each cartilage's von Mises peak: a contact of 3–5 MPa stresses the layers by a few MPa
+    # (a confined layer under a contact is near hydrostatic: the bound is twice the peak pressure)
+    for key in ("femoral_vtu", "tibial_vtu", "fe_tibial_vtp", "ef_tibial_vtp"):
+        assert (tmp_path / s["files"][key].split("/")[-1]).stat().st_size > 10_000, key
+    for part in ("femoral", "tibial"):
+        assert 0.2 < s["fe_von_mises"][part]["peak_MPa"] < 2.0 * fe["peak_pressure_MPa"]

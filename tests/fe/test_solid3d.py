@@ -292,8 +292,10 @@ def test_knee_compartment_model_on_the_mri(shared_data, tmp_path):
 
     labels = shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
     comp = knee_compartment(knee_from_label_map(labels, target_faces=30_000), "medial")
-    near = compartment_ef(comp, depth_mm=0.0)
-    assert near["force_N"] < 2.0                       # the surfaces are set just apart (1 N touch, then 0.05 mm)
+    # the surfaces are set just apart: at depth 0 (the first touch) EF carries the 1 N that defined it, at the
+    # pose as set (0.05 mm above) nothing (the Newton tolerance of that solve: 1e-3 of 1 N + 1e-3 N)
+    assert compartment_ef(comp, depth_mm=0.0)["force_N"] == pytest.approx(1.0, abs=0.05)
+    assert compartment_ef(comp, depth_mm=-comp.gap_mm)["force_N"] == 0.0
     ef = compartment_ef(comp, force_N=700.0)
     # the tibial side's resultant: EF balances the femoral side, the two differ by discretisation (0.5 %)
     assert ef["force_N"] == pytest.approx(700.0, rel=0.01) and 0.3 < ef["depth_mm"] < 1.5
@@ -304,6 +306,36 @@ def test_knee_compartment_model_on_the_mri(shared_data, tmp_path):
     assert set(numbering.reference_node) == {"femoral", "tibial"}
     text = (tmp_path / "knee.inp").read_text()
     assert "*RIGID BODY, NSET=FEMORAL_BONE" in text and "*RIGID BODY, NSET=TIBIAL_BONE" in text
+
+
+def test_a_flexed_knee_compartment_touches_further_back(shared_data):
+    """``flexion_deg`` turns the femur about its condyle's sphere centre: the shaft tilts posteriorly, the contact
+    moves posteriorly on the tibia (knee frame x is anterior for a right knee) and, on the posterior condyle's
+    tighter curvature, narrows. The surfaces are again set apart at the 1 N touch; a left knee is refused by the
+    trochlea."""
+    from articular.fe.solid3d.knee import compartment_ef, knee_compartment
+    from articular.geometry.knee import knee_from_label_map
+
+    g = knee_from_label_map(shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd",
+                            target_faces=30_000)
+    rows = {}
+    for flexion in (0.0, 20.0, 40.0):
+        comp = knee_compartment(g, "medial", flexion_deg=flexion)
+        # touching at depth 0: the femoral side balances 1 N there; the tibial side, read here, sees more on a
+        # touch of a few faces (measured 1.0, 1.0, 1.8 N at 0, 20, 40°; 0, 0.4, 1.1 N at the pose as set)
+        touch, above = (compartment_ef(comp, depth_mm=d)["force_N"] for d in (0.0, -comp.gap_mm))
+        assert 0.5 < touch < 3.0 and above < touch
+        ef = compartment_ef(comp, force_N=700.0)
+        assert ef["crushed_faces"] == 0
+        rows[flexion] = (comp.tibial.centroids[ef["tibial_pressure_MPa"] > 0].mean(axis=0)[0], ef["contact_area_mm2"])
+    # measured: contact centre 16.9, 15.6, 14.1 mm; area 301, 243, 226 mm²
+    assert rows[0.0][0] > rows[20.0][0] + 0.5 > rows[40.0][0] + 1.0
+    assert rows[0.0][1] > rows[20.0][1] > rows[40.0][1]
+    assert "flexion" in knee_compartment(g, "medial", flexion_deg=20.0).name
+    with pytest.raises(InputError, match="is it a right knee"):
+        knee_compartment(g, "medial", flexion_deg=20.0, side="left")
+    with pytest.raises(InputError, match="flexion: expected −10° to 90°"):
+        knee_compartment(g, "medial", flexion_deg=120.0)
 
 
 @needs_ccx
@@ -334,7 +366,7 @@ def test_knee_compartment_fe_against_ef_on_the_mri(shared_data):
 
 @needs_ccx
 @pytest.mark.parametrize("element", ["C3D8I", "C3D15"])
-def test_flat_punch_patch_test_recovers_a_uniform_pressure(element):
+def test_flat_punch_patch_test_recovers_a_uniform_pressure(element, tmp_path):
     """Patch test of the contact and the pressure recovery: a rigid flat plate, wider than the block and meshed
     on another grid, pressed δ into a block free to expand sideways (frictionless; quarter model) — a hexahedral
     block, and the extruded wedge layer the knee uses. Uniaxial compression: p = δ / (H/E + 1/k) on every node,
@@ -365,13 +397,63 @@ def test_flat_punch_patch_test_recovers_a_uniform_pressure(element):
                   face_sets={"bottom": (plate.faces["bottom"], np.full(len(plate.faces["bottom"]), 1))}))
     model = SolidModel(parts, (ContactPair(("block", "top"), ("plate", "bottom"), penalty_MPa_per_mm=k),),
                        (Support("block", "x0", (1,)), Support("block", "y0", (2,)), Support("block", "z0", (3,))),
-                       (LoadStep("press", displacement_mm={"plate": (0.0, 0.0, -delta)}),))
+                       (LoadStep("press", displacement_mm={"plate": (0.0, 0.0, -delta)}),), volume_output=True)
     r = run_solid(model)
     assert r.converged, r.message
     p = delta / (H / E + 1.0 / k)
+    # the whole block: σzz = −p and nothing else, so von Mises = p at every node
+    v = r.volume("block")
+    assert len(v.stress_MPa) == len(nodes) and not np.isnan(v.stress_MPa).any()
+    np.testing.assert_allclose(v.stress_MPa[:, 2], -p, rtol=1e-3)
+    assert np.abs(v.stress_MPa[:, [0, 1, 3, 4, 5]]).max() < 1e-3 * p
+    np.testing.assert_allclose(v.von_mises_MPa, p, rtol=1e-3)
+    np.testing.assert_allclose(v.displacement_mm[v.coordinates_mm[:, 2] > -1e-9, 2], -(delta - p / k), rtol=1e-3)
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
+
+    reader = vtkXMLUnstructuredGridReader()
+    reader.SetFileName(str(v.write_vtu(tmp_path / "block.vtu")))
+    reader.Update()
+    grid = reader.GetOutput()
+    assert grid.GetNumberOfCells() == len(elements) and grid.GetCellType(0) == {"C3D8I": 12, "C3D15": 26}[element]
+    np.testing.assert_allclose(vtk_to_numpy(grid.GetPointData().GetArray("von_mises_MPa")), v.von_mises_MPa)
+    from vtkmodules.vtkFiltersVerdict import vtkCellSizeFilter
+
+    sizes = vtkCellSizeFilter()                              # VTK's own volumes: positive only in its node order
+    sizes.SetInputData(grid)
+    sizes.Update()
+    volumes = vtk_to_numpy(sizes.GetOutput().GetCellData().GetArray("Volume"))
+    assert volumes.min() > 0 and volumes.sum() == pytest.approx(2.0 * 2.0 * H, rel=1e-9)
     s = r.surface("block", "top")
     np.testing.assert_allclose(s.pressure_MPa, p, rtol=1e-3)
     assert s.in_contact.all() and s.contact_area_mm2 == pytest.approx(4.0, rel=1e-12)
     assert -r.reference_force_N["plate"][-1][2] == pytest.approx(4.0 * p, rel=1e-3)
     assert s.pressure_force_N == pytest.approx(4.0 * p, rel=1e-3)
     assert s.peak_pressure_2mm2_MPa == pytest.approx(p, rel=1e-3)
+
+
+def test_element_quality_scores_regular_elements_one_and_flags_distorted_ones():
+    """SPEC §5.2's measures: the regular tetrahedron, unit cube and equilateral prism (height = edge) score a scaled
+    Jacobian of 1, aspect ratio 1 and their largest face angle (60°, 90°, 90°); a flattened prism fails the
+    aspect limit, a sheared cube the angle and Jacobian limits."""
+    from articular.fe.solid3d.quality import element_quality, quality_report
+
+    tet = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float)
+    if np.dot(np.cross(tet[1] - tet[0], tet[2] - tet[0]), tet[3] - tet[0]) < 0:
+        tet = tet[[0, 2, 1, 3]]
+    cube = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
+    tri = np.array([[0, 0, 0], [1, 0, 0], [0.5, np.sqrt(3) / 2, 0]])
+    prism = np.vstack([tri, tri + [0, 0, 1]])
+    for x, etype, angle in ((tet, "C3D4", 60.0), (cube, "C3D8", 90.0), (prism, "C3D6", 90.0)):
+        q = element_quality(x, np.arange(len(x))[None, :], etype)
+        assert q["scaled_jacobian"][0] == pytest.approx(1.0, abs=1e-12), etype
+        assert q["aspect_ratio"][0] == pytest.approx(1.0, abs=1e-12)
+        assert q["max_angle_deg"][0] == pytest.approx(angle, abs=1e-9)
+    flat = np.vstack([tri, tri + [0, 0, 0.2]])                       # a thin wedge layer: edge 1 over height 0.2
+    sheared = cube + np.outer(cube[:, 2], [1.5, 0, 0])               # top face pushed 1.5 along x
+    r = quality_report(np.vstack([flat, sheared]), np.array([[0, 1, 2, 3, 4, 5]]), "C3D6")
+    assert r["outside"]["aspect_ratio"]["count"] == 1 and r["summary"]["aspect_ratio"]["max"] == pytest.approx(5.0)
+    q = element_quality(sheared, np.arange(8)[None, :], "C3D8")
+    assert q["max_angle_deg"][0] > 120.0 and q["scaled_jacobian"][0] < 0.6
+    with pytest.raises(InputError, match="not one of"):
+        element_quality(cube, np.arange(8)[None, :], "S4")

@@ -10,8 +10,11 @@ cartilage only), are cropped and set just apart in a knee frame (z superior,
 * EF on the same surfaces and thickness, at the FE's depth and at the FE's force.
 
 Written to ``out``: ``ef_vs_fe.json`` (the rows, the % differences at equal force
-100·|FE − EF| / ((FE + EF)/2) as SPEC §8 defines them, the mesh, timings) and
-``ef_vs_fe.png`` (the tibial pressure of FE and of EF at the same force, one colour range).
+100·|FE − EF| / ((FE + EF)/2) as SPEC §8 defines them, each cartilage's peak von Mises stress
+and where, the mesh, timings), ``ef_vs_fe.png`` (the tibial pressure of FE and of EF at the
+same force, one colour range) and, for ParaView, ``fe_femoral.vtu`` / ``fe_tibial.vtu`` (the
+wedge layers with displacement, stress and von Mises at every node), ``fe_tibial_surface.vtp``
+and ``ef_tibial_surface.vtp`` (contact pressure per face).
 """
 
 from __future__ import annotations
@@ -68,7 +71,8 @@ def knee_ef_vs_fe(label_map, *, compartment: str = "medial", force_N: float = 70
     ef_target = compartment_ef(comp, force_N=force_N, **material)
     ef_s = time.perf_counter() - t1
     depth = 0.5 * ef_target["depth_mm"] if force_control else ef_target["depth_mm"]
-    model, mesh = compartment_model(comp, depth, layers=layers, force_N=force_N if force_control else None, **material)
+    model, mesh = compartment_model(comp, depth, layers=layers, force_N=force_N if force_control else None,
+                                    volume_output=out is not None, **material)
     setup_s = time.perf_counter() - t0 - ef_s
     result = run_solid(model, timeout_s=timeout_s)
     summary: dict = {
@@ -96,11 +100,18 @@ def knee_ef_vs_fe(label_map, *, compartment: str = "medial", force_N: float = 70
             q: {"raw": fe[q] - ef[q], "percent": 100.0 * abs(fe[q] - ef[q]) / (0.5 * (fe[q] + ef[q]))}
             for q in QUANTITIES[2:]}
         summary["fe_peak_location_mm"] = surf.peak_location_mm.tolist()
+        if result.volumes:
+            summary["fe_von_mises"] = {
+                part: {"peak_MPa": result.volume(part).peak_von_mises_MPa,
+                       "location_mm": result.volume(part).peak_von_mises_location_mm.tolist()}
+                for part in ("femoral", "tibial")}
     if out is not None:
         folder = prepare_output_dir(out)
         files = {"json": str(folder / "ef_vs_fe.json")}
         if figures and result.converged:
             files["png"] = str(_maps(folder / "ef_vs_fe.png", comp, surf, fe, rows["ef_at_fe_force"]))
+        if result.converged:
+            files.update(_paraview(folder, result, surf, comp, rows["ef_at_fe_force"]))
         summary["files"] = files
         (folder / "ef_vs_fe.json").write_text(json.dumps(summary, indent=2))
     return summary
@@ -120,3 +131,20 @@ def _maps(path: Path, comp, surf, fe: dict, ef: dict) -> Path:
               dict(surface=comp.tibial, values=ef["tibial_pressure_MPa"],
                    title=f"EF at the same force: 2 mm² peak {ef['peak_pressure_2mm2_MPa']:.2f} MPa", **view)]
     return surface_maps_png(path, panels, title=f"{comp.name} tibial cartilage, seen from above")
+
+
+def _paraview(folder: Path, result, surf, comp, ef: dict) -> dict[str, str]:
+    """VTU of both FE cartilages, VTP of the FE and EF tibial surfaces (knee frame, mm)."""
+    from articular.geometry.surface import Surface
+    from articular.io.surfaces import write_vtp
+
+    files = {}
+    for part in ("femoral", "tibial"):
+        files[f"{part}_vtu"] = str(result.volume(part).write_vtu(folder / f"fe_{part}.vtu"))
+    fe_surface = Surface(surf.coordinates_mm, surf.faces, check=False)
+    files["fe_tibial_vtp"] = str(write_vtp(folder / "fe_tibial_surface.vtp", fe_surface, {
+        "pressure_MPa": surf.face_pressure_MPa,
+        "in_contact": surf.in_contact[surf.faces].all(axis=1).astype(float)}))
+    files["ef_tibial_vtp"] = str(write_vtp(folder / "ef_tibial_surface.vtp", comp.tibial,
+                                           {"pressure_MPa": ef["tibial_pressure_MPa"]}))
+    return files

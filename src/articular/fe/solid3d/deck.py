@@ -20,7 +20,8 @@ Deck layout
   reference node (``*BOUNDARY, OP=NEW`` so a later step can release it) or a force
   (``*CLOAD``); the rotation node is held unless ``free_rotation``.
 * Output: the reference nodes' RF and U (``*NODE PRINT``, .dat), and U and S at the nodes of
-  every deformable contact surface (``*NODE FILE``, .frd; the slaves' are read), contact COPEN/CPRESS
+  every deformable contact surface — of every deformable part with ``SolidModel.volume_output``
+  (``*NODE FILE``, .frd; the slaves' are read), contact COPEN/CPRESS
   (``*CONTACT FILE``), each at the last increment of every step (``FREQUENCY=1000`` is not
   used: CalculiX's default writes every increment, the reader keeps each step's last).
 
@@ -178,6 +179,7 @@ class SolidModel:
     steps: tuple[LoadStep, ...]
     free_rotation: bool = False
     title: str = "articular 3-D contact"
+    volume_output: bool = False     # U and S at every node of the deformable parts, not only the contact nodes
 
     def part(self, name: str) -> Part:
         for p in self.parts:
@@ -347,6 +349,10 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
         L.append("*NSET, NSET=CONTACT_NODES")
         for part, fs in out_nodes:
             L += _ids(np.unique(model.part(part).face_corners(fs)) + node_offset[part] + 1)
+        if model.volume_output:
+            for p in model.parts:
+                if not p.rigid:
+                    L += _ids(np.arange(len(p.nodes_mm)) + node_offset[p.name] + 1)
     L += ["*NSET, NSET=REFERENCE_NODES"] + (_ids(list(ref.values())) if ref else [])
     for p in model.parts:
         L.append(f"*MATERIAL, NAME=M_{p.name.upper()}")

@@ -3,7 +3,8 @@
 :func:`knee_compartment` crops a :class:`~articular.geometry.knee.KneeGeometry` to one
 compartment (the tibial cartilage of that side, and the femoral articular faces within
 ``femoral_margin_mm`` of it), turns it into a knee frame whose z axis is the knee's superior
-direction, and finds where the surfaces first touch along z (EF at 1 N). :func:`compartment_model`
+direction (y medial; x anterior for a right knee), optionally flexes the femur about its
+condyle, and finds where the surfaces first touch along z (EF at 1 N). :func:`compartment_model`
 extrudes both cartilages into wedge layers (:mod:`.layer_mesh`) on rigid bones — the tibia held,
 the femur driven down along z, its other translations and rotations held — and
 :func:`compartment_ef` solves the elastic foundation of the same surfaces and thickness with
@@ -11,8 +12,8 @@ the same constraint. Coordinates stay in the knee frame (``to_knee`` maps the la
 into it).
 
 Measured on the shared MRI (docs/fe3d.md): the FE is far softer than EF with the confined
-(aggregate) modulus at ν = 0.45 — the thin-layer EF's known bias that the FE-calibrated EF of
-issue #11 is to remove.
+(aggregate) modulus at ν = 0.45 — the thin-layer EF's known bias that the FE-calibrated EF
+(:mod:`articular.pipelines.knee_ef_calibration`) removes.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import numpy as np
 from articular.errors import InputError
 from articular.fe.solid3d.deck import ContactPair, LoadStep, Part, SolidModel
 from articular.fe.solid3d.layer_mesh import LayerMesh, extrude_layer, vertex_thickness
+from articular.fe.solid3d.quality import quality_report
 
 __all__ = ["KneeCompartment", "knee_compartment", "compartment_model", "compartment_ef"]
 
@@ -46,8 +48,16 @@ class KneeCompartment:
 
 
 def knee_compartment(geometry, compartment: str = "medial", *, femoral_margin_mm: float = 5.0,
-                     gap_mm: float = 0.05) -> KneeCompartment:
-    """Crop ``geometry`` (a KneeGeometry, cartilage only) to ``compartment`` (module docstring)."""
+                     gap_mm: float = 0.05, flexion_deg: float = 0.0, side: str = "right") -> KneeCompartment:
+    """Crop ``geometry`` (a KneeGeometry, cartilage only) to ``compartment`` (module docstring).
+
+    ``flexion_deg`` poses the femur first: a rotation about the medio-lateral axis through the
+    centre of the sphere fitted to the compartment's femoral condyle (its faces within
+    ``femoral_margin_mm`` of the tibia as scanned), positive in flexion — the femoral shaft
+    tilting posteriorly, the posterior condyle coming down onto the tibia. Which way is
+    posterior follows from ``side`` (``"right"``: medial × superior is anterior), checked against
+    the trochlea, which lies anterior of the tibial plateau.
+    """
     from scipy.spatial import cKDTree
 
     from articular.contact.ef import ElasticFoundation, Layer
@@ -57,6 +67,10 @@ def knee_compartment(geometry, compartment: str = "medial", *, femoral_margin_mm
     mask = geometry.compartment_mask(compartment) & (geometry.tibial_tissue == "cartilage")
     if not mask.any():
         raise InputError(f"the knee has no {compartment} tibial cartilage faces")
+    if side not in ("right", "left"):
+        raise InputError(f"side: expected right or left, got {side!r}")
+    if not (np.isfinite(flexion_deg) and -10.0 <= flexion_deg <= 90.0):
+        raise InputError(f"flexion: expected −10° to 90°, got {flexion_deg}")
     z = np.asarray(geometry.superior, float)
     x = np.cross(geometry.medial, z)
     x /= np.linalg.norm(x)
@@ -64,7 +78,12 @@ def knee_compartment(geometry, compartment: str = "medial", *, femoral_margin_mm
     to_knee[:3, :3] = np.vstack([x, np.cross(z, x), z])
     tib = geometry.tibial.transformed(to_knee).submesh(mask)
     fem_all = geometry.femoral.transformed(to_knee)
+    if flexion_deg:
+        fem_all = fem_all.transformed(_flexion(fem_all, tib, geometry, to_knee, flexion_deg, side, femoral_margin_mm))
     near = cKDTree(tib.centroids).query(fem_all.centroids)[0] < femoral_margin_mm
+    if not near.any():
+        raise InputError(f"no femoral cartilage within {femoral_margin_mm} mm of the {compartment} tibial cartilage"
+                         + (f" at {flexion_deg}° of flexion" if flexion_deg else ""))
     fem = fem_all.submesh(near)
     comp = connected_face_components(fem.faces)
     keep = comp == np.bincount(comp).argmax()
@@ -74,10 +93,43 @@ def knee_compartment(geometry, compartment: str = "medial", *, femoral_margin_mm
     ef = ElasticFoundation(fem, tib, layer_a=Layer(ft, 10.0, 0.45), layer_b=Layer(tt, 10.0, 0.45))
     touch = float(solve_equilibrium(ef, np.array([0.0, 0.0, -1.0]), free_translations=(False, False, True)).q[0])
     raise_by = np.eye(4)
-    raise_by[2, 3] = gap_mm - touch          # first touch, then the gap
-    return KneeCompartment(compartment, fem.transformed(raise_by), ft, tib, tt, to_knee, gap_mm)
+    raise_by[2, 3] = touch + gap_mm          # first touch (q: the femur's z translation at 1 N), then the gap
+    name = compartment if not flexion_deg else f"{compartment} at {flexion_deg:g}° flexion"
+    return KneeCompartment(name, fem.transformed(raise_by), ft, tib, tt, to_knee, gap_mm)
 
 
+def _flexion(fem_all, tib, geometry, to_knee: np.ndarray, flexion_deg: float, side: str, margin_mm: float) -> np.ndarray:
+    """The rotation (4 × 4, knee frame) that flexes the femur by ``flexion_deg`` (:func:`knee_compartment`)."""
+    from scipy.spatial import cKDTree
+    from scipy.spatial.transform import Rotation
+
+    from articular.geometry.fits import fit_sphere
+
+    anterior = np.array([1.0, 0.0, 0.0]) if side == "right" else np.array([-1.0, 0.0, 0.0])
+    # the trochlea is anterior: the femoral cartilage's centroid lies anterior of the tibial plateau's
+    offset = (fem_all.centroids.mean(axis=0) - (geometry.tibial.transformed(to_knee).centroids.mean(axis=0))) @ anterior
+    if offset < 0.0:
+        raise InputError(f"side {side}: the femoral cartilage (its trochlea) lies {-offset:.1f} mm posterior of the "
+                         "tibial plateau in this frame; is it a " + ("left" if side == "right" else "right") + " knee?")
+    near = cKDTree(tib.centroids).query(fem_all.centroids)[0] < margin_mm
+    centre = fit_sphere(fem_all.centroids[near], fem_all.areas[near]).center_mm
+    axis = np.cross(anterior, [0.0, 0.0, 1.0])        # superior tilts towards posterior for a positive angle
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec(np.deg2rad(flexion_deg) * axis).as_matrix()
+    T[:3, 3] = centre - T[:3, :3] @ centre
+    # the rotation may carry the condyle into the tibia: lift it clear (1 mm, along z) so that the first-touch
+    # solve approaches from outside, where the rays see the overlap
+    from articular.geometry.raycast import RayCaster
+
+    v = fem_all.vertices @ T[:3, :3].T + T[:3, 3]
+    top = float(tib.vertices[:, 2].max()) + 1.0
+    origins = np.column_stack([v[:, :2], np.full(len(v), top)])
+    hit, dist = RayCaster(tib).cast(origins, np.tile([0.0, 0.0, -1.0], (len(v), 1)), 200.0)
+    ok = hit >= 0
+    if ok.any():
+        clearance = float(np.min(v[ok, 2] - (top - dist[ok])))
+        T[2, 3] += max(0.0, 1.0 - clearance)
+    return T
 def _layers(comp: KneeCompartment, layers: int) -> tuple[LayerMesh, LayerMesh]:
     out = []
     for surf, t, name in ((comp.femoral, comp.femoral_thickness_mm, "femoral"),
@@ -89,7 +141,7 @@ def _layers(comp: KneeCompartment, layers: int) -> tuple[LayerMesh, LayerMesh]:
 
 def compartment_model(comp: KneeCompartment, depth_mm: float, *, modulus_MPa: float = 10.0, poisson: float = 0.45,
                       layers: int = 3, steps: int = 1, nlgeom: bool = False, first_increment: float = 1.0,
-                      force_N: float | None = None) -> tuple[SolidModel, dict]:
+                      force_N: float | None = None, volume_output: bool = False) -> tuple[SolidModel, dict]:
     """The FE model: the femur driven ``depth_mm`` down along z beyond the gap, in ``steps`` steps.
 
     With ``force_N`` the model is force-controlled: the femur is first driven to ``depth_mm``
@@ -101,8 +153,10 @@ def compartment_model(comp: KneeCompartment, depth_mm: float, *, modulus_MPa: fl
     (406 N against 517 N linear at the same 0.7 mm on the MRI knee, where the rim is 0.2 mm
     thin): give a hyperelastic law for finite strains. ``first_increment`` is each step's first increment as a fraction of it (CalculiX cuts it back
     when it fails). Returns the model and a dict of its mesh facts (wedges, nodes, thinned /
-    dropped faces).
+    dropped faces, the thickness distribution and the element quality against SPEC §5.2's limits,
+    :func:`~articular.fe.solid3d.quality.quality_report`).
     The tibial articular surface is the contact slave (its pressure is read out).
+    ``volume_output`` asks for the stress at every node (von Mises, VTU; a larger .frd).
     """
     if depth_mm <= 0:
         raise InputError(f"depth must be > 0 mm, got {depth_mm}")
@@ -124,13 +178,17 @@ def compartment_model(comp: KneeCompartment, depth_mm: float, *, modulus_MPa: fl
                             nlgeom=nlgeom),)
     model = SolidModel(parts, (ContactPair(("tibial", "articular"), ("femoral", "articular"),
                                            penalty_MPa_per_mm=100.0 * p_wave / edge),), (), st,
-                       title=f"{comp.name} compartment: femur {depth_mm} mm into the tibia")
+                       title=f"{comp.name} compartment: femur {depth_mm} mm into the tibia", volume_output=volume_output)
     info = {"femoral_wedges": len(fl.elements), "tibial_wedges": len(tl.elements),
             "nodes": len(fl.nodes_mm) + len(tl.nodes_mm), "layers": layers,
             "thinned_vertices": {"femoral": fl.thinned, "tibial": tl.thinned},
             "dropped_faces": {"femoral": fl.dropped_faces, "tibial": tl.dropped_faces},
             "edge_mm": edge, "thickness_mm": {"femoral": [float(fl.thickness_mm.min()), float(fl.thickness_mm.max())],
-                                              "tibial": [float(tl.thickness_mm.min()), float(tl.thickness_mm.max())]}}
+                                              "tibial": [float(tl.thickness_mm.min()), float(tl.thickness_mm.max())]},
+            "thickness_percentiles_mm": {name: {f"p{q}": float(np.percentile(m.thickness_mm, q)) for q in (5, 50, 95)}
+                                         for name, m in (("femoral", fl), ("tibial", tl))},
+            "quality": {name: quality_report(m.nodes_mm, m.elements, "C3D15") for name, m in (("femoral", fl),
+                                                                                              ("tibial", tl))}}
     return model, info
 
 

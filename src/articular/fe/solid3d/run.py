@@ -12,6 +12,9 @@ a timeout and a thread count from the machine, and returns a :class:`SolidResult
   are in contact; :attr:`SurfaceResult.contact_area_rules_mm2` has two other rules), peak
   pressure and where, and the pressure's integral
   (to compare with the reference node's force);
+* with ``SolidModel.volume_output``, per deformable part and step (:class:`VolumeResult`): the
+  nodal displacement and stress, the von Mises stress, its peak and where, and a VTU for
+  ParaView;
 * a run that does not finish — a CalculiX error, the timeout, a crash — is returned, not
   raised: ``converged`` False, the steps that did finish, ``message`` with the step reached and
   the CalculiX error line, and a hint.
@@ -28,10 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
+from articular.errors import InputError
 from articular.fe.calculix import ccx_executable, read_frd, run_ccx_job
 from articular.fe.solid3d.deck import DeckNumbering, SolidModel, write_deck
 
-__all__ = ["SurfaceResult", "SolidResult", "run_solid", "ccx_threads"]
+__all__ = ["SurfaceResult", "VolumeResult", "SolidResult", "run_solid", "ccx_threads"]
 
 _JOB = "solid"
 _FLOAT = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[EeDd][-+]?\d+)?"
@@ -122,6 +126,45 @@ class SurfaceResult:
         return self.pressure_force_N / area if area > 0 else 0.0
 
 
+@dataclass(frozen=True)
+class VolumeResult:
+    """A deformable part at one step (mm, MPa): every node's displacement and stress.
+
+    ``stress_MPa`` is (n, 6) in CalculiX's order σxx, σyy, σzz, σxy, σyz, σzx (nodal values
+    extrapolated from the integration points and averaged over the elements around a node).
+    """
+
+    part: str
+    coordinates_mm: np.ndarray
+    elements: np.ndarray
+    element_type: str
+    displacement_mm: np.ndarray
+    stress_MPa: np.ndarray
+
+    @property
+    def von_mises_MPa(self) -> np.ndarray:
+        s = self.stress_MPa
+        return np.sqrt(0.5 * ((s[:, 0] - s[:, 1]) ** 2 + (s[:, 1] - s[:, 2]) ** 2 + (s[:, 2] - s[:, 0]) ** 2)
+                       + 3.0 * (s[:, 3] ** 2 + s[:, 4] ** 2 + s[:, 5] ** 2))
+
+    @property
+    def peak_von_mises_MPa(self) -> float:
+        return float(np.nanmax(self.von_mises_MPa)) if len(self.stress_MPa) else 0.0
+
+    @property
+    def peak_von_mises_location_mm(self) -> np.ndarray:
+        return self.coordinates_mm[int(np.nanargmax(self.von_mises_MPa))]
+
+    def write_vtu(self, path: str | os.PathLike) -> Path:
+        """The part (undeformed coordinates) with point data ``displacement_mm``, ``stress_MPa`` (6 components,
+        CalculiX's order) and ``von_mises_MPa``, for ParaView."""
+        from articular.io.volumes import write_vtu
+
+        return write_vtu(path, self.coordinates_mm, self.elements, self.element_type,
+                         {"displacement_mm": self.displacement_mm, "stress_MPa": self.stress_MPa,
+                          "von_mises_MPa": self.von_mises_MPa})
+
+
 @dataclass
 class SolidResult:
     """What :func:`run_solid` read back (see the module docstring)."""
@@ -136,9 +179,16 @@ class SolidResult:
     threads: int
     workdir: str | None = None
     extra: dict = field(default_factory=dict)
+    volumes: list[dict[str, VolumeResult]] = field(default_factory=list)
 
     def surface(self, part: str, face_set: str, step: int = -1) -> SurfaceResult:
         return self.surfaces[step][(part, face_set)]
+
+    def volume(self, part: str, step: int = -1) -> VolumeResult:
+        """Needs ``SolidModel.volume_output``."""
+        if not self.volumes:
+            raise InputError("no volume results: build the model with SolidModel(volume_output=True)")
+        return self.volumes[step][part]
 
 
 def _read_dat_nodes(path: Path) -> dict[str, dict[float, dict[int, np.ndarray]]]:
@@ -253,6 +303,7 @@ def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout:
         by_name.setdefault(name, {})[t] = values
     # slave surfaces only: CalculiX reports contact status (COPEN) on the slave side
     pairs = sorted({c.slave for c in model.contacts})
+    volumes: list[dict[str, VolumeResult]] = []
     for k in range(1, done + 1):
         step_surfaces = {}
         for part, fs in pairs:
@@ -281,6 +332,21 @@ def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout:
             step_surfaces[(part, fs)] = SurfaceResult(part, fs, nodes, x, faces, area, normal, at("DISP", 3),
                                                       pressure, in_contact)
         surfaces.append(step_surfaces)
+        if model.volume_output:
+            step_volumes = {}
+            for p in model.parts:
+                if p.rigid:
+                    continue
+                gid = np.arange(len(p.nodes_mm)) + numbering.node_offset[p.name] + 1
+
+                def field_at(block: str, ncomp: int) -> np.ndarray:
+                    times = _step_ends(by_name.get(block, {}), n_steps)
+                    vals = by_name.get(block, {}).get(times.get(k, np.nan), {})
+                    return np.array([vals.get(int(g), np.full(ncomp, np.nan))[:ncomp] for g in gid]).reshape(-1, ncomp)
+
+                step_volumes[p.name] = VolumeResult(p.name, np.asarray(p.nodes_mm, float), np.asarray(p.elements),
+                                                    p.element_type, field_at("DISP", 3), field_at("STRESS", 6))
+            volumes.append(step_volumes)
 
     errors = list(dict.fromkeys(line.strip() for line in stdout.splitlines() if "*ERROR" in line))
     converged = finished and done == n_steps
@@ -294,4 +360,4 @@ def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout:
                       "smaller first increments (LoadStep.increments), a softer penalty, or a small prescribed "
                       "approach step before a force-controlled one"))
     return SolidResult(converged, done, message, ref_force, ref_disp, surfaces, wall, threads,
-                       extra={"ccx_errors": errors, "stdout_tail": stdout[-2000:]})
+                       extra={"ccx_errors": errors, "stdout_tail": stdout[-2000:]}, volumes=volumes)
