@@ -41,6 +41,8 @@ def labels(shared_data):
     (["--forces", "350,-1"], r"forces: positive numbers of newtons, got \[350.0, -1.0\]"),
     (["--poisson", "0.5"], r"ν in \[0, 0.5\)"),
     (["--layers", "0"], "layers: at least 1 element"),
+    (["--flexions", "0,100"], r"flexions: angles from −10° to 90°, got \[0.0, 100.0\]"),
+    (["--side", "up"], "side: expected right or left, got 'up'"),
 ])
 def test_bad_options_are_refused_before_anything_is_written(labels, tmp_path, args, message):
     p = run(labels, "--out", tmp_path / "out", *args, timeout=120)

@@ -496,6 +496,9 @@ def ef_calibrate_cmd(
     compartments: str = typer.Option("medial,lateral", "--compartments", help="Comma-separated: medial, lateral."),
     forces: str = typer.Option("350,700,1050", "--forces", help="Loads per compartment (N, comma-separated); the "
                                "FE is driven to the depth at which EF with its own constants carries each."),
+    flexions: str = typer.Option("0", "--flexions", help="Femur flexion angles (°, comma-separated): every force is "
+                                 "solved at each; the fit uses every case in DIR, earlier runs' too."),
+    side: str = typer.Option("right", "--side", help="right or left knee (which way flexion turns the femur)."),
     modulus: float = typer.Option(10.0, "--modulus", help="The FE's cartilage E (MPa)."),
     poisson: float = typer.Option(0.45, "--poisson", help="The FE's cartilage Poisson's ratio."),
     layers: int = typer.Option(3, "--layers", help="FE elements through the cartilage."),
@@ -507,7 +510,7 @@ def ef_calibrate_cmd(
     """Calibrate the knee's EF against 3-D FE of the same knee: its law per compartment, held-out errors, DOE.
 
     \b
-    Each FE case takes about a minute (CalculiX); EF's fit and the (E, ν) DOE take seconds.
+    Each FE case takes about a minute (CalculiX); the power law's fit about a minute more.
     Writes DIR/ef_calibration.json, fe_references.json (+ fe_*.npz), ef_calibration.png
     (fit and held-out errors), ef_doe.png (the hip study's DOE) and ef_calibration_maps.png.
     """
@@ -516,8 +519,10 @@ def ef_calibrate_cmd(
 
     comps = tuple(c.strip() for c in compartments.split(",") if c.strip())
     loads = _float_list(forces, "--forces")
+    angles = _float_list(flexions, "--flexions")
     try:
-        s = knee_ef_calibration(label_map, out, compartments=comps, forces_N=loads, modulus_MPa=modulus,
+        s = knee_ef_calibration(label_map, out, compartments=comps, forces_N=loads, flexions_deg=angles, side=side,
+                                modulus_MPa=modulus,
                                 poisson=poisson, layers=layers, timeout_s=timeout,
                                 **({"exponent_bounds": None} if linear else {}),
                                 progress=None if as_json else (lambda msg: typer.echo(f"… {msg}", err=True)))

@@ -26,6 +26,7 @@ Written to ``out``:
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
 from pathlib import Path
@@ -48,8 +49,8 @@ _STORE = "fe_references.json"
 _STORE_FORMAT = "articular-fe-references"
 
 
-def _case_name(compartment: str, force_N: float) -> str:
-    return f"{compartment}_{force_N:g}N"
+def _case_name(compartment: str, force_N: float, flexion_deg: float = 0.0) -> str:
+    return f"{compartment}_{force_N:g}N" + (f"_{flexion_deg:g}deg" if flexion_deg else "")
 
 
 def store_settings(label_map_sha256: str | None, modulus_MPa: float, poisson: float, layers: int,
@@ -87,7 +88,7 @@ def _save_store(path: Path, settings: dict, cases: dict) -> None:
 
 
 def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "lateral"),
-                        forces_N=DEFAULT_FORCES_N, modulus_MPa: float = 10.0, poisson: float = 0.45,
+                        forces_N=DEFAULT_FORCES_N, flexions_deg=(0.0,), side: str = "right", modulus_MPa: float = 10.0, poisson: float = 0.45,
                         layers: int = 3, surface_faces: int = 30_000, timeout_s: float = 1800.0,
                         exponent_bounds: tuple[float, float] | None = EXPONENT_BOUNDS, figures: bool = True,
                         progress=None) -> dict:
@@ -102,6 +103,11 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
     compartments : sequence of {"medial", "lateral"}
     forces_N : sequence of float
         Loads per compartment (N) at which the FE depth is chosen (module docstring).
+    flexions_deg : sequence of float
+        Poses: the femur flexed by these angles (:func:`~articular.fe.solid3d.knee.knee_compartment`);
+        every force is solved at every flexion.
+    side : {"right", "left"}
+        The knee's side (which way flexion turns the femur).
     modulus_MPa, poisson : float
         The FE's cartilage (linear elastic, small strain).
     layers : int
@@ -143,6 +149,11 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
     forces = tuple(float(f) for f in forces_N)
     if not forces or not all(np.isfinite(f) and f > 0 for f in forces):
         raise InputError(f"forces: positive numbers of newtons, got {list(forces_N)}")
+    flexions = tuple(dict.fromkeys(float(a) for a in flexions_deg))
+    if not flexions or not all(np.isfinite(a) and -10.0 <= a <= 90.0 for a in flexions):
+        raise InputError(f"flexions: angles from −10° to 90°, got {list(flexions_deg)}")
+    if side not in ("right", "left"):
+        raise InputError(f"side: expected right or left, got {side!r}")
     if not modulus_MPa > 0 or not 0 <= poisson < 0.5:
         raise InputError(f"cartilage: E must be > 0 MPa and ν in [0, 0.5), got E {modulus_MPa}, ν {poisson}")
     if int(layers) < 1:
@@ -159,36 +170,49 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
     t0 = time.perf_counter()
     say("knee geometry from the label map")
     geometry = knee_from_label_map(lm, target_faces=surface_faces)
-    comps = {c: knee_compartment(geometry, c) for c in compartments}
+    for name, case in cases.items():
+        if case.get("side", "right") != side and case.get("flexion_deg", 0.0):
+            raise InputError(f"{store_path}: case {name} was posed as a {case['side']} knee, not {side}; use another "
+                             "--out")
+    comps: dict = {}
+
+    def compartment(c: str, flexion: float):
+        if (c, flexion) not in comps:
+            comps[(c, flexion)] = knee_compartment(geometry, c, flexion_deg=flexion, side=side)
+        return comps[(c, flexion)]
+
     material = dict(modulus_MPa=modulus_MPa, poisson=poisson)
     fe_wall = 0.0
-    for c in compartments:
-        for f in forces:
-            name = _case_name(c, f)
-            if name in cases:
-                continue
-            comp = comps[c]
-            depth = compartment_ef(comp, force_N=f, **material)["depth_mm"]
-            model, mesh = compartment_model(comp, depth, layers=layers, **material)
-            say(f"FE {name}: {mesh['femoral_wedges'] + mesh['tibial_wedges']} wedges, femur {depth:.3f} mm down")
-            r = run_solid(model, timeout_s=timeout_s)
-            fe_wall += r.wall_s
-            case = {"name": name, "compartment": c, "target_force_N": f, "depth_mm": depth,
-                    "converged": r.converged, "message": r.message, "wall_s": r.wall_s, "mesh": mesh}
-            if r.converged:
-                s = r.surface("tibial", "articular")
-                case["fe"] = {"force_N": -float(r.reference_force_N["femoral"][-1][2]),
-                              "contact_area_mm2": s.contact_area_mm2, "peak_pressure_MPa": s.peak_pressure_MPa,
-                              "peak_pressure_2mm2_MPa": s.peak_pressure_2mm2_MPa,
-                              "mean_pressure_MPa": s.mean_pressure_MPa,
-                              "contact_area_rules_mm2": s.contact_area_rules_mm2,
-                              "peak_location_mm": s.peak_location_mm.tolist()}
-                case["pressure_map"] = f"fe_{name}.npz"
-                np.savez_compressed(folder / case["pressure_map"], coordinates_mm=s.coordinates_mm, faces=s.faces,
-                                    face_pressure_MPa=s.face_pressure_MPa)
-            cases[name] = case
-            _save_store(store_path, settings, cases)
-    wanted = [cases[_case_name(c, f)] for c in compartments for f in forces]
+    computed = 0
+    for c, flexion, f in itertools.product(compartments, flexions, forces):
+        name = _case_name(c, f, flexion)
+        if name in cases:
+            continue
+        comp = compartment(c, flexion)
+        depth = compartment_ef(comp, force_N=f, **material)["depth_mm"]
+        model, mesh = compartment_model(comp, depth, layers=layers, **material)
+        say(f"FE {name}: {mesh['femoral_wedges'] + mesh['tibial_wedges']} wedges, femur {depth:.3f} mm down")
+        r = run_solid(model, timeout_s=timeout_s)
+        fe_wall += r.wall_s
+        computed += 1
+        case = {"name": name, "compartment": c, "target_force_N": f, "flexion_deg": flexion, "side": side,
+                "depth_mm": depth,
+                "converged": r.converged, "message": r.message, "wall_s": r.wall_s, "mesh": mesh}
+        if r.converged:
+            s = r.surface("tibial", "articular")
+            case["fe"] = {"force_N": -float(r.reference_force_N["femoral"][-1][2]),
+                          "contact_area_mm2": s.contact_area_mm2, "peak_pressure_MPa": s.peak_pressure_MPa,
+                          "peak_pressure_2mm2_MPa": s.peak_pressure_2mm2_MPa,
+                          "mean_pressure_MPa": s.mean_pressure_MPa,
+                          "contact_area_rules_mm2": s.contact_area_rules_mm2,
+                          "peak_location_mm": s.peak_location_mm.tolist()}
+            case["pressure_map"] = f"fe_{name}.npz"
+            np.savez_compressed(folder / case["pressure_map"], coordinates_mm=s.coordinates_mm, faces=s.faces,
+                                face_pressure_MPa=s.face_pressure_MPa)
+        cases[name] = case
+        _save_store(store_path, settings, cases)
+    # every case of these compartments in the store: this run's and those earlier runs added
+    wanted = [c for c in cases.values() if c["compartment"] in compartments]
     usable = [c for c in wanted if c.get("converged") and c["fe"]["contact_area_mm2"] > 0]
     failed = [{"name": c["name"], "message": c["message"]} for c in wanted if c not in usable]
     if not usable:
@@ -197,10 +221,12 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
 
     def ef_at(i: int, K: float, n: float = 1.0) -> dict:
         """EF of case i at the FE's force, aggregate modulus K (ν 0 makes E = K), exponent n."""
-        return compartment_ef(comps[usable[i]["compartment"]], force_N=refs[i]["force_N"], modulus_MPa=K, poisson=0.0,
+        c = usable[i]
+        return compartment_ef(compartment(c["compartment"], c.get("flexion_deg", 0.0)), force_N=refs[i]["force_N"],
+                              modulus_MPa=K, poisson=0.0,
                               exponent=n, warn=False)
 
-    say(f"calibration on {len(usable)} FE case(s)")
+    say(f"calibration on {len(usable)} FE case(s): {computed} computed now, {len(usable) - computed} from the store")
     t1 = time.perf_counter()
     cal = calibrate_ef(refs, [c["compartment"] for c in usable], ef_at, exponent_bounds=exponent_bounds)
     doe = ef_doe(refs, lambda i, e, nu: ef_at(i, aggregate_modulus(e, nu)), DOE_MODULI_MPa, DOE_POISSONS,
@@ -244,7 +270,7 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
         files["fit_png"] = str(_fit_png(folder / "ef_calibration.png", cal, names, own_K, curves))
         files["doe_png"] = str(doe_heatmap_png(folder / "ef_doe.png", doe, title=(
             f"EF (E, ν) against {len(usable)} FE case(s): best E {doe.best_modulus_MPa:g} MPa, ν {doe.best_poisson:g}")))
-        maps = _maps_png(folder / "ef_calibration_maps.png", folder, usable, comps, cal)
+        maps = _maps_png(folder / "ef_calibration_maps.png", folder, usable, compartment, cal)
         if maps is not None:
             files["maps_png"] = str(maps)
     summary["files"] = files
@@ -296,7 +322,7 @@ def _fit_png(path: Path, cal, names: list[str], own_K: float, curves: dict) -> P
     return path
 
 
-def _maps_png(path: Path, folder: Path, usable: list[dict], comps: dict, cal) -> Path | None:
+def _maps_png(path: Path, folder: Path, usable: list[dict], compartment, cal) -> Path | None:
     """Per case: the FE tibial pressure and the calibrated EF's at the FE's force, seen from above, one colour range
     per case (cases whose ``fe_*.npz`` is missing are left out; None when none has one)."""
     from articular.fe.solid3d.knee import compartment_ef
@@ -309,19 +335,22 @@ def _maps_png(path: Path, folder: Path, usable: list[dict], comps: dict, cal) ->
         if not (folder / c.get("pressure_map", "-")).is_file():   # a store copied without its maps
             continue
         m = np.load(folder / c["pressure_map"])
-        comp = comps[c["compartment"]]
+        comp = compartment(c["compartment"], c.get("flexion_deg", 0.0))
         fit = cal.fits[c["compartment"]]
         ef = compartment_ef(comp, force_N=c["fe"]["force_N"], modulus_MPa=fit.aggregate_modulus_MPa, poisson=0.0,
                             exponent=fit.exponent, warn=False)
         label = f"{c['name']} pressure (MPa)"        # one range per case: the label is the sharing key
+        # to 1.25 × the larger 2 mm² peak: a single crushed rim face would otherwise set the range
+        top = 1.25 * max(c["fe"]["peak_pressure_2mm2_MPa"], ef["peak_pressure_2mm2_MPa"])
         panels.append(dict(surface=Surface(m["coordinates_mm"], m["faces"], check=False),
-                           values=m["face_pressure_MPa"], label=label,
+                           values=m["face_pressure_MPa"], label=label, vmax=top,
                            title=f"FE {c['fe']['force_N']:.0f} N: 2 mm² peak {c['fe']['peak_pressure_2mm2_MPa']:.2f} MPa",
                            **view))
-        panels.append(dict(surface=comp.tibial, values=ef["tibial_pressure_MPa"], label=label,
+        panels.append(dict(surface=comp.tibial, values=ef["tibial_pressure_MPa"], label=label, vmax=top,
                            title=f"EF, K {fit.aggregate_modulus_MPa:.0f} MPa, n {fit.exponent:.2f}: "
                                  f"{ef['peak_pressure_2mm2_MPa']:.2f} MPa",
                            **view))
     if not panels:
         return None
-    return surface_maps_png(path, panels, ncols=4, title="tibial cartilage seen from above: FE and the calibrated EF")
+    return surface_maps_png(path, panels, ncols=4, title="tibial cartilage seen from above: FE and the calibrated EF "
+                            "(colours to 1.25 × the larger 2 mm² peak of each case)")

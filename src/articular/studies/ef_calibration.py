@@ -100,7 +100,7 @@ def fit_ef(references: Sequence[Mapping[str, float]], cases: Sequence[int],
            ef: Callable[[int, float, float], Mapping[str, float]],
            quantities: Sequence[str] = CALIBRATED_QUANTITIES, *, objective: str = "max",
            exponent_bounds: tuple[float, float] | None = EXPONENT_BOUNDS,
-           bounds_MPa: tuple[float, float] = SEARCH_BOUNDS_MPa) -> EfFit:
+           bounds_MPa: tuple[float, float] = SEARCH_BOUNDS_MPa, around: EfFit | None = None) -> EfFit:
     """The (K, n) minimising the largest (``objective="max"``) or the mean (``"mean"``) % difference over
     ``cases`` and ``quantities``.
 
@@ -110,7 +110,9 @@ def fit_ef(references: Sequence[Mapping[str, float]], cases: Sequence[int],
     objective is piecewise smooth with shallow local minima — and a bounded Brent refinement
     between the best scan point's neighbours.
 
-    ``ef(case_index, K_MPa, n) -> mapping`` is EF of that case at the FE's load.
+    ``ef(case_index, K_MPa, n) -> mapping`` is EF of that case at the FE's load. ``around`` (a fit on
+    more cases, e.g. before one is held out) narrows the search to K within ×/÷ 4 and n within
+    ± 0.25 of it, which the held-out refits use.
     """
     from scipy.optimize import minimize_scalar
 
@@ -120,6 +122,14 @@ def fit_ef(references: Sequence[Mapping[str, float]], cases: Sequence[int],
         raise InputError(f"objective: expected one of {OBJECTIVES}, got {objective!r}")
     combine = np.max if objective == "max" else np.mean
     fits: dict[float, tuple[float, float, np.ndarray]] = {}
+    grid_points = EXPONENT_GRID_POINTS
+    if around is not None:
+        bounds_MPa = (max(bounds_MPa[0], around.aggregate_modulus_MPa / 4.0),
+                      min(bounds_MPa[1], around.aggregate_modulus_MPa * 4.0))
+        if exponent_bounds is not None:
+            exponent_bounds = (max(exponent_bounds[0], around.exponent - 0.25),
+                               min(exponent_bounds[1], around.exponent + 0.25))
+            grid_points = 3
 
     def at(n: float) -> float:
         n = float(n)
@@ -131,7 +141,7 @@ def fit_ef(references: Sequence[Mapping[str, float]], cases: Sequence[int],
         at(1.0)
     else:
         lo, hi = (float(b) for b in exponent_bounds)
-        grid = np.linspace(lo, hi, EXPONENT_GRID_POINTS) if hi > lo else np.array([lo])
+        grid = np.linspace(lo, hi, grid_points) if hi > lo else np.array([lo])
         values = [at(n) for n in grid]
         j = int(np.argmin(values))
         if len(grid) > 1:
@@ -251,7 +261,17 @@ def calibrate_ef(references: Sequence[Mapping[str, float]], groups: Sequence[str
                 **_case_errors(references[i], ef(i, fit.aggregate_modulus_MPa, fit.exponent), quantities)}
 
     fitted = [row(i, fits[groups[i]]) for i in range(n_cases)]
-    held_out = [row(i, fit_ef(references, [j for j in members[g] if j != i], ef, quantities, **opts))
-                for g in names if len(members[g]) > 1 for i in members[g]]
+    def without(g: str, i: int) -> EfFit:
+        """The law refitted without case i: near the group's fit, or over the whole range when the narrowed
+        search ends on its edge (so the held-out error is a true one, not one the narrowing made)."""
+        rest = [j for j in members[g] if j != i]
+        fit = fit_ef(references, rest, ef, quantities, around=fits[g], **opts)
+        K0, n0 = fits[g].aggregate_modulus_MPa, fits[g].exponent
+        on_edge = abs(np.log(fit.aggregate_modulus_MPa / K0)) > np.log(4.0) - 0.01 or (
+            exponent_bounds is not None and abs(fit.exponent - n0) > 0.24
+            and exponent_bounds[0] < fit.exponent < exponent_bounds[1])
+        return fit_ef(references, rest, ef, quantities, **opts) if on_edge else fit
+
+    held_out = [row(i, without(g, i)) for g in names if len(members[g]) > 1 for i in members[g]]
     worst = {q: (max(r[f"percent_{q}"] for r in held_out) if held_out else float("nan")) for q in quantities}
     return EfCalibration(tuple(quantities), fits, fitted, held_out, worst, goal_percent, objective, exponent_bounds)
