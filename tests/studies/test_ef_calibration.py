@@ -102,3 +102,13 @@ def test_references_that_cannot_calibrate_are_refused():
         calibrate_ef([{"contact_area_mm2": 10.0}], ["medial"], f)
     with pytest.raises(InputError, match="objective: expected one of"):
         calibrate_ef([thin_layer_ef(500.0, 10.0)], ["medial"], f, objective="median")
+
+
+def test_an_ef_without_equilibrium_at_some_moduli_is_skipped_not_fatal():
+    """Far from the fit, EF may find no equilibrium (NaN from the pipeline's EF): those moduli never win."""
+    def ef(i, K, n):
+        return thin_layer_ef(600.0, K, n) if K > 5.0 else {"contact_area_mm2": float("nan"),
+                                                           "peak_pressure_2mm2_MPa": float("nan")}
+
+    cal = calibrate_ef([thin_layer_ef(600.0, 30.0)], ["medial"], ef, exponent_bounds=None)
+    assert cal.aggregate_modulus_MPa["medial"] == pytest.approx(30.0, rel=2e-3)

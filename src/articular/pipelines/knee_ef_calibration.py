@@ -220,11 +220,17 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
     refs = [c["fe"] for c in usable]
 
     def ef_at(i: int, K: float, n: float = 1.0) -> dict:
-        """EF of case i at the FE's force, aggregate modulus K (ν 0 makes E = K), exponent n."""
+        """EF of case i at the FE's force, aggregate modulus K (ν 0 makes E = K), exponent n; NaN where EF has no
+        equilibrium (far from the fit, a scan point may crush the layer until it cannot balance)."""
+        from articular.errors import EquilibriumError
+
         c = usable[i]
-        return compartment_ef(compartment(c["compartment"], c.get("flexion_deg", 0.0)), force_N=refs[i]["force_N"],
-                              modulus_MPa=K, poisson=0.0,
-                              exponent=n, warn=False)
+        try:
+            return compartment_ef(compartment(c["compartment"], c.get("flexion_deg", 0.0)), force_N=refs[i]["force_N"],
+                                  modulus_MPa=K, poisson=0.0, exponent=n, warn=False)
+        except EquilibriumError:
+            return {q: float("nan") for q in ("contact_area_mm2", "peak_pressure_2mm2_MPa", "peak_pressure_MPa",
+                                              "mean_pressure_MPa", "force_N", "depth_mm", "crushed_faces")}
 
     say(f"calibration on {len(usable)} FE case(s): {computed} computed now, {len(usable) - computed} from the store")
     t1 = time.perf_counter()

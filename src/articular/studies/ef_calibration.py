@@ -82,8 +82,9 @@ def _fit_modulus(references, cases, ef, quantities, combine, n: float, bounds_MP
 
     def of(log_k: float) -> float:
         k = float(np.exp(log_k))
-        return float(combine([percent_difference(float(references[i][q]), float(ef(i, k, n)[q]))
-                              for i in cases for q in quantities]))
+        v = float(combine([percent_difference(float(references[i][q]), float(ef(i, k, n)[q]))
+                           for i in cases for q in quantities]))
+        return v if np.isfinite(v) else float("inf")      # an EF without equilibrium there (NaN) never wins
 
     grid = np.linspace(np.log(bounds_MPa[0]), np.log(bounds_MPa[1]), SCAN_POINTS)
     values = np.array([of(g) for g in grid])
@@ -110,7 +111,8 @@ def fit_ef(references: Sequence[Mapping[str, float]], cases: Sequence[int],
     objective is piecewise smooth with shallow local minima — and a bounded Brent refinement
     between the best scan point's neighbours.
 
-    ``ef(case_index, K_MPa, n) -> mapping`` is EF of that case at the FE's load. ``around`` (a fit on
+    ``ef(case_index, K_MPa, n) -> mapping`` is EF of that case at the FE's load (NaN values where EF finds
+    no equilibrium: such a law is never picked). ``around`` (a fit on
     more cases, e.g. before one is held out) narrows the search to K within ×/÷ 4 and n within
     ± 0.25 of it, which the held-out refits use.
     """
