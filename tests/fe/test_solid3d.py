@@ -429,6 +429,7 @@ def test_flat_punch_patch_test_recovers_a_uniform_pressure(element, tmp_path):
     assert s.in_contact.all() and s.contact_area_mm2 == pytest.approx(4.0, rel=1e-12)
     assert -r.reference_force_N["plate"][-1][2] == pytest.approx(4.0 * p, rel=1e-3)
     assert s.pressure_force_N == pytest.approx(4.0 * p, rel=1e-3)
+    np.testing.assert_allclose(s.pressure_resultant_N, [0.0, 0.0, 4.0 * p], rtol=1e-3, atol=1e-9)  # pushes the plate up
     assert s.peak_pressure_2mm2_MPa == pytest.approx(p, rel=1e-3)
 
 

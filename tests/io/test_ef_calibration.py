@@ -9,6 +9,7 @@ from articular.io.ef_calibration import read_ef_calibration
 
 GOOD = {"format": "articular-ef-calibration", "version": 1, "joint": "knee", "law": "linear",
         "aggregate_modulus_MPa": {"medial": 18.5, "lateral": 24},
+        "fe": {"cases": [{"flexion_deg": 0.0}, {"flexion_deg": 20.0}, {}]},
         "label_map_sha256": "ab" * 32,
         "calibration": {"held_out_max_percent": {"peak_pressure_2mm2_MPa": 6.0, "contact_area_mm2": 8.5},
                         "goal_met": True}}
@@ -24,6 +25,7 @@ def test_a_good_file_gives_its_moduli_and_what_they_are_worth(tmp_path):
     c = read_ef_calibration(write(tmp_path, GOOD))
     assert c.aggregate_modulus_MPa == {"medial": 18.5, "lateral": 24.0} and c.joint == "knee"
     assert c.goal_met is True and c.held_out_max_percent["contact_area_mm2"] == 8.5
+    assert c.flexions_deg == (0.0, 20.0)                       # a case without a flexion is at the scan's pose
     assert c.to_dict()["file"].endswith("ef_calibration.json") and c.exponent == {"medial": 1.0, "lateral": 1.0}
     power = read_ef_calibration(write(tmp_path, {**GOOD, "law": "power", "exponent": {"medial": 1.3, "lateral": 1.7}}))
     assert power.law == "power" and power.exponent == {"medial": 1.3, "lateral": 1.7}

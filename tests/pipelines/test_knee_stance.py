@@ -192,7 +192,8 @@ def test_gait_cli_runs_the_knee(shared_data, tmp_path):
     assert p.returncode == 0, p.stderr
     c = json.loads(p.stdout)
     assert c["ef_calibration"]["aggregate_modulus_MPa"] == {"medial": 12.0, "lateral": 15.0}
-    assert any("no FE case was held out" in w for w in c["warnings"])
+    assert any("records no held-out errors" in w for w in c["warnings"])
+    assert any("fitted at one pose (the file does not say which)" in w for w in c["warnings"])
     assert c["peak_pressure_MPa"] < 0.8 * s["peak_pressure_MPa"]      # K ÷ 2.5–3: p ∝ √K for a thin layer
     # the power law this knee's FE calibrates to (docs/fe3d.md): the stance balances on it as on the linear law
     cal.write_text(json.dumps({"format": "articular-ef-calibration", "version": 1, "joint": "knee", "law": "power",

@@ -72,7 +72,7 @@ def test_the_scan_finds_the_global_minimum_of_a_bumpy_objective():
     ref = thin_layer_ef(700.0, 60.0)
     fit = fit_ef([ref], [0], ef, exponent_bounds=None)
     assert fit.aggregate_modulus_MPa == pytest.approx(60.0, rel=0.05) and fit.objective_percent < 3.0
-    assert fit.exponent == 1.0 and fit.scan.shape == (13, 2)
+    assert fit.exponent == 1.0 and fit.scan.shape == (17, 2)
 
 
 def test_the_power_law_fit_recovers_modulus_and_exponent_and_the_linear_fit_cannot():

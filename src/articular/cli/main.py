@@ -440,8 +440,16 @@ def knee_frames_cmd(
 
 @app.command("ef-vs-fe")
 def ef_vs_fe_cmd(
-    label_map: Path = typer.Argument(..., help="Knee label map (the shared MRI's labels: femoral cartilage 1, tibial "
-                                     "2/3, femur 5, tibia 6, fibula 8)."),
+    label_map: Optional[Path] = typer.Argument(None, help="Knee label map (the shared MRI's labels: femoral cartilage "
+                                               "1, tibial 2/3, femur 5, tibia 6, fibula 8); not with --hip."),
+    hip: bool = typer.Option(False, "--hip", help="The parametric hip of `articular run` instead: FE (neo-Hookean G "
+                             "13.6, K 1359 MPa, force-controlled by the joint reaction; EF on a 50-ring mesh of it) at "
+                             "--instants of the walking "
+                             "cycle, EF with the FE's constants, the hip study's (E, ν) DOE and the power-law fit."),
+    instants: str = typer.Option("15,32,49", "--instants", help="--hip: % of the walking cycle (comma-separated)."),
+    rings: int = typer.Option(16, "--rings", help="--hip: FE mesh density of the parametric hip (16: 4.6 k femoral faces, "
+                              "8 k wedges)."),
+    ef_rings: int = typer.Option(50, "--ef-rings", help="--hip: EF mesh density of the same hip (50: articular run's)."),
     compartment: str = typer.Option("medial", help="medial or lateral."),
     force: float = typer.Option(700.0, "--force", help="Compartment force (N) along the knee's superior axis."),
     modulus: float = typer.Option(10.0, "--modulus", help="Cartilage E (MPa), both engines."),
@@ -453,10 +461,20 @@ def ef_vs_fe_cmd(
     out: Optional[Path] = typer.Option(None, "--out", help="Folder for ef_vs_fe.json and ef_vs_fe.png."),
     as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
 ) -> None:
-    """One knee compartment in 3-D FE (CalculiX) and in EF on the same surfaces, side by side (≈ 1.5 min)."""
+    """One knee compartment in 3-D FE (CalculiX) and in EF on the same surfaces, side by side (≈ 1.5 min);
+    with --hip, the parametric hip at instants of the walking cycle (≈ 5–10 min each) and the hip study's DOE."""
     from articular.errors import ArticularError
     from articular.pipelines.knee_fe_vs_ef import QUANTITIES, knee_ef_vs_fe
 
+    if hip:
+        if label_map is not None:
+            raise typer.BadParameter("--hip solves the parametric hip: give no label map")
+        if out is None:
+            raise typer.BadParameter("--hip needs --out DIR (its FE cases are kept there as they finish)")
+        _ef_vs_fe_hip(out, _float_list(instants, "--instants"), rings, ef_rings, layers, timeout, as_json)
+        return
+    if label_map is None:
+        raise typer.BadParameter("give the knee's label map, or --hip for the parametric hip")
     try:
         summary = knee_ef_vs_fe(label_map, compartment=compartment, force_N=force, out=out, modulus_MPa=modulus,
                                 poisson=poisson, layers=layers, force_control=force_control, timeout_s=timeout)
@@ -477,6 +495,42 @@ def ef_vs_fe_cmd(
     t = summary["timings_s"]
     typer.echo(f"FE {t['fe']:.1f} s, EF {t['ef']:.3f} s (FE / EF {t['fe_over_ef']:.0f})")
     for key, path in summary.get("files", {}).items():
+        typer.echo(f"{key}: {path}")
+
+
+def _ef_vs_fe_hip(out: Path, instants: tuple[float, ...], rings: int, ef_rings: int, layers: int, timeout: float,
+                  as_json: bool) -> None:
+    from articular.errors import ArticularError
+    from articular.pipelines.hip_fe_vs_ef import hip_ef_vs_fe
+
+    try:
+        s = hip_ef_vs_fe(out, instants_percent=instants, n_rings=rings, ef_rings=ef_rings, layers=layers,
+                         timeout_s=timeout,
+                         progress=None if as_json else (lambda msg: typer.echo(f"… {msg}", err=True)))
+    except ArticularError as exc:
+        _fail(exc)
+    if as_json:
+        typer.echo(json.dumps(s, indent=2, default=float))
+        return
+    for f in s["failed"]:
+        typer.secho(f"FE case {f['name']} left out: {f['message']}", fg=typer.colors.YELLOW, err=True)
+    m = s["fe_material"]
+    typer.echo(f"FE: neo-Hookean G {m['G']:g}, K {m['K']:g} MPa (small strain: E {m['small_strain_E_MPa']:.1f} MPa, "
+               f"ν {m['small_strain_poisson']:.3f})")
+    typer.echo(f"{'instant':10s}{'BW':>6s}{'FE area':>10s}{'FE 2mm² peak':>14s}   % difference: own constants / DOE best "
+               "(area, peak)")
+    for r in s["cases"]:
+        o, b = r["percent_own"], r["percent_doe_best"]
+        typer.echo(f"{r['percent_cycle']:>7g} %{r['load_BW']:6.2f}{r['fe']['contact_area_mm2']:10.0f}"
+                   f"{r['fe']['peak_pressure_2mm2_MPa']:14.2f}   {o['contact_area_mm2']:.1f}, "
+                   f"{o['peak_pressure_2mm2_MPa']:.1f} / {b['contact_area_mm2']:.1f}, {b['peak_pressure_2mm2_MPa']:.1f}")
+    b = s["doe"]["best"]
+    typer.echo(f"DOE over (E, ν): best E {b['modulus_MPa']:g} MPa, ν {b['poisson']:g}, mean {b['mean_percent']:.1f} %")
+    c = s["calibration"]
+    worst = ", ".join(f"{q} {'–' if v is None else f'{v:.1f} %'}" for q, v in c["held_out_max_percent"].items())
+    typer.echo(f"power law p = K (d/h)^n: K {c['aggregate_modulus_MPa']['hip']:.1f} MPa, n {c['exponent']['hip']:.2f}; "
+               f"held out, worst: {worst}")
+    for key, path in s["files"].items():
         typer.echo(f"{key}: {path}")
 
 

@@ -7,9 +7,9 @@ The file is data (JSON, never executed). What a contact stage needs from it:
 * ``aggregate_modulus_MPa``: compartment (``"medial"``, ``"lateral"``) → K, a positive number;
 * ``exponent`` (``"power"`` only): the same compartments → n, within
   :data:`~articular.contact.laws.POWER_EXPONENT_RANGE`;
-* optionally ``label_map_sha256`` (the anatomy it was fitted on) and
-  ``calibration.held_out_max_percent`` / ``calibration.goal_met`` (what it is worth), which are
-  carried into the results.
+* optionally ``label_map_sha256`` (the anatomy it was fitted on),
+  ``calibration.held_out_max_percent`` / ``calibration.goal_met`` (what it is worth) and
+  ``fe.cases[].flexion_deg`` (the poses it was fitted at), which are carried into the results.
 
 Every problem is an :class:`~articular.errors.InputError` naming the file and the field.
 """
@@ -41,12 +41,13 @@ class EfCalibrationFile:
     label_map_sha256: str | None
     held_out_max_percent: dict[str, float | None]
     goal_met: bool | None
+    flexions_deg: tuple[float, ...] = ()
 
     def to_dict(self) -> dict:
         return {"file": self.path, "joint": self.joint, "law": self.law,
                 "aggregate_modulus_MPa": dict(self.aggregate_modulus_MPa), "exponent": dict(self.exponent),
                 "label_map_sha256": self.label_map_sha256, "held_out_max_percent": dict(self.held_out_max_percent),
-                "goal_met": self.goal_met}
+                "goal_met": self.goal_met, "flexions_deg": list(self.flexions_deg)}
 
 
 def read_ef_calibration(path: str | Path) -> EfCalibrationFile:
@@ -87,8 +88,12 @@ def read_ef_calibration(path: str | Path) -> EfCalibrationFile:
     cal = data.get("calibration") if isinstance(data.get("calibration"), dict) else {}
     held = cal.get("held_out_max_percent") if isinstance(cal.get("held_out_max_percent"), dict) else {}
     goal = cal.get("goal_met")
+    fe = data.get("fe") if isinstance(data.get("fe"), dict) else {}
+    poses = sorted({float(c.get("flexion_deg", 0.0)) for c in fe.get("cases", []) if isinstance(c, dict)
+                    and isinstance(c.get("flexion_deg", 0.0), (int, float))})
     return EfCalibrationFile(str(p), joint, law, out, exponent, data.get("label_map_sha256"),
-                             {str(k): v for k, v in held.items()}, goal if isinstance(goal, bool) else None)
+                             {str(k): v for k, v in held.items()}, goal if isinstance(goal, bool) else None,
+                             tuple(poses))
 
 
 def _per_compartment(data: dict, field: str, what: str, where: str, ok, expected: str) -> dict[str, float]:

@@ -224,8 +224,9 @@ def run_gait(
     ef_calibration : path, optional
         For the knee: an FE-calibrated EF (``ef_calibration.json`` of ``articular ef-calibrate``,
         :mod:`articular.io.ef_calibration`): its law per compartment (aggregate modulus, and the
-        power law's exponent) replaces ``modulus_MPa`` there. Its held-out errors go into the summary; a calibration fitted on
-        another label map, or one that missed its goal, is a warning.
+        power law's exponent) replaces ``modulus_MPa`` there. Its held-out errors go into the
+        summary; a calibration fitted on another label map, at one pose only, or one that missed
+        its goal or held nothing out, is a warning.
     ik_setup : path, optional
         OpenSim IK setup, run by OpenSim's InverseKinematicsTool as written (marker and
         coordinate tasks, weights, time range, accuracy); default weight 1 on every model marker
@@ -560,8 +561,12 @@ def _calibration_warnings(calibration, label_map) -> list[str]:
         worst = ", ".join(f"{q} {v:.0f} %" for q, v in calibration.held_out_max_percent.items() if v is not None)
         out.append(f"--ef-calibration {calibration.path}: its held-out errors ({worst}) miss its goal")
     elif calibration.goal_met is None:
-        out.append(f"--ef-calibration {calibration.path}: no FE case was held out (one load per compartment), so "
-                   "its accuracy away from the fitted loads is unmeasured")
+        out.append(f"--ef-calibration {calibration.path}: it records no held-out errors (one FE case per compartment, "
+                   "or none kept), so its accuracy away from the fitted cases is unmeasured")
+    if len(calibration.flexions_deg) < 2:
+        at = f"{calibration.flexions_deg[0]:g}° flexion" if calibration.flexions_deg else "the file does not say which"
+        out.append(f"--ef-calibration {calibration.path}: fitted at one pose ({at}) while the knee flexes over "
+                   "stance; on the shared MRI one law per compartment was up to 49 % off at 20–40° (docs/fe3d.md)")
     return out
 
 

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from articular.errors import InputError
+from articular.pipelines.fe_store import STORE_NAME, load_store, save_store
 from articular.studies.ef_calibration import EXPONENT_BOUNDS
 
 __all__ = ["knee_ef_calibration", "store_settings", "DEFAULT_FORCES_N", "DOE_MODULI_MPa", "DOE_POISSONS"]
@@ -45,8 +46,6 @@ DEFAULT_FORCES_N = (350.0, 700.0, 1050.0)
 DOE_MODULI_MPa = tuple(float(e) for e in range(2, 21, 2))
 DOE_POISSONS = (0.0, 0.15, 0.3, 0.4, 0.45)
 
-_STORE = "fe_references.json"
-_STORE_FORMAT = "articular-fe-references"
 
 
 def _case_name(compartment: str, force_N: float, flexion_deg: float = 0.0) -> str:
@@ -59,32 +58,6 @@ def store_settings(label_map_sha256: str | None, modulus_MPa: float, poisson: fl
     return {"label_map_sha256": label_map_sha256, "modulus_MPa": float(modulus_MPa), "poisson": float(poisson),
             "layers": int(layers), "surface_faces": int(surface_faces),
             "control": "displacement, to EF's depth at the load"}
-
-
-def _load_store(path: Path, settings: dict) -> dict:
-    """The cases already computed with ``settings`` (an error when ``path`` holds other settings)."""
-    if not path.exists():
-        return {}
-    try:
-        data = json.loads(path.read_text())
-        if data.get("format") != _STORE_FORMAT:
-            raise ValueError(f"format is {data.get('format')!r}, not {_STORE_FORMAT!r}")
-        cases = {c["name"]: c for c in data["cases"]}
-    except (ValueError, KeyError, TypeError) as exc:
-        raise InputError(f"{path}: not a readable FE reference store ({exc}); remove it or use another --out") from None
-    if data.get("settings") != settings:
-        diff = sorted(k for k in set(settings) | set(data.get("settings") or {})
-                      if (data.get("settings") or {}).get(k) != settings.get(k))
-        raise InputError(f"{path} holds FE cases computed with other settings ({', '.join(diff)} differ); "
-                         "use another --out, or delete it to recompute")
-    return cases
-
-
-def _save_store(path: Path, settings: dict, cases: dict) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps({"format": _STORE_FORMAT, "version": 1, "settings": settings,
-                               "cases": list(cases.values())}, indent=2))
-    tmp.replace(path)                      # never a half-written store
 
 
 def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "lateral"),
@@ -165,8 +138,8 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
     folder = prepare_output_dir(out)
     settings = store_settings(file_sha256(source) if not isinstance(label_map, LabelMap) else None, modulus_MPa,
                               poisson, layers, surface_faces)
-    store_path = folder / _STORE
-    cases = _load_store(store_path, settings)
+    store_path = folder / STORE_NAME
+    cases = load_store(store_path, settings)
     t0 = time.perf_counter()
     say("knee geometry from the label map")
     geometry = knee_from_label_map(lm, target_faces=surface_faces)
@@ -210,7 +183,7 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
             np.savez_compressed(folder / case["pressure_map"], coordinates_mm=s.coordinates_mm, faces=s.faces,
                                 face_pressure_MPa=s.face_pressure_MPa)
         cases[name] = case
-        _save_store(store_path, settings, cases)
+        save_store(store_path, settings, cases)
     # every case of these compartments in the store: this run's and those earlier runs added
     wanted = [c for c in cases.values() if c["compartment"] in compartments]
     usable = [c for c in wanted if c.get("converged") and c["fe"]["contact_area_mm2"] > 0]

@@ -44,9 +44,10 @@ CALIBRATED_QUANTITIES = ("peak_pressure_2mm2_MPa", "contact_area_mm2")
 #: The issue's goal on held-out FE solves: peak pressure and contact area within 10 %.
 GOAL_PERCENT = 10.0
 
-#: Aggregate moduli searched (MPa): the coarse scan's log-spaced grid, then a bounded refinement.
-SEARCH_BOUNDS_MPa = (1.0, 1000.0)
-SCAN_POINTS = 13
+#: Aggregate moduli searched (MPa): the coarse scan's log-spaced grid (×1.78 a step), then a bounded
+#: refinement. Up to 10⁴: a nearly incompressible FE layer (the hip's) calls for K near 10³.
+SEARCH_BOUNDS_MPa = (1.0, 10_000.0)
+SCAN_POINTS = 17
 #: Power-law exponents searched: a grid of EXPONENT_GRID_POINTS, then a bounded refinement.
 EXPONENT_BOUNDS = (1.0, 2.0)
 EXPONENT_GRID_POINTS = 5

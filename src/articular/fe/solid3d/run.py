@@ -102,6 +102,19 @@ class SurfaceResult:
         return float(np.sum(self.face_pressure_MPa * self.face_area_mm2))
 
     @property
+    def pressure_resultant_N(self) -> np.ndarray:
+        """(3,) ∫ p n dA (N, n the outward unit face normal): the contact force this surface exerts on the opposing
+        body — at equilibrium minus the load pushing that body in. On a curved contact its magnitude is below
+        :attr:`pressure_force_N`, the scalar integral."""
+        x = self.coordinates_mm[self.faces]
+        if self.faces.shape[1] == 3:
+            n = np.cross(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0])
+        else:
+            n = np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 1])
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
+        return (self.face_pressure_MPa * self.face_area_mm2) @ n
+
+    @property
     def peak_pressure_MPa(self) -> float:
         p = np.where(self.in_contact, self.pressure_MPa, 0.0)
         return float(p.max()) if len(p) else 0.0
