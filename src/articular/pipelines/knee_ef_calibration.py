@@ -1,10 +1,11 @@
 """An EF of a segmented knee calibrated against FE solves of the same knee (`articular ef-calibrate`, issue #11).
 
-For every compartment and load asked, the compartment's cartilage (:mod:`articular.fe.solid3d.knee`)
-is solved in CalculiX — wedge layers on rigid bones, the femur driven along the knee's superior
-axis to the depth at which EF with the FE's own constants carries the load; the FE then carries
-what it carries (about 0.75 of it on the shared MRI), and every comparison is at the FE's force.
-Then:
+For every compartment, pose (femur flexion) and load asked, the compartment's cartilage
+(:mod:`articular.fe.solid3d.knee`) is solved in CalculiX — wedge layers on rigid bones, the femur
+driven along the knee's superior axis to the depth at which EF with the FE's own constants
+carries the load; the FE then carries what it carries (about 0.75 of it on the shared MRI), and
+every comparison is at the FE's force. Then, over every case of those compartments in the store
+(this run's and earlier runs'):
 
 * the calibration (:func:`~articular.studies.ef_calibration.calibrate_ef`): per compartment the
   power law p = K (d/h)^n (n in [1, 2]; ``exponent_bounds=None``: the linear law, K alone), fitted
@@ -45,7 +46,6 @@ DEFAULT_FORCES_N = (350.0, 700.0, 1050.0)
 #: The DOE grid (the hip study's kind; EF sees only the aggregate modulus of each pair).
 DOE_MODULI_MPa = tuple(float(e) for e in range(2, 21, 2))
 DOE_POISSONS = (0.0, 0.15, 0.3, 0.4, 0.45)
-
 
 
 def _case_name(compartment: str, force_N: float, flexion_deg: float = 0.0) -> str:

@@ -3,9 +3,9 @@
 EF's linear law p = K·d/h sees the cartilage only through the aggregate modulus
 K = (1 − ν)E/((1 + ν)(1 − 2ν)) (the valleys of the (E, ν) DOE follow lines of constant K,
 docs/fe3d.md), so fitting (E, ν) is a one-dimensional search. With one parameter the knee's
-lateral compartment could not be matched in peak pressure and contact area at once (18–32 %
-off in area, docs/fe3d.md): FE's pressure under a contact a few thicknesses wide is more
-peaked than the linear law's. The calibrated law is therefore the power law p = K (d/h)^n
+lateral compartment could not be matched in peak pressure and contact area at once (12–17 %
+off on held-out cases, docs/fe3d.md): FE's pressure under a contact a few thicknesses wide is
+more peaked than the linear law's. The calibrated law is therefore the power law p = K (d/h)^n
 (:mod:`articular.contact.laws`), n between 1 (a compressible thin layer) and 2 (the local form
 of an incompressible one), with K and n fitted per group of faces (a knee compartment): the
 pair whose EF, solved at each FE reference's force, lies closest to FE in the % difference
@@ -17,11 +17,13 @@ is available, but with one parameter it tends to match one quantity exactly and 
 far off: the symmetric % difference is concave in log(EF/FE), so a sum of two that pull in
 opposite directions is least at an end (tested).
 
-What the fit is worth is measured on cases it did not see: each case is left out in turn, K is
-refitted on the rest of its group, and the left-out case's errors are reported
+What the fit is worth is measured on cases it did not see: each case is left out in turn, the
+law is refitted on the rest of its group, and the left-out case's errors are reported
 (:attr:`EfCalibration.held_out`). A group with a single case has no held-out error.
 
-:func:`calibrate_aggregate_modulus` is pure: the EF is a callable, so any joint can be calibrated.
+:func:`calibrate_ef` is pure: the EF is a callable, so any joint can be calibrated (the knee's
+compartments, :mod:`articular.pipelines.knee_ef_calibration`; the hip's instants,
+:mod:`articular.pipelines.hip_fe_vs_ef`).
 """
 
 from __future__ import annotations
