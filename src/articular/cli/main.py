@@ -446,7 +446,8 @@ def ef_vs_fe_cmd(
                              "13.6, K 1359 MPa, force-controlled by the joint reaction; EF on a 50-ring mesh of it) at "
                              "--instants of the walking "
                              "cycle, EF with the FE's constants, the hip study's (E, ν) DOE and the power-law fit."),
-    instants: str = typer.Option("15,32,49", "--instants", help="--hip: % of the walking cycle (comma-separated)."),
+    instants: str = typer.Option("15,32,49", "--instants", help="--hip: % of the walking cycle (comma-separated; "
+                                 "the cycle is sampled every whole %)."),
     rings: int = typer.Option(16, "--rings", help="--hip: FE mesh density of the parametric hip (16: 4.6 k femoral faces, "
                               "8 k wedges)."),
     ef_rings: int = typer.Option(50, "--ef-rings", help="--hip: EF mesh density of the same hip (50: articular run's)."),

@@ -50,7 +50,8 @@ class HipInstant:
 
 
 def hip_instant(percent_cycle: float | None = None, *, n_rings: int = 16, body_mass_kg: float = 75.0) -> HipInstant:
-    """The parametric hip at ``percent_cycle`` of the walking cycle (default: the peak load)."""
+    """The parametric hip at ``percent_cycle`` of the walking cycle (default: the peak load), taken at the
+    nearest whole percent (the cycle is sampled at 101 points)."""
     from articular.examples.hip_walking import walking_cycle
     from articular.geometry.hip import parametric_hip
     from articular.geometry.transforms import rotation_matrix
