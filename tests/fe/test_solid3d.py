@@ -264,6 +264,26 @@ def test_wedge_layer_on_a_rigid_bone_matches_the_axisymmetric_solver():
     assert abs(radius - ref["contact_radius_mm"]) < 0.5 * case.element_size_mm   # the edge within half an element
 
 
+@needs_ccx
+def test_a_yeoh_layer_in_3d_matches_the_axisymmetric_solver():
+    """The same bonded layer with SPEC §5.3's law, second-order Yeoh (C10 1.5, C20 3.0 MPa; K 29 MPa, an initial
+    ν of 0.45), pressed 0.15 mm (7.5 % of the layer): CalculiX's *HYPERELASTIC, YEOH card from articular's
+    material library, NLGEOM, against the own axisymmetric solver with the same law. Measured: force −0.17 %,
+    peak pressure +0.8 % (+4.9 % at 0.06 mm, as the linear layer's), contact radius +0.1 mm (0.4 of an element).
+    The issue asks ≤ 3 % in force."""
+    from articular.fe.materials import material_from_dict
+    from articular.fe.solid3d.bonded_layer import BondedLayerCase, bonded_layer_axisymmetric, bonded_layer_model
+
+    case = BondedLayerCase(depth_mm=0.15, material=material_from_dict("yeoh", {"C10": 1.5, "C20": 3.0, "K": 29.0}))
+    ref = bonded_layer_axisymmetric(case)
+    r = run_solid(bonded_layer_model(case))
+    assert r.converged, r.message
+    assert -4 * r.reference_force_N["sphere"][-1][2] == pytest.approx(ref["force_N"], rel=0.03)
+    s = r.surface("layer", "articular")
+    assert s.peak_pressure_MPa == pytest.approx(ref["peak_pressure_MPa"], rel=0.08)
+    assert abs(np.sqrt(4 * s.contact_area_mm2 / np.pi) - ref["contact_radius_mm"]) < 0.5 * case.element_size_mm
+
+
 def test_a_rough_surface_is_extruded_without_folds():
     """A jagged surface (z noise of 0.3 mm on 0.5 mm triangles, as decimated marching cubes) under
     2 mm of cartilage folds along its raw vertex normals; smoothing the directions and thinning

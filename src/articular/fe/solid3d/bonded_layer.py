@@ -36,6 +36,19 @@ class BondedLayerCase:
     layers: int = 3
     element_mm: float | None = None      # in-plane size near the contact; default a/8
     extent: float = 6.0                  # the layer reaches extent × a from the axis
+    material: object | None = None       # an articular.fe.materials law; None: linear (modulus_MPa, poisson)
+
+    def law(self):
+        """The layer's constitutive law (:mod:`articular.fe.materials`)."""
+        from articular.fe.materials import material_from_dict
+
+        return self.material or material_from_dict("linear", {"E": self.modulus_MPa, "nu": self.poisson})
+
+    @property
+    def confined_modulus_MPa(self) -> float:
+        """Small-strain K + 4G/3 of the law (MPa): the penalty's scale."""
+        m = self.law()
+        return float(m.initial_bulk_modulus_MPa + 4.0 * m.initial_shear_modulus_MPa / 3.0)
 
     @property
     def contact_radius_mm(self) -> float:
@@ -75,14 +88,14 @@ def bonded_layer_model(case: BondedLayerCase = BondedLayerCase()) -> SolidModel:
     cap_x = graded_axis(2.0 * a, 0.8 * h_el, 2.0 * a)
     cap = sphere_cap_mesh(case.radius_mm, cap_x, cap_x, thickness_mm=0.5 * a)
     parts = (
-        Part("layer", n, layer.elements, "C3D15", material=["*ELASTIC", f"{case.modulus_MPa:.10g}, {case.poisson:.10g}"],
+        Part("layer", n, layer.elements, "C3D15", material=case.law().calculix_material(),
              bone_set="bone", reference_mm=np.array([0.0, 0.0, -case.thickness_mm]), node_sets=node_sets,
              face_sets=layer.face_sets),
         Part("sphere", cap.nodes_mm, cap.elements, "C3D8", rigid=True, reference_mm=np.array([0.0, 0.0, case.radius_mm]),
              face_sets={"surface": (cap.faces["contact"], np.full(len(cap.faces["contact"]), 1))}),
     )
     supports = (Support("layer", "x0", (1,)), Support("layer", "y0", (2,)))
-    p_wave = case.modulus_MPa * (1 - case.poisson) / ((1 + case.poisson) * (1 - 2 * case.poisson))
+    p_wave = case.confined_modulus_MPa
     step = LoadStep("indent", displacement_mm={"sphere": (0.0, 0.0, -case.depth_mm), "layer": (0.0, 0.0, 0.0)},
                     nlgeom=True)
     # penalty 100 × the P-wave modulus over the in-plane element: an overclosure of p/K ≈ 5e-4
@@ -108,7 +121,7 @@ def bonded_layer_axisymmetric(case: BondedLayerCase = BondedLayerCase()) -> dict
         settings=IndentationMeshSettings(radial_size_mm=a / 30, fine_extent_mm=1.3 * a, cartilage_elements=6,
                                          bone_elements=2))
     rigid = material_from_dict("linear", {"E": 1e7, "nu": 0.3})
-    layer = material_from_dict("linear", {"E": case.modulus_MPa, "nu": case.poisson})
+    layer = case.law()
     curve = solve_indentation(IndentationProblem(mesh=mesh, materials={"sphere_bone": rigid, "plane_bone": rigid,
                                                                        "plane_cartilage": layer},
                                                  depth_mm=case.depth_mm, steps=2))
