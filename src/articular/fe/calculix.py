@@ -459,7 +459,9 @@ def _read_sta(path: Path) -> dict[int, dict[str, int]]:
     return out
 
 
-def _von_mises(s: np.ndarray) -> np.ndarray:
+def von_mises(s: np.ndarray) -> np.ndarray:
+    """(n,) von Mises stress of (n, 6) stress components in CalculiX's .frd order (σxx, σyy, σzz, then the three
+    shears: their order does not matter here)."""
     sxx, syy, szz, sxy, sxz, syz = np.asarray(s, dtype=float).T
     return np.sqrt(0.5 * ((sxx - syy) ** 2 + (syy - szz) ** 2 + (szz - sxx) ** 2) + 3.0 * (sxy**2 + sxz**2 + syz**2))
 
@@ -648,7 +650,7 @@ def run_calculix(
             for t, arr in dat["stress"].get(region.upper(), []):
                 k = _step_of(t, n_ok)
                 if k is not None and k not in peaks and len(arr):
-                    peaks[k] = float(_von_mises(arr).max())
+                    peaks[k] = float(von_mises(arr).max())
             if peaks:
                 vm[region] = np.array([peaks.get(k, np.nan) for k in range(1, n_ok + 1)])
 

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from articular.errors import InputError
-from articular.fe.calculix import ccx_executable, read_frd, run_ccx_job
+from articular.fe.calculix import ccx_executable, read_frd, run_ccx_job, von_mises
 from articular.fe.solid3d.deck import DeckNumbering, SolidModel, write_deck
 
 __all__ = ["SurfaceResult", "VolumeResult", "SolidResult", "run_solid", "ccx_threads"]
@@ -106,13 +106,7 @@ class SurfaceResult:
         """(3,) ∫ p n dA (N, n the outward unit face normal): the contact force this surface exerts on the opposing
         body — at equilibrium minus the load pushing that body in. On a curved contact its magnitude is below
         :attr:`pressure_force_N`, the scalar integral."""
-        x = self.coordinates_mm[self.faces]
-        if self.faces.shape[1] == 3:
-            n = np.cross(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0])
-        else:
-            n = np.cross(x[:, 2] - x[:, 0], x[:, 3] - x[:, 1])
-        n /= np.linalg.norm(n, axis=1, keepdims=True)
-        return (self.face_pressure_MPa * self.face_area_mm2) @ n
+        return self.face_pressure_MPa @ _face_vector_areas(self.coordinates_mm, self.faces)
 
     @property
     def peak_pressure_MPa(self) -> float:
@@ -156,9 +150,7 @@ class VolumeResult:
 
     @property
     def von_mises_MPa(self) -> np.ndarray:
-        s = self.stress_MPa
-        return np.sqrt(0.5 * ((s[:, 0] - s[:, 1]) ** 2 + (s[:, 1] - s[:, 2]) ** 2 + (s[:, 2] - s[:, 0]) ** 2)
-                       + 3.0 * (s[:, 3] ** 2 + s[:, 4] ** 2 + s[:, 5] ** 2))
+        return von_mises(self.stress_MPa)
 
     @property
     def peak_von_mises_MPa(self) -> float:
@@ -236,12 +228,17 @@ def _step_ends(times, n_steps: int) -> dict[int, float]:
     return {int(round(t)): t for t in times if abs(t - round(t)) < 1e-6 and 1 <= round(t) <= n_steps}
 
 
+def _face_vector_areas(x: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    """(m, 3) each face's area times its outward unit normal (faces: corner indices into x, outward order)."""
+    if faces.shape[1] == 3:
+        return 0.5 * np.cross(x[faces[:, 1]] - x[faces[:, 0]], x[faces[:, 2]] - x[faces[:, 0]])
+    # a quadrilateral's vector area: half the cross product of its diagonals
+    return 0.5 * np.cross(x[faces[:, 2]] - x[faces[:, 0]], x[faces[:, 3]] - x[faces[:, 1]])
+
+
 def _normals(x: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Face areas and area-weighted nodal unit normals (faces: corner indices into x, outward order)."""
-    if faces.shape[1] == 3:
-        n_f = 0.5 * np.cross(x[faces[:, 1]] - x[faces[:, 0]], x[faces[:, 2]] - x[faces[:, 0]])
-    else:   # a quadrilateral's vector area: half the cross product of its diagonals
-        n_f = 0.5 * np.cross(x[faces[:, 2]] - x[faces[:, 0]], x[faces[:, 3]] - x[faces[:, 1]])
+    n_f = _face_vector_areas(x, faces)
     area = np.linalg.norm(n_f, axis=1)
     n_v = np.zeros_like(x)
     for c in range(faces.shape[1]):
@@ -288,6 +285,17 @@ def run_solid(model: SolidModel, *, workdir: str | os.PathLike | None = None, ti
             shutil.rmtree(wd, ignore_errors=True)
 
 
+def _nodal_fields(by_name: dict, n_steps: int, step: int, global_ids: np.ndarray):
+    """``at(block, ncomp) -> (len(global_ids), ncomp)``: a .frd block's values at the end of ``step`` (NaN where a
+    node has none)."""
+    def at(block: str, ncomp: int) -> np.ndarray:
+        times = _step_ends(by_name.get(block, {}), n_steps)
+        vals = by_name.get(block, {}).get(times.get(step, np.nan), {})
+        return np.array([vals.get(int(g), np.full(ncomp, np.nan))[:ncomp] for g in global_ids]).reshape(-1, ncomp)
+
+    return at
+
+
 def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout: str, timed_out: bool,
                   timeout_s: float, wall: float, threads: int) -> SolidResult:
     n_steps = len(model.steps)
@@ -327,12 +335,7 @@ def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout:
             x = np.asarray(p.nodes_mm, float)[nodes]
             area, normal = _normals(x, faces)
             gid = nodes + numbering.node_offset[part] + 1
-
-            def at(block: str, ncomp: int) -> np.ndarray:
-                times = _step_ends(by_name.get(block, {}), n_steps)
-                vals = by_name.get(block, {}).get(times.get(k, np.nan), {})
-                return np.array([vals.get(int(g), np.full(ncomp, np.nan))[:ncomp] for g in gid]).reshape(-1, ncomp)
-
+            at = _nodal_fields(by_name, n_steps, k, gid)
             s = at("STRESS", 6)   # sxx syy szz sxy syz szx (CalculiX .frd order)
             sig = np.empty((len(gid), 3, 3))
             sig[:, 0, 0], sig[:, 1, 1], sig[:, 2, 2] = s[:, 0], s[:, 1], s[:, 2]
@@ -350,15 +353,9 @@ def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout:
             for p in model.parts:
                 if p.rigid:
                     continue
-                gid = np.arange(len(p.nodes_mm)) + numbering.node_offset[p.name] + 1
-
-                def field_at(block: str, ncomp: int) -> np.ndarray:
-                    times = _step_ends(by_name.get(block, {}), n_steps)
-                    vals = by_name.get(block, {}).get(times.get(k, np.nan), {})
-                    return np.array([vals.get(int(g), np.full(ncomp, np.nan))[:ncomp] for g in gid]).reshape(-1, ncomp)
-
+                at = _nodal_fields(by_name, n_steps, k, np.arange(len(p.nodes_mm)) + numbering.node_offset[p.name] + 1)
                 step_volumes[p.name] = VolumeResult(p.name, np.asarray(p.nodes_mm, float), np.asarray(p.elements),
-                                                    p.element_type, field_at("DISP", 3), field_at("STRESS", 6))
+                                                    p.element_type, at("DISP", 3), at("STRESS", 6))
             volumes.append(step_volumes)
 
     errors = list(dict.fromkeys(line.strip() for line in stdout.splitlines() if "*ERROR" in line))
