@@ -112,3 +112,21 @@ def test_an_ef_without_equilibrium_at_some_moduli_is_skipped_not_fatal():
 
     cal = calibrate_ef([thin_layer_ef(600.0, 30.0)], ["medial"], ef, exponent_bounds=None)
     assert cal.aggregate_modulus_MPa["medial"] == pytest.approx(30.0, rel=2e-3)
+
+
+def test_an_ef_that_raises_no_equilibrium_is_skipped_by_the_fit_and_the_doe():
+    """The guard lives in the studies (ef_or_nan), not in each pipeline's EF: a law or grid point whose EF raises
+    EquilibriumError is NaN there and never picked."""
+    from articular.errors import EquilibriumError
+    from articular.studies.ef_doe import ef_doe
+
+    def ef(i, K, n):
+        if K < 8.0:
+            raise EquilibriumError("crushed")
+        return thin_layer_ef(600.0, K, n)
+
+    cal = calibrate_ef([thin_layer_ef(600.0, 30.0)], ["medial"], ef, exponent_bounds=None)
+    assert cal.aggregate_modulus_MPa["medial"] == pytest.approx(30.0, rel=2e-3)
+    doe = ef_doe([thin_layer_ef(600.0, 30.0)], lambda i, E, nu: ef(i, E, 1.0), [4.0, 30.0, 60.0], [0.0],
+                 quantities=("peak_pressure_2mm2_MPa", "contact_area_mm2"))
+    assert doe.best_modulus_MPa == 30.0 and np.isnan(doe.mean_percent[0, 0])

@@ -129,6 +129,16 @@ def surface_metrics(res: FaceResults, *, about_mm=None, mask: np.ndarray | None 
     )
 
 
+def comparison_metrics(state) -> dict:
+    """What an EF is compared with FE by, on surface b of a :class:`~articular.contact.ef.ContactState`:
+    ``contact_area_mm2``, ``peak_pressure_MPa``, ``peak_pressure_2mm2_MPa``, ``mean_pressure_MPa`` (from
+    :func:`surface_metrics`), and ``crushed_faces`` of both surfaces."""
+    m = surface_metrics(state.side("b"))
+    return {"contact_area_mm2": m.contact_area_mm2, "peak_pressure_MPa": m.peak_pressure_MPa,
+            "peak_pressure_2mm2_MPa": float(m.peak_pressure_2mm2_MPa), "mean_pressure_MPa": m.mean_pressure_MPa,
+            "crushed_faces": int(state.side("a").crushed.sum() + state.side("b").crushed.sum())}
+
+
 def contact_force_N(res: FaceResults, mask: np.ndarray | None = None) -> np.ndarray:
     """(3,) float, N: the contact force on a surface (of the faces in ``mask``), as
     :func:`surface_metrics`'s ``force_N`` but without the rest (no 2 mm² peak search)."""

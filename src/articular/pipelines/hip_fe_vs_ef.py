@@ -70,14 +70,13 @@ def hip_ef_vs_fe(out: str | Path, *, instants_percent=DEFAULT_INSTANTS, n_rings:
         cannot be written, ``ccx`` missing, a store in ``out`` computed with other settings, or no
         FE case that converged. Cases that do not converge are kept (``failed``) and left out.
     """
-    from articular.contact.laws import aggregate_modulus
     from articular.fe.calculix import ccx_executable
     from articular.fe.materials import material_from_dict
     from articular.fe.solid3d.hip import HIP_FE_MATERIAL, hip_ef, hip_instant, hip_model
     from articular.fe.solid3d.run import run_solid
     from articular.io.output import check_output_dir, prepare_output_dir
     from articular.studies.ef_calibration import calibrate_ef
-    from articular.studies.ef_doe import ef_doe, percent_difference
+    from articular.studies.ef_doe import ef_doe, ef_or_nan, percent_difference
 
     say = progress or (lambda msg: None)
     instants = tuple(dict.fromkeys(float(p) for p in instants_percent))
@@ -114,16 +113,10 @@ def hip_ef_vs_fe(out: str | Path, *, instants_percent=DEFAULT_INSTANTS, n_rings:
         if r.converged:
             s = r.surface("acetabular", "articular")
             case["fe"] = {"force_N": float(np.linalg.norm(r.reference_force_N["femoral"][-1])),
-                          "femur_translation_mm": r.reference_displacement_mm["femoral"][-1].tolist(),
-                          "contact_area_mm2": s.contact_area_mm2, "contact_area_rules_mm2": s.contact_area_rules_mm2,
-                          "peak_pressure_MPa": s.peak_pressure_MPa, "peak_pressure_2mm2_MPa": s.peak_pressure_2mm2_MPa,
-                          "mean_pressure_MPa": s.mean_pressure_MPa, "peak_location_mm": s.peak_location_mm.tolist(),
-                          "pressure_resultant_N": s.pressure_resultant_N.tolist(),
+                          "femur_translation_mm": r.reference_displacement_mm["femoral"][-1].tolist(), **s.metrics(),
                           "von_mises_peak_MPa": {part: r.volume(part).peak_von_mises_MPa
                                                  for part in ("femoral", "acetabular")}}
-            case["pressure_map"] = f"fe_{name}.npz"
-            np.savez_compressed(folder / case["pressure_map"], coordinates_mm=s.coordinates_mm, faces=s.faces,
-                                face_pressure_MPa=s.face_pressure_MPa)
+            case["pressure_map"] = s.save_npz(folder / f"fe_{name}.npz").name
         cases[name] = case
         save_store(store_path, settings, cases)
     wanted = [cases[f"hip_{p:g}pc"] for p in instants]
@@ -135,27 +128,23 @@ def hip_ef_vs_fe(out: str | Path, *, instants_percent=DEFAULT_INSTANTS, n_rings:
     inst = [hip_instant(c["percent_cycle"], n_rings=ef_rings, body_mass_kg=body_mass_kg) for c in usable]
 
     def ef_at(i: int, E: float, nu: float, n: float = 1.0) -> dict:
-        from articular.errors import EquilibriumError
-
-        try:
-            return hip_ef(inst[i], modulus_MPa=E, poisson=nu, exponent=n)
-        except EquilibriumError:
-            return {q: float("nan") for q in (*HIP_QUANTITIES, "peak_pressure_MPa", "mean_pressure_MPa", "force_N")}
+        return hip_ef(inst[i], modulus_MPa=E, poisson=nu, exponent=n, warn=False)
 
     say(f"EF against {len(usable)} FE case(s): own constants, the (E, ν) DOE, the power-law fit")
     t1 = time.perf_counter()
     E_own, nu_own = _small_strain(G, K)
-    own = [ef_at(i, E_own, nu_own) for i in range(len(usable))]
+    shown = (*HIP_QUANTITIES, "peak_pressure_MPa", "mean_pressure_MPa", "crushed_faces")
+    own = [ef_or_nan(ef_at, shown, i, E_own, nu_own) for i in range(len(usable))]
     doe = ef_doe(refs, lambda i, e, nu: ef_at(i, e, nu), DOE_MODULI_MPa, DOE_POISSONS, quantities=HIP_QUANTITIES)
     cal = calibrate_ef(refs, ["hip"] * len(refs), lambda i, k, n: ef_at(i, k, 0.0, n), HIP_QUANTITIES)
     ef_s = time.perf_counter() - t1
-    rows = []
+    rows, bests = [], []
     for i, c in enumerate(usable):
-        best = ef_at(i, doe.best_modulus_MPa, doe.best_poisson)
+        best = ef_or_nan(ef_at, shown, i, doe.best_modulus_MPa, doe.best_poisson)
+        bests.append(best)
         row = {"name": c["name"], "percent_cycle": c["percent_cycle"], "load_BW": states[c["percent_cycle"]].load_BW,
                "load_N": states[c["percent_cycle"]].load_N.tolist(), "fe": refs[i],
-               "ef_own_constants": {q: own[i][q] for q in (*HIP_QUANTITIES, "peak_pressure_MPa", "mean_pressure_MPa")},
-               "ef_doe_best": {q: best[q] for q in (*HIP_QUANTITIES, "peak_pressure_MPa", "mean_pressure_MPa")}}
+               "ef_own_constants": {q: own[i][q] for q in shown}, "ef_doe_best": {q: best[q] for q in shown}}
         row["percent_own"] = {q: percent_difference(refs[i][q], own[i][q]) for q in HIP_QUANTITIES}
         row["percent_doe_best"] = {q: percent_difference(refs[i][q], best[q]) for q in HIP_QUANTITIES}
         rows.append(row)
@@ -163,7 +152,7 @@ def hip_ef_vs_fe(out: str | Path, *, instants_percent=DEFAULT_INSTANTS, n_rings:
         "joint": "parametric hip (articular run's), built-in walking cycle", "n_rings": n_rings,
         "ef_rings": ef_rings, "layers": layers,
         "fe_material": {**HIP_FE_MATERIAL, "small_strain_E_MPa": E_own, "small_strain_poisson": nu_own,
-                        "confined_modulus_MPa": aggregate_modulus(E_own, nu_own)},
+                        "confined_modulus_MPa": material.initial_confined_modulus_MPa},
         "cases": rows, "failed": failed, "doe": doe.to_dict(), "calibration": cal.to_dict(),
         "fe_cases": usable,
         "units": {"force": "N", "area": "mm2", "pressure": "MPa", "modulus": "MPa", "length": "mm"},
@@ -176,7 +165,7 @@ def hip_ef_vs_fe(out: str | Path, *, instants_percent=DEFAULT_INSTANTS, n_rings:
         files["doe_png"] = str(doe_heatmap_png(folder / "ef_doe.png", doe, title=(
             f"parametric hip, EF (E, ν) against {len(usable)} FE instant(s): best E {doe.best_modulus_MPa:g} MPa, "
             f"ν {doe.best_poisson:g}")))
-        maps = _maps(folder / "hip_ef_vs_fe.png", folder, usable, inst, doe, ef_at)
+        maps = _maps(folder / "hip_ef_vs_fe.png", folder, usable, inst, doe, bests)
         if maps is not None:
             files["maps_png"] = str(maps)
     summary["files"] = files
@@ -185,17 +174,18 @@ def hip_ef_vs_fe(out: str | Path, *, instants_percent=DEFAULT_INSTANTS, n_rings:
     return summary
 
 
-def _maps(path: Path, folder: Path, usable: list[dict], inst: list, doe, ef_at) -> Path | None:
-    """Per instant: the acetabular pressure of FE and of EF at the DOE's best (E, ν), seen along the cup's axis."""
+def _maps(path: Path, folder: Path, usable: list[dict], inst: list, doe, bests: list[dict]) -> Path | None:
+    """Per instant: the acetabular pressure of FE and of EF at the DOE's best (E, ν) (``bests``, solved already),
+    seen along the cup's axis; instants without a kept FE map or without an EF equilibrium are left out."""
     from articular.geometry.surface import Surface
     from articular.reports.figures import surface_maps_png
 
     panels = []
     for i, c in enumerate(usable):
-        if not (folder / c.get("pressure_map", "-")).is_file():   # a store copied without its maps
-            continue
+        best = bests[i]
+        if not (folder / c.get("pressure_map", "-")).is_file() or "acetabular_pressure_MPa" not in best:
+            continue           # a store copied without its maps, or no EF equilibrium there
         m = np.load(folder / c["pressure_map"])
-        best = ef_at(i, doe.best_modulus_MPa, doe.best_poisson)
         axis = -inst[i].acetabular.face_normals.mean(axis=0)       # from the head towards the cup
         view = dict(view_dir=tuple(axis / np.linalg.norm(axis)), up=(0.0, 1.0, 0.0))
         label = f"{c['name']} pressure (MPa)"

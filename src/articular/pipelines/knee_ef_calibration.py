@@ -111,8 +111,8 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
     from articular.io.labelmap import LabelMap, read_label_map
     from articular.io.output import check_output_dir, prepare_output_dir
     from articular.io.provenance import file_sha256
-    from articular.studies.ef_calibration import calibrate_ef
-    from articular.studies.ef_doe import ef_doe
+    from articular.studies.ef_calibration import calibrate_ef, objective_percent
+    from articular.studies.ef_doe import ef_doe, ef_or_nan, percent_difference
 
     say = progress or (lambda msg: None)
     compartments = tuple(dict.fromkeys(compartments))
@@ -173,15 +173,8 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
                 "converged": r.converged, "message": r.message, "wall_s": r.wall_s, "mesh": mesh}
         if r.converged:
             s = r.surface("tibial", "articular")
-            case["fe"] = {"force_N": -float(r.reference_force_N["femoral"][-1][2]),
-                          "contact_area_mm2": s.contact_area_mm2, "peak_pressure_MPa": s.peak_pressure_MPa,
-                          "peak_pressure_2mm2_MPa": s.peak_pressure_2mm2_MPa,
-                          "mean_pressure_MPa": s.mean_pressure_MPa,
-                          "contact_area_rules_mm2": s.contact_area_rules_mm2,
-                          "peak_location_mm": s.peak_location_mm.tolist()}
-            case["pressure_map"] = f"fe_{name}.npz"
-            np.savez_compressed(folder / case["pressure_map"], coordinates_mm=s.coordinates_mm, faces=s.faces,
-                                face_pressure_MPa=s.face_pressure_MPa)
+            case["fe"] = {"force_N": -float(r.reference_force_N["femoral"][-1][2]), **s.metrics()}
+            case["pressure_map"] = s.save_npz(folder / f"fe_{name}.npz").name
         cases[name] = case
         save_store(store_path, settings, cases)
     # every case of these compartments in the store: this run's and those earlier runs added
@@ -193,17 +186,10 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
     refs = [c["fe"] for c in usable]
 
     def ef_at(i: int, K: float, n: float = 1.0) -> dict:
-        """EF of case i at the FE's force, aggregate modulus K (ν 0 makes E = K), exponent n; NaN where EF has no
-        equilibrium (far from the fit, a scan point may crush the layer until it cannot balance)."""
-        from articular.errors import EquilibriumError
-
+        """EF of case i at the FE's force, aggregate modulus K (ν 0 makes E = K), exponent n."""
         c = usable[i]
-        try:
-            return compartment_ef(compartment(c["compartment"], c.get("flexion_deg", 0.0)), force_N=refs[i]["force_N"],
-                                  modulus_MPa=K, poisson=0.0, exponent=n, warn=False)
-        except EquilibriumError:
-            return {q: float("nan") for q in ("contact_area_mm2", "peak_pressure_2mm2_MPa", "peak_pressure_MPa",
-                                              "mean_pressure_MPa", "force_N", "depth_mm", "crushed_faces")}
+        return compartment_ef(compartment(c["compartment"], c.get("flexion_deg", 0.0)), force_N=refs[i]["force_N"],
+                              modulus_MPa=K, poisson=0.0, exponent=n, warn=False)
 
     say(f"calibration on {len(usable)} FE case(s): {computed} computed now, {len(usable) - computed} from the store")
     t1 = time.perf_counter()
@@ -212,14 +198,19 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
                  quantities=cal.quantities)
     fit_s = time.perf_counter() - t1
     own_K = aggregate_modulus(modulus_MPa, poisson)
-    uncalibrated = [{"case": i, **{f"percent_{q}": _pct(refs[i][q], ef_at(i, own_K)[q]) for q in cal.quantities}}
-                    for i in range(len(usable))]
+    uncalibrated = []
+    for i in range(len(usable)):
+        got = ef_or_nan(ef_at, cal.quantities, i, own_K)
+        uncalibrated.append({"case": i, **{f"percent_{q}": percent_difference(refs[i][q], got[q])
+                                           for q in cal.quantities}})
     names = [c["name"] for c in usable]
     for rows in (cal.fitted, cal.held_out, uncalibrated):
         for r in rows:
             r["name"] = names[r["case"]]
-    for r in cal.fitted:
-        r["crushed_faces"] = ef_at(r["case"], r["aggregate_modulus_MPa"], r["exponent"])["crushed_faces"]
+    fitted_ef = [ef_or_nan(ef_at, (*cal.quantities, "crushed_faces"), r["case"], r["aggregate_modulus_MPa"],
+                           r["exponent"]) for r in cal.fitted]          # each case once at its law: rows and maps
+    for r, got in zip(cal.fitted, fitted_ef):
+        r["crushed_faces"] = got["crushed_faces"]
     summary = {
         "format": "articular-ef-calibration", "version": 1, "joint": "knee",
         "law": "power" if exponent_bounds is not None else "linear",
@@ -228,7 +219,7 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
         "aggregate_modulus_MPa": cal.aggregate_modulus_MPa, "exponent": cal.exponent,
         "applies_to": "the tibiofemoral cartilage layers of each compartment (menisci keep their own constants)",
         "fe": {"law": "linear elastic, small strain", **material, "aggregate_modulus_MPa": own_K, "layers": layers,
-               "surface_faces": surface_faces, "cases": [{k: v for k, v in c.items()} for c in usable],
+               "surface_faces": surface_faces, "cases": usable,
                "failed": failed},
         "calibration": cal.to_dict(), "ef_at_fe_constants": uncalibrated,
         "doe": doe.to_dict(),
@@ -243,25 +234,18 @@ def knee_ef_calibration(label_map, out: str | Path, *, compartments=("medial", "
         for g, fit in cal.fits.items():     # a dense curve around the fit (the coarse scan misses its sharp minimum)
             members = [i for i, c in enumerate(usable) if c["compartment"] == g]
             Ks = fit.aggregate_modulus_MPa * np.geomspace(0.25, 4.0, 49)
-            combine = np.max if cal.objective == "max" else np.mean
-            curves[g] = (Ks, [float(combine([_pct(refs[i][q], ef_at(i, K, fit.exponent)[q]) for i in members
-                                             for q in cal.quantities])) for K in Ks])
+            curves[g] = (Ks, [objective_percent(refs, members, ef_at, K, fit.exponent, cal.quantities, cal.objective)
+                              for K in Ks])
         files["fit_png"] = str(_fit_png(folder / "ef_calibration.png", cal, names, own_K, curves))
         files["doe_png"] = str(doe_heatmap_png(folder / "ef_doe.png", doe, title=(
             f"EF (E, ν) against {len(usable)} FE case(s): best E {doe.best_modulus_MPa:g} MPa, ν {doe.best_poisson:g}")))
-        maps = _maps_png(folder / "ef_calibration_maps.png", folder, usable, compartment, cal)
+        maps = _maps_png(folder / "ef_calibration_maps.png", folder, usable, compartment, cal, fitted_ef)
         if maps is not None:
             files["maps_png"] = str(maps)
     summary["files"] = files
     summary["timings_s"]["total"] = time.perf_counter() - t0
     (folder / "ef_calibration.json").write_text(json.dumps(summary, indent=2))
     return summary
-
-
-def _pct(fe: float, ef: float) -> float:
-    from articular.studies.ef_doe import percent_difference
-
-    return percent_difference(float(fe), float(ef))
 
 
 def _fit_png(path: Path, cal, names: list[str], own_K: float, curves: dict) -> Path:
@@ -301,23 +285,21 @@ def _fit_png(path: Path, cal, names: list[str], own_K: float, curves: dict) -> P
     return path
 
 
-def _maps_png(path: Path, folder: Path, usable: list[dict], compartment, cal) -> Path | None:
-    """Per case: the FE tibial pressure and the calibrated EF's at the FE's force, seen from above, one colour range
-    per case (cases whose ``fe_*.npz`` is missing are left out; None when none has one)."""
-    from articular.fe.solid3d.knee import compartment_ef
+def _maps_png(path: Path, folder: Path, usable: list[dict], compartment, cal, fitted_ef: list[dict]) -> Path | None:
+    """Per case: the FE tibial pressure and the calibrated EF's at the FE's force (``fitted_ef``, solved already),
+    seen from above, one colour range per case (cases whose ``fe_*.npz`` is missing, or without an EF
+    equilibrium, are left out; None when none is left)."""
     from articular.geometry.surface import Surface
     from articular.reports.figures import surface_maps_png
 
     view = dict(view_dir=(0.0, 0.0, -1.0), up=(1.0, 0.0, 0.0), orientation={"medial": (0.0, 1.0, 0.0)})
     panels = []
-    for c in usable:
-        if not (folder / c.get("pressure_map", "-")).is_file():   # a store copied without its maps
-            continue
+    for c, ef in zip(usable, fitted_ef):
+        if not (folder / c.get("pressure_map", "-")).is_file() or "tibial_pressure_MPa" not in ef:
+            continue           # a store copied without its maps, or no EF equilibrium there
         m = np.load(folder / c["pressure_map"])
         comp = compartment(c["compartment"], c.get("flexion_deg", 0.0))
         fit = cal.fits[c["compartment"]]
-        ef = compartment_ef(comp, force_N=c["fe"]["force_N"], modulus_MPa=fit.aggregate_modulus_MPa, poisson=0.0,
-                            exponent=fit.exponent, warn=False)
         label = f"{c['name']} pressure (MPa)"        # one range per case: the label is the sharing key
         # to 1.25 × the larger 2 mm² peak: a single crushed rim face would otherwise set the range
         top = 1.25 * max(c["fe"]["peak_pressure_2mm2_MPa"], ef["peak_pressure_2mm2_MPa"])

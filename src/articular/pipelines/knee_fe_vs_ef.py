@@ -52,6 +52,7 @@ def knee_ef_vs_fe(label_map, *, compartment: str = "medial", force_N: float = 70
     from articular.fe.solid3d.run import run_solid
     from articular.geometry.knee import knee_from_label_map
     from articular.io.output import check_output_dir, prepare_output_dir
+    from articular.studies.ef_doe import percent_difference
 
     if compartment not in ("medial", "lateral"):
         raise InputError(f"compartment: expected medial or lateral, got {compartment!r}")
@@ -89,17 +90,14 @@ def knee_ef_vs_fe(label_map, *, compartment: str = "medial", force_N: float = 70
     if result.converged:
         surf = result.surface("tibial", "articular")
         fe = {"depth_mm": -float(result.reference_displacement_mm["femoral"][-1][2]) - comp.gap_mm,
-              "force_N": -float(result.reference_force_N["femoral"][-1][2]), "contact_area_mm2": surf.contact_area_mm2,
-              "peak_pressure_MPa": surf.peak_pressure_MPa, "peak_pressure_2mm2_MPa": surf.peak_pressure_2mm2_MPa,
-              "mean_pressure_MPa": surf.mean_pressure_MPa}
+              "force_N": -float(result.reference_force_N["femoral"][-1][2]), **surf.metrics()}
         rows = {"fe": fe, "ef_at_fe_depth": compartment_ef(comp, depth_mm=fe["depth_mm"], **material),
                 "ef_at_fe_force": compartment_ef(comp, force_N=fe["force_N"], **material)}
         ef = rows["ef_at_fe_force"]
         summary["rows"] = {k: {q: v[q] for q in QUANTITIES} for k, v in rows.items()}
         summary["difference_at_equal_force"] = {
-            q: {"raw": fe[q] - ef[q], "percent": 100.0 * abs(fe[q] - ef[q]) / (0.5 * (fe[q] + ef[q]))}
-            for q in QUANTITIES[2:]}
-        summary["fe_peak_location_mm"] = surf.peak_location_mm.tolist()
+            q: {"raw": fe[q] - ef[q], "percent": percent_difference(fe[q], ef[q])} for q in QUANTITIES[2:]}
+        summary["fe_peak_location_mm"] = fe["peak_location_mm"]
         if result.volumes:
             summary["fe_von_mises"] = {
                 part: {"peak_MPa": result.volume(part).peak_von_mises_MPa,

@@ -34,10 +34,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from articular.errors import InputError
-from articular.studies.ef_doe import percent_difference
+from articular.studies.ef_doe import ef_or_nan, percent_difference
 
-__all__ = ["EfCalibration", "EfFit", "calibrate_ef", "fit_ef", "CALIBRATED_QUANTITIES", "GOAL_PERCENT",
-           "OBJECTIVES", "EXPONENT_BOUNDS"]
+__all__ = ["EfCalibration", "EfFit", "calibrate_ef", "fit_ef", "objective_percent", "CALIBRATED_QUANTITIES",
+           "GOAL_PERCENT", "OBJECTIVES", "EXPONENT_BOUNDS"]
 
 #: Compared by default: the 2 mm² peak pressure (as the knee stance reports; a pressure sensor's
 #: element) and the contact area.
@@ -80,14 +80,24 @@ class EfFit:
     scan: np.ndarray = field(repr=False)
 
 
-def _fit_modulus(references, cases, ef, quantities, combine, n: float, bounds_MPa) -> tuple[float, float, np.ndarray]:
+def objective_percent(references: Sequence[Mapping[str, float]], cases: Sequence[int],
+                      ef: Callable[[int, float, float], Mapping[str, float]], K_MPa: float, exponent: float,
+                      quantities: Sequence[str] = CALIBRATED_QUANTITIES, objective: str = "max") -> float:
+    """The fitted objective (%) at one law: the largest (``"max"``) or mean (``"mean"``) % difference over
+    ``cases`` and ``quantities``; +inf where EF finds no equilibrium in a case (:func:`~articular.studies.ef_doe.ef_or_nan`)."""
+    diffs = []
+    for i in cases:            # one EF solve per case, all quantities from it
+        got = ef_or_nan(ef, quantities, i, K_MPa, exponent)
+        diffs += [percent_difference(float(references[i][q]), float(got[q])) for q in quantities]
+    v = float(np.max(diffs) if objective == "max" else np.mean(diffs))
+    return v if np.isfinite(v) else float("inf")
+
+
+def _fit_modulus(references, cases, ef, quantities, objective: str, n: float, bounds_MPa) -> tuple[float, float, np.ndarray]:
     from scipy.optimize import minimize_scalar
 
     def of(log_k: float) -> float:
-        k = float(np.exp(log_k))
-        v = float(combine([percent_difference(float(references[i][q]), float(ef(i, k, n)[q]))
-                           for i in cases for q in quantities]))
-        return v if np.isfinite(v) else float("inf")      # an EF without equilibrium there (NaN) never wins
+        return objective_percent(references, cases, ef, float(np.exp(log_k)), n, quantities, objective)
 
     grid = np.linspace(np.log(bounds_MPa[0]), np.log(bounds_MPa[1]), SCAN_POINTS)
     values = np.array([of(g) for g in grid])
@@ -114,8 +124,8 @@ def fit_ef(references: Sequence[Mapping[str, float]], cases: Sequence[int],
     objective is piecewise smooth with shallow local minima — and a bounded Brent refinement
     between the best scan point's neighbours.
 
-    ``ef(case_index, K_MPa, n) -> mapping`` is EF of that case at the FE's load (NaN values where EF finds
-    no equilibrium: such a law is never picked). ``around`` (a fit on
+    ``ef(case_index, K_MPa, n) -> mapping`` is EF of that case at the FE's load (where it raises
+    :class:`~articular.errors.EquilibriumError` or returns NaN, that law is never picked). ``around`` (a fit on
     more cases, e.g. before one is held out) narrows the search to K within ×/÷ 4 and n within
     ± 0.25 of it, which the held-out refits use.
     """
@@ -125,7 +135,6 @@ def fit_ef(references: Sequence[Mapping[str, float]], cases: Sequence[int],
         raise InputError("the calibration needs at least one FE reference case to fit")
     if objective not in OBJECTIVES:
         raise InputError(f"objective: expected one of {OBJECTIVES}, got {objective!r}")
-    combine = np.max if objective == "max" else np.mean
     fits: dict[float, tuple[float, float, np.ndarray]] = {}
     grid_points = EXPONENT_GRID_POINTS
     if around is not None:
@@ -139,7 +148,7 @@ def fit_ef(references: Sequence[Mapping[str, float]], cases: Sequence[int],
     def at(n: float) -> float:
         n = float(n)
         if n not in fits:
-            fits[n] = _fit_modulus(references, cases, ef, quantities, combine, n, bounds_MPa)
+            fits[n] = _fit_modulus(references, cases, ef, quantities, objective, n, bounds_MPa)
         return fits[n][1]
 
     if exponent_bounds is None:
@@ -263,7 +272,8 @@ def calibrate_ef(references: Sequence[Mapping[str, float]], groups: Sequence[str
     def row(i: int, fit: EfFit) -> dict:
         return {"case": i, "group": groups[i], "aggregate_modulus_MPa": fit.aggregate_modulus_MPa,
                 "exponent": fit.exponent,
-                **_case_errors(references[i], ef(i, fit.aggregate_modulus_MPa, fit.exponent), quantities)}
+                **_case_errors(references[i], ef_or_nan(ef, quantities, i, fit.aggregate_modulus_MPa, fit.exponent),
+                               quantities)}
 
     fitted = [row(i, fits[groups[i]]) for i in range(n_cases)]
     def without(g: str, i: int) -> EfFit:

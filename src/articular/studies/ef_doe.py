@@ -17,13 +17,25 @@ import numpy as np
 
 from articular.errors import InputError
 
-__all__ = ["EfDoe", "ef_doe", "percent_difference", "doe_heatmap_png"]
+__all__ = ["EfDoe", "ef_doe", "percent_difference", "doe_heatmap_png", "ef_or_nan"]
 
 
 def percent_difference(fe: float, ef: float) -> float:
     """100·|FE − EF| / ((FE + EF)/2) (SPEC §8); 0 when both are 0."""
     mean = 0.5 * (fe + ef)
     return 0.0 if fe == ef else float(100.0 * abs(fe - ef) / mean) if mean else float("inf")
+
+
+def ef_or_nan(ef: Callable[..., Mapping[str, float]], quantities: Sequence[str], *args) -> Mapping[str, float]:
+    """``ef(*args)``, or NaN for every quantity where EF finds no equilibrium there (far from a fit, or at an
+    extreme of a grid, the layer can be crushed until it cannot balance the load): such a point never wins a
+    search, and the search goes on."""
+    from articular.errors import EquilibriumError
+
+    try:
+        return ef(*args)
+    except EquilibriumError:
+        return {q: float("nan") for q in quantities}
 
 
 @dataclass(frozen=True)
@@ -63,7 +75,8 @@ def ef_doe(references: Sequence[Mapping[str, float]], ef: Callable[[int, float, 
         Per case, the FE values of ``quantities`` (and whatever else; ignored).
     ef : callable
         ``ef(case_index, E_MPa, nu) -> mapping`` with the same quantities, EF solved for that case
-        (at the FE's load).
+        (at the FE's load); a point where it raises :class:`~articular.errors.EquilibriumError` is NaN
+        on the maps and never the best.
     moduli_MPa, poissons : sequences
         The grid (MPa; ν in [0, 0.5)).
     quantities : sequence of str
@@ -90,7 +103,7 @@ def ef_doe(references: Sequence[Mapping[str, float]], ef: Callable[[int, float, 
         for j, n in enumerate(nu):
             cases = []
             for k, ref in enumerate(references):
-                got = ef(k, float(e), float(n))
+                got = ef_or_nan(ef, quantities, k, float(e), float(n))
                 row = {"case": k}
                 for q in quantities:
                     d = percent_difference(float(ref[q]), float(got[q]))
@@ -99,7 +112,7 @@ def ef_doe(references: Sequence[Mapping[str, float]], ef: Callable[[int, float, 
                 cases.append(row)
             rows[(i, j)] = cases
     mean = np.mean([pct[q] for q in quantities], axis=0)
-    i, j = np.unravel_index(int(np.argmin(mean)), mean.shape)
+    i, j = np.unravel_index(int(np.argmin(np.where(np.isfinite(mean), mean, np.inf))), mean.shape)
     return EfDoe(E, nu, tuple(quantities), pct, mean, float(E[i]), float(nu[j]), rows[(i, j)])
 
 
@@ -120,9 +133,9 @@ def doe_heatmap_png(path: str | Path, doe: EfDoe, *, title: str = "") -> Path:
         ax.set_yticks(range(len(doe.moduli_MPa)), [f"{v:g}" for v in doe.moduli_MPa], fontsize=7)
         ax.set_xlabel("EF Poisson's ratio ν")
         ax.set_ylabel("EF modulus E (MPa)")
-        bi, bj = np.unravel_index(int(np.argmin(values)), values.shape)
+        bi, bj = np.unravel_index(int(np.argmin(np.where(np.isfinite(values), values, np.inf))), values.shape)
         ax.plot(bj, bi, marker="+", color="red", markersize=12, mew=2)
-        ax.set_title(f"{name}: min {values.min():.1f} %", fontsize=9)
+        ax.set_title(f"{name}: min {np.nanmin(values):.1f} %", fontsize=9)
         fig.colorbar(im, ax=ax, label="% difference FE vs EF")
     fig.suptitle(title or f"EF (E, ν) against FE: best E {doe.best_modulus_MPa:g} MPa, ν {doe.best_poisson:g}")
     fig.tight_layout()

@@ -163,6 +163,12 @@ class Material(abc.ABC):
     def initial_bulk_modulus_MPa(self) -> float:
         """Bulk modulus of the law linearised at F = I (MPa)."""
 
+    @property
+    def initial_confined_modulus_MPa(self) -> float:
+        """K + 4G/3 of the law linearised at F = I (MPa): the stiffness of a laterally confined layer
+        (for a linear law the aggregate modulus (1 − ν)E/((1 + ν)(1 − 2ν)))."""
+        return float(self.initial_bulk_modulus_MPa + 4.0 * self.initial_shear_modulus_MPa / 3.0)
+
     @abc.abstractmethod
     def calculix_material(self) -> list[str]:
         """CalculiX input lines (keyword line, then data lines) defining exactly this law."""

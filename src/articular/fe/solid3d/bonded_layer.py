@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from articular.errors import InputError
-from articular.fe.solid3d.deck import ContactPair, LoadStep, Part, SolidModel, Support
+from articular.fe.solid3d.deck import ContactPair, LoadStep, Part, SolidModel, Support, layer_penalty_MPa_per_mm
 from articular.fe.solid3d.layer_mesh import extrude_layer
 from articular.fe.solid3d.mesh import graded_axis, sphere_cap_mesh
 
@@ -43,12 +43,6 @@ class BondedLayerCase:
         from articular.fe.materials import material_from_dict
 
         return self.material or material_from_dict("linear", {"E": self.modulus_MPa, "nu": self.poisson})
-
-    @property
-    def confined_modulus_MPa(self) -> float:
-        """Small-strain K + 4G/3 of the law (MPa): the penalty's scale."""
-        m = self.law()
-        return float(m.initial_bulk_modulus_MPa + 4.0 * m.initial_shear_modulus_MPa / 3.0)
 
     @property
     def contact_radius_mm(self) -> float:
@@ -95,13 +89,10 @@ def bonded_layer_model(case: BondedLayerCase = BondedLayerCase()) -> SolidModel:
              face_sets={"surface": (cap.faces["contact"], np.full(len(cap.faces["contact"]), 1))}),
     )
     supports = (Support("layer", "x0", (1,)), Support("layer", "y0", (2,)))
-    p_wave = case.confined_modulus_MPa
     step = LoadStep("indent", displacement_mm={"sphere": (0.0, 0.0, -case.depth_mm), "layer": (0.0, 0.0, 0.0)},
                     nlgeom=True)
-    # penalty 100 × the P-wave modulus over the in-plane element: an overclosure of p/K ≈ 5e-4
-    # of the depth here (10 × P over an element through the thickness left 1.7 %, measured as
-    # a force 1.5 % below the axisymmetric reference)
-    contact = ContactPair(("layer", "articular"), ("sphere", "surface"), penalty_MPa_per_mm=100.0 * p_wave / h_el)
+    contact = ContactPair(("layer", "articular"), ("sphere", "surface"),
+                          penalty_MPa_per_mm=layer_penalty_MPa_per_mm(case.law(), h_el))
     return SolidModel(parts, (contact,), supports, (step,),
                       title=f"bonded layer: rigid sphere R {case.radius_mm} on {case.thickness_mm} mm, E {case.modulus_MPa}")
 

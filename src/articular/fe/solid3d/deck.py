@@ -45,6 +45,7 @@ __all__ = [
     "ContactPair",
     "DeckNumbering",
     "corner_volumes",
+    "layer_penalty_MPa_per_mm",
     "LoadStep",
     "Part",
     "SolidModel",
@@ -197,6 +198,13 @@ class DeckNumbering:
     element_offset: dict[str, int]
     reference_node: dict[str, int]
     rotation_node: dict[str, int]
+
+
+def layer_penalty_MPa_per_mm(material, element_mm: float) -> float:
+    """The penalty slope for contact on cartilage layers: 100 × the law's confined modulus over the in-plane
+    element size (MPa/mm). On the bonded layer the overclosure p/slope is then ≈ 5e-4 of the depth; 10 × over an
+    element through the thickness left 1.7 %, a force 1.5 % below the axisymmetric reference (docs/fe3d.md)."""
+    return 100.0 * material.initial_confined_modulus_MPa / float(element_mm)
 
 
 #: Per corner of a hexahedron / wedge, its three neighbours in right-handed order.

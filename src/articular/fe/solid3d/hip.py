@@ -24,8 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from articular.errors import InputError
-from articular.fe.solid3d.deck import ContactPair, LoadStep, Part, SolidModel
-from articular.fe.solid3d.layer_mesh import extrude_layer, vertex_thickness
+from articular.fe.solid3d.deck import ContactPair, LoadStep, Part, SolidModel, layer_penalty_MPa_per_mm
+from articular.fe.solid3d.layer_mesh import extrude_surface
 from articular.fe.solid3d.quality import quality_report
 
 __all__ = ["HipInstant", "hip_instant", "hip_model", "hip_ef", "instant_scaled", "HIP_FE_MATERIAL"]
@@ -71,34 +71,33 @@ def hip_instant(percent_cycle: float | None = None, *, n_rings: int = 16, body_m
 
 
 def hip_ef(instant: HipInstant, *, modulus_MPa: float = 10.0, poisson: float = 0.45, exponent: float = 1.0,
-           law: str | None = None) -> dict:
+           law: str | None = None, warn: bool = True) -> dict:
     """EF of the instant's surfaces balancing its load, the femur's translations free.
 
-    Returns, on the acetabular surface, contact force (N, the resultant's magnitude), contact
-    area (mm²), peak, 2 mm² peak and mean pressure (MPa), the femur's translation (mm), the
-    crushed faces and the per-face pressure (``acetabular_pressure_MPa``).
+    ``exponent`` ≠ 1 uses the power law p = K (d/h)^n; ``warn`` False silences the crushed-layer
+    warning (a calibration's scan passes through moduli that crush the layer; the count is in
+    ``crushed_faces`` either way). Returns, on the acetabular surface, the contact force (N, the
+    resultant's magnitude), :func:`~articular.contact.metrics.comparison_metrics`, the femur's
+    translation (mm) and the per-face pressure (``acetabular_pressure_MPa``).
     """
     import warnings
 
     from articular.contact.ef import ElasticFoundation, Layer
     from articular.contact.equilibrium import solve_equilibrium
     from articular.contact.laws import CrushedLayerWarning
-    from articular.contact.metrics import surface_metrics
+    from articular.contact.metrics import comparison_metrics
 
     law = law or ("linear" if exponent == 1.0 else "power")
     ef = ElasticFoundation(instant.femoral, instant.acetabular,
                            layer_a=Layer(instant.femoral_thickness_mm, modulus_MPa, poisson, exponent),
                            layer_b=Layer(instant.acetabular_thickness_mm, modulus_MPa, poisson, exponent), law=law)
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", CrushedLayerWarning)
+        if not warn:
+            warnings.simplefilter("ignore", CrushedLayerWarning)
         eq = solve_equilibrium(ef, instant.load_N, free_translations=(True, True, True))
     b = eq.state.side("b")
-    m = surface_metrics(b)
-    return {"force_N": float(m.force_N if np.ndim(m.force_N) == 0 else np.linalg.norm(m.force_N)),
-            "contact_area_mm2": float(m.contact_area_mm2), "peak_pressure_MPa": float(m.peak_pressure_MPa),
-            "peak_pressure_2mm2_MPa": float(m.peak_pressure_2mm2_MPa), "mean_pressure_MPa": float(m.mean_pressure_MPa),
-            "translation_mm": eq.pose_a[:3, 3].tolist(), "crushed_faces": int(eq.state.a.crushed.sum() + b.crushed.sum()),
-            "acetabular_pressure_MPa": np.asarray(b.pressure_MPa, float)}
+    return {"force_N": float(np.linalg.norm(b.force_N)), **comparison_metrics(eq.state),
+            "translation_mm": eq.pose_a[:3, 3].tolist(), "acetabular_pressure_MPa": np.asarray(b.pressure_MPa, float)}
 
 
 def hip_model(instant: HipInstant, *, material=None, layers: int = 3, load_increments: int = 2,
@@ -111,24 +110,20 @@ def hip_model(instant: HipInstant, *, material=None, layers: int = 3, load_incre
     if material is None:
         material = material_from_dict(HIP_FE_MATERIAL["law"], {k: v for k, v in HIP_FE_MATERIAL.items() if k != "law"})
     card = material.calculix_material()
-    meshes = {}
-    for name, surf, t in (("femoral", instant.femoral, instant.femoral_thickness_mm),
-                          ("acetabular", instant.acetabular, instant.acetabular_thickness_mm)):
-        tv = vertex_thickness(surf.faces, len(surf.vertices), t, surf.areas)
-        meshes[name] = extrude_layer(surf.vertices, surf.faces, tv, layers=layers, name=name)
+    meshes = {name: extrude_surface(surf, t, layers=layers, name=name)
+              for name, surf, t in (("femoral", instant.femoral, instant.femoral_thickness_mm),
+                                    ("acetabular", instant.acetabular, instant.acetabular_thickness_mm))}
     parts = tuple(Part(name, m.nodes_mm, m.elements, "C3D15", material=card, bone_set="bone",
                        node_sets=m.node_sets, face_sets=m.face_sets) for name, m in meshes.items())
     approach = np.asarray(hip_ef(instant_scaled(instant, 0.05))["translation_mm"], float)
     edge = float(np.sqrt(2.0 * np.mean(instant.femoral.areas)))
-    # the penalty: 100 × the layer's confined stiffness over an in-plane edge (as the knee's)
-    stiffness = _confined_modulus_MPa(material)
     steps = (LoadStep("approach", displacement_mm={"femoral": tuple(approach), "acetabular": (0.0, 0.0, 0.0)},
                       nlgeom=True),
              LoadStep("load", displacement_mm={"femoral": (None, None, None), "acetabular": (0.0, 0.0, 0.0)},
                       force_N={"femoral": tuple(instant.load_N)}, nlgeom=True,
                       increments=(1.0 / max(1, int(load_increments)), 1e-4)))
     model = SolidModel(parts, (ContactPair(("acetabular", "articular"), ("femoral", "articular"),
-                                           penalty_MPa_per_mm=100.0 * stiffness / edge),), (), steps,
+                                           penalty_MPa_per_mm=layer_penalty_MPa_per_mm(material, edge)),), (), steps,
                        title=f"parametric hip at {instant.percent_cycle:g} % of the walking cycle",
                        volume_output=volume_output)
     info = {"wedges": {n: len(m.elements) for n, m in meshes.items()}, "layers": layers,
@@ -145,7 +140,3 @@ def instant_scaled(instant: HipInstant, factor: float) -> HipInstant:
 
     return replace(instant, load_N=instant.load_N * factor, load_BW=instant.load_BW * factor)
 
-
-def _confined_modulus_MPa(material) -> float:
-    """The small-strain confined (P-wave) modulus K + 4G/3 of a law (MPa)."""
-    return float(material.initial_bulk_modulus_MPa + 4.0 * material.initial_shear_modulus_MPa / 3.0)

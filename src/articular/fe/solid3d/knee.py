@@ -23,8 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from articular.errors import InputError
-from articular.fe.solid3d.deck import ContactPair, LoadStep, Part, SolidModel
-from articular.fe.solid3d.layer_mesh import LayerMesh, extrude_layer, vertex_thickness
+from articular.fe.solid3d.deck import ContactPair, LoadStep, Part, SolidModel, layer_penalty_MPa_per_mm
+from articular.fe.solid3d.layer_mesh import LayerMesh, extrude_surface
 from articular.fe.solid3d.quality import quality_report
 
 __all__ = ["KneeCompartment", "knee_compartment", "compartment_model", "compartment_ef"]
@@ -107,7 +107,8 @@ def _flexion(fem_all, tib, geometry, to_knee: np.ndarray, flexion_deg: float, si
 
     anterior = np.array([1.0, 0.0, 0.0]) if side == "right" else np.array([-1.0, 0.0, 0.0])
     # the trochlea is anterior: the femoral cartilage's centroid lies anterior of the tibial plateau's
-    offset = (fem_all.centroids.mean(axis=0) - (geometry.tibial.transformed(to_knee).centroids.mean(axis=0))) @ anterior
+    plateau = to_knee[:3, :3] @ geometry.tibial.centroids.mean(axis=0) + to_knee[:3, 3]
+    offset = (fem_all.centroids.mean(axis=0) - plateau) @ anterior
     if offset < 0.0:
         raise InputError(f"side {side}: the femoral cartilage (its trochlea) lies {-offset:.1f} mm posterior of the "
                          "tibial plateau in this frame; is it a " + ("left" if side == "right" else "right") + " knee?")
@@ -131,12 +132,8 @@ def _flexion(fem_all, tib, geometry, to_knee: np.ndarray, flexion_deg: float, si
         T[2, 3] += max(0.0, 1.0 - clearance)
     return T
 def _layers(comp: KneeCompartment, layers: int) -> tuple[LayerMesh, LayerMesh]:
-    out = []
-    for surf, t, name in ((comp.femoral, comp.femoral_thickness_mm, "femoral"),
-                          (comp.tibial, comp.tibial_thickness_mm, "tibial")):
-        tv = vertex_thickness(surf.faces, len(surf.vertices), t, surf.areas)
-        out.append(extrude_layer(surf.vertices, surf.faces, tv, layers=layers, name=name))
-    return out[0], out[1]
+    return (extrude_surface(comp.femoral, comp.femoral_thickness_mm, layers=layers, name="femoral"),
+            extrude_surface(comp.tibial, comp.tibial_thickness_mm, layers=layers, name="tibial"))
 
 
 def compartment_model(comp: KneeCompartment, depth_mm: float, *, modulus_MPa: float = 10.0, poisson: float = 0.45,
@@ -160,9 +157,11 @@ def compartment_model(comp: KneeCompartment, depth_mm: float, *, modulus_MPa: fl
     """
     if depth_mm <= 0:
         raise InputError(f"depth must be > 0 mm, got {depth_mm}")
+    from articular.fe.materials import material_from_dict
+
     fl, tl = _layers(comp, layers)
-    mat = ["*ELASTIC", f"{modulus_MPa:.10g}, {poisson:.10g}"]
-    p_wave = modulus_MPa * (1 - poisson) / ((1 + poisson) * (1 - 2 * poisson))
+    law = material_from_dict("linear", {"E": modulus_MPa, "nu": poisson})
+    mat = law.calculix_material()
     edge = 0.5 * (comp.femoral.mean_edge_mm + comp.tibial.mean_edge_mm)
     parts = (Part("femoral", fl.nodes_mm, fl.elements, "C3D15", material=mat, bone_set="bone",
                   node_sets=fl.node_sets, face_sets=fl.face_sets),
@@ -177,7 +176,7 @@ def compartment_model(comp: KneeCompartment, depth_mm: float, *, modulus_MPa: fl
                             force_N={"femoral": (None, None, -float(force_N))}, increments=(first_increment, 1e-4),
                             nlgeom=nlgeom),)
     model = SolidModel(parts, (ContactPair(("tibial", "articular"), ("femoral", "articular"),
-                                           penalty_MPa_per_mm=100.0 * p_wave / edge),), (), st,
+                                           penalty_MPa_per_mm=layer_penalty_MPa_per_mm(law, edge)),), (), st,
                        title=f"{comp.name} compartment: femur {depth_mm} mm into the tibia", volume_output=volume_output)
     info = {"femoral_wedges": len(fl.elements), "tibial_wedges": len(tl.elements),
             "nodes": len(fl.nodes_mm) + len(tl.nodes_mm), "layers": layers,
@@ -228,14 +227,9 @@ def compartment_ef(comp: KneeCompartment, *, depth_mm: float | None = None, forc
             pose = np.eye(4)
             pose[2, 3] = -(comp.gap_mm + depth_mm)
             state, depth = ef.evaluate(pose, warn=warn), float(depth_mm)
-    from articular.contact.metrics import PEAK_DISC_MM2, neighbourhood_peak
+    from articular.contact.metrics import comparison_metrics
 
     b = state.side("b")
-    area = float(b.areas_mm2[b.in_contact].sum())
-    return {"depth_mm": depth, "force_N": float(-b.force_N[2]),
-            "contact_area_mm2": area, "peak_pressure_MPa": float(b.pressure_MPa.max()),
-            "peak_pressure_2mm2_MPa": float(neighbourhood_peak(b.centroids_mm, b.areas_mm2, b.pressure_MPa,
-                                                               PEAK_DISC_MM2)[0]),
-            "mean_pressure_MPa": float((b.pressure_MPa * b.areas_mm2).sum() / area) if area else 0.0,
-            "crushed_faces": int(state.a.crushed.sum() + b.crushed.sum()),
+    return {"depth_mm": depth, "force_N": float(-b.force_N[2]), **comparison_metrics(state),
             "tibial_pressure_MPa": np.asarray(b.pressure_MPa, float)}
+

@@ -25,7 +25,7 @@ import numpy as np
 
 from articular.errors import InputError
 
-__all__ = ["LayerMesh", "extrude_layer", "vertex_thickness", "MAX_DROPPED_FRACTION"]
+__all__ = ["LayerMesh", "extrude_layer", "extrude_surface", "vertex_thickness", "MAX_DROPPED_FRACTION"]
 
 #: Faces that still fold after the thinning rounds are left out up to this fraction of the
 #: surface (creases of a rough rim: 5 of 2452 on the MRI's medial tibial cartilage); more is an error.
@@ -69,6 +69,13 @@ class LayerMesh:
     kept_faces: np.ndarray | None = None
     kept_vertices: np.ndarray | None = None
     dropped_faces: int = 0
+
+
+def extrude_surface(surface, face_thickness_mm: np.ndarray, *, layers: int = 3, name: str = "cartilage") -> "LayerMesh":
+    """:func:`extrude_layer` of a :class:`~articular.geometry.surface.Surface` whose thickness is given per face
+    (as ``geometry`` gives it; taken to the vertices by :func:`vertex_thickness`)."""
+    tv = vertex_thickness(surface.faces, len(surface.vertices), face_thickness_mm, surface.areas)
+    return extrude_layer(surface.vertices, surface.faces, tv, layers=layers, name=name)
 
 
 def vertex_thickness(faces: np.ndarray, n_vertices: int, face_thickness_mm: np.ndarray, face_area_mm2: np.ndarray) -> np.ndarray:

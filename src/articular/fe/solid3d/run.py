@@ -132,6 +132,20 @@ class SurfaceResult:
         area = self.contact_area_mm2
         return self.pressure_force_N / area if area > 0 else 0.0
 
+    def metrics(self) -> dict:
+        """What FE is compared with EF by (mm², MPa, mm, N; JSON-ready): contact area and its three rules, peak,
+        2 mm² peak and mean pressure, the peak's location, the pressure's resultant."""
+        return {"contact_area_mm2": self.contact_area_mm2, "contact_area_rules_mm2": self.contact_area_rules_mm2,
+                "peak_pressure_MPa": self.peak_pressure_MPa, "peak_pressure_2mm2_MPa": self.peak_pressure_2mm2_MPa,
+                "mean_pressure_MPa": self.mean_pressure_MPa, "peak_location_mm": self.peak_location_mm.tolist(),
+                "pressure_resultant_N": self.pressure_resultant_N.tolist()}
+
+    def save_npz(self, path: str | os.PathLike) -> Path:
+        """The surface and its per-face pressure (``coordinates_mm``, ``faces``, ``face_pressure_MPa``)."""
+        np.savez_compressed(path, coordinates_mm=self.coordinates_mm, faces=self.faces,
+                            face_pressure_MPa=self.face_pressure_MPa)
+        return Path(path)
+
 
 @dataclass(frozen=True)
 class VolumeResult:
