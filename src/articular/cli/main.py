@@ -495,8 +495,7 @@ def ef_vs_fe_cmd(
         f"{q} {d['percent']:.1f} %" for q, d in summary["difference_at_equal_force"].items()))
     t = summary["timings_s"]
     typer.echo(f"FE {t['fe']:.1f} s, EF {t['ef']:.3f} s (FE / EF {t['fe_over_ef']:.0f})")
-    for key, path in summary.get("files", {}).items():
-        typer.echo(f"{key}: {path}")
+    _print_files(summary.get("files", {}))
 
 
 def _ef_vs_fe_hip(out: Path, instants: tuple[float, ...], rings: int, ef_rings: int, layers: int, timeout: float,
@@ -506,15 +505,13 @@ def _ef_vs_fe_hip(out: Path, instants: tuple[float, ...], rings: int, ef_rings: 
 
     try:
         s = hip_ef_vs_fe(out, instants_percent=instants, n_rings=rings, ef_rings=ef_rings, layers=layers,
-                         timeout_s=timeout,
-                         progress=None if as_json else (lambda msg: typer.echo(f"… {msg}", err=True)))
+                         timeout_s=timeout, progress=_progress(as_json))
     except ArticularError as exc:
         _fail(exc)
     if as_json:
         typer.echo(json.dumps(s, indent=2, default=float))
         return
-    for f in s["failed"]:
-        typer.secho(f"FE case {f['name']} left out: {f['message']}", fg=typer.colors.YELLOW, err=True)
+    _print_left_out(s["failed"])
     m = s["fe_material"]
     typer.echo(f"FE: neo-Hookean G {m['G']:g}, K {m['K']:g} MPa (small strain: E {m['small_strain_E_MPa']:.1f} MPa, "
                f"ν {m['small_strain_poisson']:.3f})")
@@ -525,13 +522,34 @@ def _ef_vs_fe_hip(out: Path, instants: tuple[float, ...], rings: int, ef_rings: 
         typer.echo(f"{r['percent_cycle']:>7g} %{r['load_BW']:6.2f}{r['fe']['contact_area_mm2']:10.0f}"
                    f"{r['fe']['peak_pressure_2mm2_MPa']:14.2f}   {o['contact_area_mm2']:.1f}, "
                    f"{o['peak_pressure_2mm2_MPa']:.1f} / {b['contact_area_mm2']:.1f}, {b['peak_pressure_2mm2_MPa']:.1f}")
-    b = s["doe"]["best"]
-    typer.echo(f"DOE over (E, ν): best E {b['modulus_MPa']:g} MPa, ν {b['poisson']:g}, mean {b['mean_percent']:.1f} %")
+    _print_doe_best(s["doe"]["best"])
     c = s["calibration"]
-    worst = ", ".join(f"{q} {'–' if v is None else f'{v:.1f} %'}" for q, v in c["held_out_max_percent"].items())
     typer.echo(f"power law p = K (d/h)^n: K {c['aggregate_modulus_MPa']['hip']:.1f} MPa, n {c['exponent']['hip']:.2f}; "
-               f"held out, worst: {worst}")
-    for key, path in s["files"].items():
+               f"held out, worst: {_percents(c['held_out_max_percent'])}")
+    _print_files(s["files"])
+
+
+def _progress(as_json: bool):
+    """Progress lines on stderr, none under --json."""
+    return None if as_json else (lambda msg: typer.echo(f"… {msg}", err=True))
+
+
+def _print_left_out(failed: list[dict]) -> None:
+    for f in failed:
+        typer.secho(f"FE case {f['name']} left out: {f['message']}", fg=typer.colors.YELLOW, err=True)
+
+
+def _percents(values: dict) -> str:
+    """``quantity x.x %, …`` (– where nothing was measured)."""
+    return ", ".join(f"{q} {'–' if v is None else f'{v:.1f} %'}" for q, v in values.items())
+
+
+def _print_doe_best(b: dict) -> None:
+    typer.echo(f"DOE over (E, ν): best E {b['modulus_MPa']:g} MPa, ν {b['poisson']:g}, mean {b['mean_percent']:.1f} %")
+
+
+def _print_files(files: dict) -> None:
+    for key, path in files.items():
         typer.echo(f"{key}: {path}")
 
 
@@ -579,16 +597,14 @@ def ef_calibrate_cmd(
         s = knee_ef_calibration(label_map, out, compartments=comps, forces_N=loads, flexions_deg=angles, side=side,
                                 modulus_MPa=modulus,
                                 poisson=poisson, layers=layers, timeout_s=timeout,
-                                **({"exponent_bounds": None} if linear else {}),
-                                progress=None if as_json else (lambda msg: typer.echo(f"… {msg}", err=True)))
+                                **({"exponent_bounds": None} if linear else {}), progress=_progress(as_json))
     except ArticularError as exc:
         _fail(exc)
     if as_json:
         typer.echo(json.dumps(s, indent=2, default=float))
         return
     cal = s["calibration"]
-    for f in s["fe"]["failed"]:
-        typer.secho(f"FE case {f['name']} left out: {f['message']}", fg=typer.colors.YELLOW, err=True)
+    _print_left_out(s["fe"]["failed"])
     typer.echo(f"FE material's own aggregate modulus {s['fe']['aggregate_modulus_MPa']:.1f} MPa; calibrated "
                f"({s['law_formula']}): " + ", ".join(f"{c} K {k:.1f} MPa, n {s['exponent'][c]:.2f}"
                                                      for c, k in s["aggregate_modulus_MPa"].items()))
@@ -605,14 +621,10 @@ def ef_calibrate_cmd(
             cells.append(f"{own[i][f'percent_{q}']:.1f} / {r[f'percent_{q}']:.1f} / " + ("–" if h is None else f"{h:.1f}"))
         typer.echo(f"{r['name']:16s}{s['fe']['cases'][i]['fe']['force_N']:14.0f}"
                    + "".join(f"{c:>40s}" for c in cells))
-    worst = cal["held_out_max_percent"]
     verdict = {True: "met", False: "NOT met", None: "not measured (one case per compartment)"}[cal["goal_met"]]
-    typer.echo("held out, worst: " + ", ".join(f"{q} {'–' if v is None else f'{v:.1f} %'}" for q, v in worst.items())
-               + f"; goal ≤ {cal['goal_percent']:g} %: {verdict}")
-    b = s["doe"]["best"]
-    typer.echo(f"DOE over (E, ν): best E {b['modulus_MPa']:g} MPa, ν {b['poisson']:g}, mean {b['mean_percent']:.1f} %")
-    for key, path in s["files"].items():
-        typer.echo(f"{key}: {path}")
+    typer.echo(f"held out, worst: {_percents(cal['held_out_max_percent'])}; goal ≤ {cal['goal_percent']:g} %: {verdict}")
+    _print_doe_best(s["doe"]["best"])
+    _print_files(s["files"])
 
 
 def _fmt_vec(v, spec: str = ".1f") -> str:

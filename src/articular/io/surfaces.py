@@ -276,33 +276,58 @@ def write_vtp(path: str | Path, surface: Surface, cell_data: dict[str, np.ndarra
     cell_data : dict of str → (m,) or (m, 3) arrays
         Per-face fields; put the unit in the name (``pressure_MPa``, ``depth_mm``).
     """
-    from vtkmodules.util.numpy_support import numpy_to_vtk, numpy_to_vtkIdTypeArray
-    from vtkmodules.vtkCommonCore import vtkPoints
-    from vtkmodules.vtkCommonDataModel import vtkCellArray, vtkPolyData
+    from vtkmodules.vtkCommonDataModel import vtkPolyData
     from vtkmodules.vtkIOXML import vtkXMLPolyDataWriter
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     poly = vtkPolyData()
+    poly.SetPoints(vtk_points(surface.vertices))
+    poly.SetPolys(vtk_cells(surface.faces))
+    add_vtk_fields(poly.GetCellData(), cell_data, surface.n_faces, "faces", "write_vtp")
+    return write_vtk_xml(vtkXMLPolyDataWriter(), poly, path)
+
+
+def vtk_points(x: np.ndarray):
+    """A vtkPoints of (n, 3) coordinates (mm)."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+    from vtkmodules.vtkCommonCore import vtkPoints
+
     pts = vtkPoints()
-    pts.SetData(numpy_to_vtk(np.ascontiguousarray(surface.vertices, dtype=float), deep=True))
-    poly.SetPoints(pts)
-    m = surface.n_faces
-    offsets = numpy_to_vtkIdTypeArray(np.arange(0, 3 * m + 1, 3, dtype=np.int64), deep=True)
-    conn = numpy_to_vtkIdTypeArray(np.ascontiguousarray(surface.faces.ravel(), dtype=np.int64), deep=True)
+    pts.SetData(numpy_to_vtk(np.ascontiguousarray(x, dtype=float), deep=True))
+    return pts
+
+
+def vtk_cells(connectivity: np.ndarray):
+    """A vtkCellArray of (m, k) node indices (k nodes per cell)."""
+    from vtkmodules.util.numpy_support import numpy_to_vtkIdTypeArray
+    from vtkmodules.vtkCommonDataModel import vtkCellArray
+
+    conn = np.ascontiguousarray(connectivity, dtype=np.int64)
+    m, k = conn.shape
     cells = vtkCellArray()
-    cells.SetData(offsets, conn)
-    poly.SetPolys(cells)
-    for name, values in cell_data.items():
+    cells.SetData(numpy_to_vtkIdTypeArray(np.arange(0, k * m + 1, k, dtype=np.int64), deep=True),
+                  numpy_to_vtkIdTypeArray(conn.ravel(), deep=True))
+    return cells
+
+
+def add_vtk_fields(data, fields: dict[str, np.ndarray], n: int, what: str, caller: str) -> None:
+    """Add each (n,) or (n, c) field to a vtkPointData / vtkCellData, refusing one of another length."""
+    from vtkmodules.util.numpy_support import numpy_to_vtk
+
+    for name, values in fields.items():
         arr = np.ascontiguousarray(np.asarray(values, dtype=float))
-        if arr.shape[0] != m:
-            raise InputError(f"write_vtp: field {name!r} has {arr.shape[0]} values for {m} faces")
+        if arr.shape[0] != n:
+            raise InputError(f"{caller}: field {name!r} has {arr.shape[0]} values for {n} {what}")
         vtk_arr = numpy_to_vtk(arr, deep=True)
         vtk_arr.SetName(name)
-        poly.GetCellData().AddArray(vtk_arr)
-    writer = vtkXMLPolyDataWriter()
+        data.AddArray(vtk_arr)
+
+
+def write_vtk_xml(writer, data, path: Path) -> Path:
+    """Write ``data`` with a VTK XML writer, binary."""
     writer.SetFileName(str(path))
-    writer.SetInputData(poly)
+    writer.SetInputData(data)
     writer.SetDataModeToBinary()
     if writer.Write() != 1:
         raise OSError(f"{path}: VTK could not write the file")
