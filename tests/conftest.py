@@ -18,6 +18,12 @@ def shared_data() -> Path:
     return SHARED_DATA
 
 
+@pytest.fixture(scope="session")
+def knee_labels(shared_data) -> Path:
+    """The shared knee MRI's label map (cartilage, bones, menisci, fibula)."""
+    return shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
+
+
 #: OpenSim's example models and trials kept in the repository (see its README).
 OPENSIM_MODELS = REPO / "tests" / "data" / "opensim_models"
 #: Gait2354 and Gait2392 walk the trial of ../shared/data/opensim_gait10dof18musc (byte for byte

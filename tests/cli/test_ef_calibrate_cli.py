@@ -30,11 +30,6 @@ def run(*args, timeout=600):
     return subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.fixture(scope="module")
-def labels(shared_data):
-    return shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
-
-
 @pytest.mark.parametrize("args, message", [
     (["--compartments", "medial,patellar"], r"compartments: expected medial and/or lateral, got \['medial', 'patellar'\]"),
     (["--forces", "350,abc"], "--forces: expected comma-separated numbers"),
@@ -44,28 +39,28 @@ def labels(shared_data):
     (["--flexions", "0,100"], r"flexions: angles from −10° to 90°, got \[0.0, 100.0\]"),
     (["--side", "up"], "side: expected right or left, got 'up'"),
 ])
-def test_bad_options_are_refused_before_anything_is_written(labels, tmp_path, args, message):
-    p = run(labels, "--out", tmp_path / "out", *args, timeout=120)
+def test_bad_options_are_refused_before_anything_is_written(knee_labels, tmp_path, args, message):
+    p = run(knee_labels, "--out", tmp_path / "out", *args, timeout=120)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert re.search(message, p.stderr), p.stderr
     assert not (tmp_path / "out").exists()
 
 
-def test_a_missing_label_map_or_an_unwritable_out_is_named(labels, tmp_path):
+def test_a_missing_label_map_or_an_unwritable_out_is_named(knee_labels, tmp_path):
     p = run(tmp_path / "none.nrrd", "--out", tmp_path / "out", timeout=120)
     assert p.returncode == 2 and "none.nrrd" in p.stderr and "Traceback" not in p.stderr
     assert not (tmp_path / "out").exists()
     blocker = tmp_path / "a_file"
     blocker.write_text("x")
-    p = run(labels, "--out", blocker / "sub", timeout=120)
+    p = run(knee_labels, "--out", blocker / "sub", timeout=120)
     assert p.returncode == 2 and "--out" in p.stderr and "Traceback" not in p.stderr
 
 
-def _store(out, labels, cases=MEDIAL_FE, **settings):
+def _store(out, label_map, cases=MEDIAL_FE, **settings):
     from articular.io.provenance import file_sha256
     from articular.pipelines.knee_ef_calibration import store_settings
 
-    s = store_settings(file_sha256(labels), 10.0, 0.45, 3, 30_000)
+    s = store_settings(file_sha256(label_map), 10.0, 0.45, 3, 30_000)
     s.update(settings)
     out.mkdir(parents=True, exist_ok=True)
     rows = [{"name": n, "compartment": "medial", "target_force_N": float(n.split("_")[1][:-1]), "converged": True,
@@ -75,15 +70,15 @@ def _store(out, labels, cases=MEDIAL_FE, **settings):
 
 
 @pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) not installed")
-def test_fe_cases_already_computed_are_reused_and_calibrate_the_medial_ef(labels, tmp_path):
+def test_fe_cases_already_computed_are_reused_and_calibrate_the_medial_ef(knee_labels, tmp_path):
     """The store's three medial FE cases (no CalculiX run: fe_this_run 0) calibrate the linear law (K alone;
     the power law's fit takes minutes and is the slow test's). Measured: K 17.5 MPa, every held-out case within
     about 8 % — the issue's 10 % goal — where EF with the FE's own K 37.9 MPa is 21–33 % off."""
     from articular.io.ef_calibration import read_ef_calibration
 
     out = tmp_path / "cal"
-    _store(out, labels)
-    p = run(labels, "--out", out, "--compartments", "medial", "--linear", timeout=300)
+    _store(out, knee_labels)
+    p = run(knee_labels, "--out", out, "--compartments", "medial", "--linear", timeout=300)
     assert p.returncode == 0, p.stderr
     assert "goal ≤ 10 %: met" in p.stdout and re.search(r"medial K 1[5-9]\.\d MPa, n 1\.00", p.stdout), p.stdout
     s = json.loads((out / "ef_calibration.json").read_text())
@@ -99,17 +94,17 @@ def test_fe_cases_already_computed_are_reused_and_calibrate_the_medial_ef(labels
     assert "maps_png" not in s["files"]                             # the store came without its FE maps
     # a store computed with other settings is not mixed in
     other = tmp_path / "other"
-    _store(other, labels, layers=2)
-    p = run(labels, "--out", other, "--compartments", "medial", timeout=120)
+    _store(other, knee_labels, layers=2)
+    p = run(knee_labels, "--out", other, "--compartments", "medial", timeout=120)
     assert p.returncode == 2 and "computed with other settings (layers differ)" in p.stderr
 
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) not installed")
-def test_ef_calibrate_on_the_mri_runs_calculix_and_fits_the_power_law(labels, tmp_path):
+def test_ef_calibrate_on_the_mri_runs_calculix_and_fits_the_power_law(knee_labels, tmp_path):
     """Two medial FE cases in CalculiX (≈ 3 min), the power law fitted, each case held out against the other;
     a rerun reuses both."""
-    p = run(labels, "--out", tmp_path, "--compartments", "medial", "--forces", "350,1050", timeout=1800)
+    p = run(knee_labels, "--out", tmp_path, "--compartments", "medial", "--forces", "350,1050", timeout=1800)
     assert p.returncode == 0, p.stderr
     s = json.loads((tmp_path / "ef_calibration.json").read_text())
     assert s["law"] == "power" and 1.0 <= s["exponent"]["medial"] <= 2.0
@@ -119,6 +114,6 @@ def test_ef_calibrate_on_the_mri_runs_calculix_and_fits_the_power_law(labels, tm
         assert (tmp_path / c["pressure_map"]).is_file()
     assert max(s["calibration"]["held_out_max_percent"].values()) < 15.0   # measured with three cases: 4.6 %
     assert (tmp_path / "ef_calibration_maps.png").stat().st_size > 50_000
-    p = run(labels, "--out", tmp_path, "--compartments", "medial", "--forces", "350,1050", "--linear", timeout=600)
+    p = run(knee_labels, "--out", tmp_path, "--compartments", "medial", "--forces", "350,1050", "--linear", timeout=600)
     assert p.returncode == 0, p.stderr
     assert json.loads((tmp_path / "ef_calibration.json").read_text())["timings_s"]["fe_this_run"] == 0.0

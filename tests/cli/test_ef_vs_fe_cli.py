@@ -18,27 +18,22 @@ def run(*args, timeout=600):
     return subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.fixture(scope="module")
-def labels(shared_data):
-    return shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"
-
-
 @pytest.mark.parametrize("args, message", [
     (["--compartment", "patellar"], "compartment: expected medial or lateral, got 'patellar'"),
     (["--force", "-5"], "force: must be a positive number of newtons"),
     (["--poisson", "0.5"], r"ν in \[0, 0.5\)"),
     (["--layers", "0"], "layers: at least 1 element"),
 ])
-def test_bad_options_are_refused_with_the_reason(labels, args, message):
-    p = run(labels, *args)
+def test_bad_options_are_refused_with_the_reason(knee_labels, args, message):
+    p = run(knee_labels, *args)
     assert p.returncode == 2 and "Traceback" not in p.stderr
     assert re.search(message, p.stderr), p.stderr
 
 
-def test_an_unwritable_out_is_refused_before_computing(labels, tmp_path):
+def test_an_unwritable_out_is_refused_before_computing(knee_labels, tmp_path):
     blocker = tmp_path / "a_file"
     blocker.write_text("x")
-    p = run(labels, "--out", blocker / "sub", timeout=60)
+    p = run(knee_labels, "--out", blocker / "sub", timeout=60)
     assert p.returncode == 2 and "--out" in p.stderr and "Traceback" not in p.stderr
 
 
@@ -49,8 +44,8 @@ def test_a_missing_label_map_is_named(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) not installed")
-def test_ef_vs_fe_on_the_mri_writes_the_table_and_maps(labels, tmp_path):
-    p = run(labels, "--out", tmp_path, timeout=900)
+def test_ef_vs_fe_on_the_mri_writes_the_table_and_maps(knee_labels, tmp_path):
+    p = run(knee_labels, "--out", tmp_path, timeout=900)
     assert p.returncode == 0, p.stderr
     assert "% difference FE vs EF at the same force" in p.stdout
     s = json.loads((tmp_path / "ef_vs_fe.json").read_text())
