@@ -784,6 +784,86 @@ def _float_list(text: str, what: str) -> tuple[float, ...]:
         raise typer.BadParameter(f"{what}: expected comma-separated numbers like 350,700,1050, got {text!r}")
 
 
+@app.command("fe3d")
+def fe3d_cmd(
+    joint_file: Path = typer.Argument(..., help="Joint file (TOML): bones, their cartilage layers (meshes with a "
+                                      "thickness or a bone surface, a law), contacts, ligaments, load instants; "
+                                      "see docs/examples/fe_joint_*.toml."),
+    out: Path = typer.Option(..., "--out", help="Folder for fe_joint.json, instants.csv, per instant VTP/VTU/PNG and "
+                             "the CalculiX files; rerun to resume."),
+    instant: Optional[list[str]] = typer.Option(None, "--instant", help="Solve only this instant (repeat)."),
+    element_layers: Optional[int] = typer.Option(None, "--element-layers", help="Wedges through each layer "
+                                                 "(default: the joint file's)."),
+    refine: int = typer.Option(0, "--refine", help="Split every layer's triangles into four this many times."),
+    convergence: Optional[str] = typer.Option(None, "--convergence", help="Mesh convergence of one instant (the "
+                                              "first, or --instant) at levels NxK (N wedges through the thickness, "
+                                              "K subdivisions), e.g. 2x0,3x0,3x1."),
+    timeout: float = typer.Option(1800.0, "--timeout", help="CalculiX wall-clock limit per run (s)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+) -> None:
+    """A joint of your own in 3-D FE (CalculiX) and EF, instant by instant, side by side (SPEC §8)."""
+    from articular.errors import ArticularError
+    from articular.pipelines.fe_joint import mesh_convergence, run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    levels = None
+    if convergence is not None:
+        try:
+            levels = tuple(tuple(int(v) for v in lv.lower().split("x")) for lv in convergence.split(",") if lv.strip())
+            assert levels and all(len(lv) == 2 for lv in levels)
+        except (ValueError, AssertionError):
+            raise typer.BadParameter(f"--convergence: levels like 2x0,3x0,3x1 (wedges x subdivisions), got {convergence!r}")
+        if len(instant or []) > 1:
+            raise typer.BadParameter("--convergence studies one instant: give at most one --instant")
+    progress = None if as_json else (lambda name, k, n: typer.echo(f"… {name} ({k + 1}/{n})", err=True))
+    try:
+        from articular.io.output import check_output_dir
+
+        check_output_dir(out)
+        joint = read_joint(joint_file)
+        if levels is not None:
+            s = mesh_convergence(joint, out, instant=(instant or [None])[0], levels=levels, timeout_s=timeout,
+                                 progress=progress)
+        else:
+            s = run_joint(joint, out, instants=instant, element_layers=element_layers, refine=refine,
+                          timeout_s=timeout, progress=progress)
+    except ArticularError as exc:
+        _fail(exc)
+    if as_json:
+        from articular.io.tables import json_ready
+
+        typer.echo(json.dumps(json_ready(s), indent=2))
+        return
+    if levels is not None:
+        typer.echo(f"{s['joint']}, {s['instant']}: mesh convergence ({s['definition']})")
+        typer.echo(f"{'level':7s}{'layer':>20s}{'wedges':>9s}{'force N':>10s}{'area mm²':>10s}{'peak MPa':>10s}"
+                   f"{'2mm² MPa':>10s}{'mean MPa':>10s}{'Δpeak %':>9s}")
+        for r in s["rows"]:
+            if not r["converged"]:
+                typer.echo(f"{r['level']:7s}{r['layer']:>20s}{r['wedges']:9d}   did not converge")
+                continue
+            typer.echo(f"{r['level']:7s}{r['layer']:>20s}{r['wedges']:9d}{r['force_N']:10.1f}{r['contact_area_mm2']:10.1f}"
+                       f"{r['peak_pressure_MPa']:10.3f}{r['peak_pressure_2mm2_MPa']:10.3f}{r['mean_pressure_MPa']:10.3f}"
+                       f"{r.get('change_percent_peak_pressure', float('nan')):9.1f}")
+        _print_files(s["files"])
+        return
+    typer.echo(f"{s['joint']} ({s['element_layers']} wedges through each layer; loaded bone {s['loaded_bone']})")
+    for c in s["instants"]:
+        if not c["converged"]:
+            typer.secho(f"{c['name']}: {c['message']}. {c.get('hint', '')}", fg=typer.colors.YELLOW, err=True)
+            continue
+        typer.echo(f"{c['name']}: FE {c['fe_wall_s']:.1f} s, EF {c['ef_s']:.2f} s")
+        for layer, comp in c["comparison"].items():
+            typer.echo(f"  {layer}: " + "; ".join(
+                f"{q} FE {d['fe']:.3g} / EF {d['ef']:.3g} ({d['percent']:.1f} %)"
+                for q, d in comp.items() if isinstance(d, dict)))
+        for name, t in c["fe"]["ligament_tension_N"].items():
+            typer.echo(f"  ligament {name}: FE {t:.1f} N, EF {c['ef']['ligament_tension_N'][name]:.1f} N")
+    _print_files(s["files"])
+    if s["failed"] and len(s["failed"]) == len(s["instants"]):
+        raise typer.Exit(code=1)
+
+
 @app.command("ef-calibrate")
 def ef_calibrate_cmd(
     label_map: Path = typer.Argument(..., help="Knee label map (the shared MRI's labels: femoral cartilage 1, tibial "

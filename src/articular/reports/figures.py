@@ -31,7 +31,7 @@ def _view_basis(view_dir, up) -> np.ndarray:
 
 #: The anatomical direction opposite each name, for the labels on the far edge of a map.
 OPPOSITE = {"anterior": "posterior", "medial": "lateral", "superior": "inferior", "right": "left",
-            "proximal": "distal"}
+            "proximal": "distal", "+x": "−x", "+y": "−y", "+z": "−z"}
 OPPOSITE.update({v: k for k, v in list(OPPOSITE.items())})
 
 

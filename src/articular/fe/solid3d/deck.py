@@ -53,6 +53,7 @@ __all__ = [
     "Part",
     "Section",
     "SolidModel",
+    "Spring",
     "Support",
     "check_elements",
     "write_deck",
@@ -229,6 +230,45 @@ class Support:
 
 
 @dataclass(frozen=True)
+class Spring:
+    """A tension–compression spring along the line between two points of two parts' reference bodies.
+
+    Its ends are nodes at ``point_a_mm`` and ``point_b_mm`` tied to the rigid body of ``part_a`` and
+    ``part_b`` (a rigid part, or a bone set's reference node): a ligament or tendon between bones.
+    CalculiX's ``SPRINGA`` acts along the current line between its ends; its force follows the table
+    ``force_N(elongation_mm)``, elongation measured from the ends' distance in the model as built,
+    interpolated linearly. **Beyond the table's range CalculiX's force stays constant and its stiffness
+    is zero** (checked: a load past the table's last force gave NaN displacements), so the table must
+    span every elongation the run can reach; a tension-only ligament is zero force for every shortening.
+
+    Attributes
+    ----------
+    name : str
+        Letters, digits and ``_`` (it names the CalculiX element set).
+    elongation_mm, force_N : (k,) float
+        Strictly increasing elongations (mm) and their forces (N, tension positive), k ≥ 2.
+    """
+
+    name: str
+    part_a: str
+    point_a_mm: np.ndarray
+    part_b: str
+    point_b_mm: np.ndarray
+    elongation_mm: np.ndarray
+    force_N: np.ndarray
+
+    @property
+    def length_mm(self) -> float:
+        """The distance between the ends as built (the table's zero elongation)."""
+        return float(np.linalg.norm(np.asarray(self.point_b_mm, float) - np.asarray(self.point_a_mm, float)))
+
+    def force_at(self, length_mm) -> np.ndarray:
+        """The table's force (N) at a length (mm), as CalculiX interpolates it (constant beyond the ends)."""
+        return np.interp(np.asarray(length_mm, float) - self.length_mm, np.asarray(self.elongation_mm, float),
+                         np.asarray(self.force_N, float))
+
+
+@dataclass(frozen=True)
 class LoadStep:
     """One static step.
 
@@ -255,6 +295,7 @@ class SolidModel:
     steps: tuple[LoadStep, ...]
     free_rotation: bool = False
     title: str = "articular 3-D contact"
+    springs: tuple[Spring, ...] = ()
     volume_output: bool = False     # U and S at every node of the deformable parts, not only the contact nodes
 
     def part(self, name: str) -> Part:
@@ -273,6 +314,7 @@ class DeckNumbering:
     element_offset: dict[str, int]
     reference_node: dict[str, int]
     rotation_node: dict[str, int]
+    spring_nodes: dict[str, tuple[int, int]] = field(default_factory=dict)
 
 
 def layer_penalty_MPa_per_mm(material, element_mm: float) -> float:
@@ -411,6 +453,24 @@ def _check_model(model: SolidModel) -> None:
     for s in model.supports:
         if s.node_set not in model.part(s.part).node_sets:
             raise InputError(f"support {s.part}.{s.node_set}: no such node set")
+    spring_names = [sp.name for sp in model.springs]
+    if len(set(n.upper() for n in spring_names)) != len(spring_names):
+        raise InputError(f"spring names must be unique, ignoring case: {spring_names}")
+    for sp in model.springs:
+        if not sp.name.replace("_", "").isalnum() or "__" in sp.name:
+            raise InputError(f"spring name {sp.name!r}: letters, digits and single _ only (it names a CalculiX set)")
+        for end in (sp.part_a, sp.part_b):
+            if not model.part(end).has_reference:
+                raise InputError(f"spring {sp.name!r}: its end on {end!r} needs a rigid part or a bone set to tie to")
+        if sp.part_a == sp.part_b:
+            raise InputError(f"spring {sp.name!r}: both ends on {sp.part_a!r}; a spring joins two bodies")
+        e, f = np.asarray(sp.elongation_mm, float), np.asarray(sp.force_N, float)
+        if e.ndim != 1 or e.shape != f.shape or len(e) < 2 or not (np.all(np.isfinite(e)) and np.all(np.isfinite(f))):
+            raise InputError(f"spring {sp.name!r}: the table needs two or more finite (elongation, force) pairs")
+        if np.any(np.diff(e) <= 0):
+            raise InputError(f"spring {sp.name!r}: elongations must increase strictly")
+        if not sp.length_mm > 0:
+            raise InputError(f"spring {sp.name!r}: its ends coincide")
     if not model.steps:
         raise InputError("the model has no load step")
     for st in model.steps:
@@ -480,6 +540,10 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
         if p.has_reference:
             ref[p.name], rot[p.name] = extra + 1, extra + 2
             extra += 2
+    spring_nodes = {}
+    for sp in model.springs:
+        spring_nodes[sp.name] = (extra + 1, extra + 2)
+        extra += 2
     L.append("*NODE, NSET=NALL")
     for p in model.parts:
         o = node_offset[p.name]
@@ -489,6 +553,10 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
             c = np.asarray(p.reference_mm if p.reference_mm is not None else
                            np.mean(np.asarray(p.nodes_mm)[p.tied_nodes()], axis=0), float)
             L += [f"{ref[p.name]}, {_g(c[0])}, {_g(c[1])}, {_g(c[2])}", f"{rot[p.name]}, {_g(c[0])}, {_g(c[1])}, {_g(c[2])}"]
+    for sp in model.springs:
+        for node, x in zip(spring_nodes[sp.name], (sp.point_a_mm, sp.point_b_mm)):
+            x = np.asarray(x, float)
+            L.append(f"{node}, {_g(x[0])}, {_g(x[1])}, {_g(x[2])}")
     for p in model.parts:
         L.append(f"*ELEMENT, TYPE={p.element_type}, ELSET={p.name.upper()}")
         o, e0 = node_offset[p.name], elem_offset[p.name]
@@ -498,11 +566,27 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
             L.append(f"{e0 + i}, " + ", ".join(conn[:15]) + ("," if len(conn) > 15 else ""))
             if len(conn) > 15:
                 L.append(", ".join(conn[15:]))
+    for i, sp in enumerate(model.springs):
+        L += [f"*ELEMENT, TYPE=SPRINGA, ELSET=SPRING_{sp.name.upper()}", f"{n_elems + i + 1}, {spring_nodes[sp.name][0]}, "
+              f"{spring_nodes[sp.name][1]}"]
+    ends: dict[str, list[int]] = {}
+    for sp in model.springs:
+        ends.setdefault(sp.part_a, []).append(spring_nodes[sp.name][0])
+        ends.setdefault(sp.part_b, []).append(spring_nodes[sp.name][1])
     for p in model.parts:
         o = node_offset[p.name]
         L += [f"*NSET, NSET={p.name.upper()}_N"] + _ids(np.arange(len(p.nodes_mm)) + o + 1)
         for name, ids in p.node_sets.items():
             L += [f"*NSET, NSET={p.name.upper()}_{name.upper()}"] + _ids(np.asarray(ids) + o + 1)
+        if p.name in ends:            # the springs' ends on this body join its rigid body's node set
+            tied = "N" if p.rigid else p.bone_set.upper()
+            L += [f"*NSET, NSET={p.name.upper()}_{tied}"] + _ids(ends[p.name])
+    for sp in model.springs:
+        L += [f"*SPRING, ELSET=SPRING_{sp.name.upper()}, NONLINEAR"]
+        # every entry with a decimal point: CalculiX reads an integer first entry as a degree of freedom
+        L += [f"{f:.9e}, {e:.9e}" for e, f in zip(np.asarray(sp.elongation_mm, float), np.asarray(sp.force_N, float))]
+    if model.springs:
+        L += ["*NSET, NSET=SPRING_NODES"] + _ids([n for pair in spring_nodes.values() for n in pair])
     surfaces = {pair for c in model.contacts for pair in (c.slave, c.master)}
     for part, fs in sorted(surfaces):
         p = model.part(part)
@@ -562,8 +646,10 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
         L += loads
         if i == 0:
             L += ["*NODE PRINT, NSET=REFERENCE_NODES", "RF, U"]
+            if model.springs:
+                L += ["*NODE PRINT, NSET=SPRING_NODES", "U"]
             if out_nodes:
                 L += ["*NODE FILE, NSET=CONTACT_NODES", "U, S", "*CONTACT FILE", "CDIS, CSTR"]
         L.append("*END STEP")
     Path(path).write_text("\n".join(L) + "\n")
-    return DeckNumbering(node_offset, {k: v for k, v in elem_offset.items()}, ref, rot)
+    return DeckNumbering(node_offset, {k: v for k, v in elem_offset.items()}, ref, rot, spring_nodes)

@@ -199,6 +199,9 @@ class SolidResult:
     workdir: str | None = None
     extra: dict = field(default_factory=dict)
     volumes: list[dict[str, VolumeResult]] = field(default_factory=list)
+    #: per spring, its length at the end of each completed step (mm) and the table's force there (N)
+    spring_length_mm: dict[str, np.ndarray] = field(default_factory=dict)
+    spring_force_N: dict[str, np.ndarray] = field(default_factory=dict)
 
     def surface(self, part: str, face_set: str, step: int = -1) -> SurfaceResult:
         return self.surfaces[step][(part, face_set)]
@@ -330,6 +333,27 @@ def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout:
             disps.append(dat["displacements"][u_steps[k]].get(node, np.full(3, np.nan)))
         ref_force[name] = np.array(forces).reshape(-1, 3)
         ref_disp[name] = np.array(disps).reshape(-1, 3)
+    lengths, tensions = {}, {}
+    for sp in model.springs:
+        a, b = numbering.spring_nodes[sp.name]
+        L = []
+        for k in range(1, done + 1):
+            u = dat["displacements"][u_steps[k]]
+            xa = np.asarray(sp.point_a_mm, float) + u.get(a, np.full(3, np.nan))
+            xb = np.asarray(sp.point_b_mm, float) + u.get(b, np.full(3, np.nan))
+            L.append(float(np.linalg.norm(xb - xa)))
+        lengths[sp.name] = np.array(L)
+        tensions[sp.name] = sp.force_at(lengths[sp.name])
+    # CalculiX can finish a step with NaN (a spring driven past its table has no stiffness): not a result
+    bad = [k for k in range(1, done + 1) if not all(np.all(np.isfinite(ref_disp[n][k - 1])) for n in ref_disp)
+           or not all(np.isfinite(lengths[s][k - 1]) for s in lengths)]
+    nan_step = bad[0] if bad else None
+    if nan_step is not None:
+        done = nan_step - 1
+        ref_force = {n: v[:done] for n, v in ref_force.items()}
+        ref_disp = {n: v[:done] for n, v in ref_disp.items()}
+        lengths = {n: v[:done] for n, v in lengths.items()}
+        tensions = {n: v[:done] for n, v in tensions.items()}
 
     surfaces: list[dict] = []
     frd = read_frd(wd / f"{_JOB}.frd") if done else []
@@ -377,11 +401,14 @@ def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout:
     if converged:
         message = f"CalculiX finished all {n_steps} step(s) in {wall:.1f} s ({threads} thread(s))"
     else:
-        why = (f"the {timeout_s:g} s timeout" if timed_out else (errors[0] if errors else
+        why = (f"the {timeout_s:g} s timeout" if timed_out else
+               f"step {nan_step} ended with NaN displacements: a spring beyond its force table, or a body no contact "
+               "or spring holds" if nan_step is not None else (errors[0] if errors else
                "CalculiX stopped without an error line (see solid.log)"))
         message = (f"CalculiX completed {done} of {n_steps} step(s) ({why}); the results hold those steps. Hint: "
                    + ("raise timeout_s or coarsen the mesh" if timed_out else
                       "smaller first increments (LoadStep.increments), a softer penalty, or a small prescribed "
                       "approach step before a force-controlled one"))
-    return SolidResult(converged, done, message, ref_force, ref_disp, surfaces, wall, threads,
-                       extra={"ccx_errors": errors, "stdout_tail": stdout[-2000:]}, volumes=volumes)
+    return SolidResult(converged, done, message, ref_force, ref_disp, surfaces[:done], wall, threads,
+                       extra={"ccx_errors": errors, "stdout_tail": stdout[-2000:]}, volumes=volumes[:done],
+                       spring_length_mm=lengths, spring_force_N=tensions)

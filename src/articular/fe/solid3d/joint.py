@@ -1,0 +1,395 @@
+"""A joint as data for the 3-D FE tier: bones, their cartilage layers, contact pairs, ligaments, load instants.
+
+A :class:`Joint` is what a researcher brings: two or more bones, each with one or more deformable layers
+(cartilage, menisci, a polyethylene insert — each an articular surface in mm with a thickness per face and
+a constitutive law from :mod:`articular.fe.materials`), rigid or with elastic bone strata beneath, contact
+pairs between layers, ligaments as tension-only Blankevoort springs between bone points, and load instants.
+One bone is loaded (``Joint.loaded``); the others are held.
+
+:func:`joint_model` turns one instant into a :class:`~articular.fe.solid3d.deck.SolidModel`:
+
+* every layer is extruded into quadratic wedges (:func:`~articular.fe.solid3d.layer_mesh.extrude_surface`),
+  ``Joint.element_layers`` of them through its thickness; the layers of one bone form one part tied to one
+  reference node (the bone's), face set ``<layer>`` each;
+* a transversely isotropic or orthotropic law takes its axis 1 from each column's articular normal
+  (:func:`~articular.fe.solid3d.layer_mesh.articular_normals`, SPEC §5.2's contact direction);
+* a force instant is two steps: an approach that puts the surfaces in contact (the loaded bone driven, along
+  its free directions, to the EF's pose at :data:`APPROACH_FRACTION` of the load — a rigid bone without
+  contact is free, and CalculiX cannot start from there), then the free directions released and the force
+  applied; held directions stay at the approach's value (zero for the fixed bones); rotations are held. A
+  displacement instant is one step;
+* ligaments become CalculiX ``SPRINGA`` elements (:class:`~articular.fe.solid3d.deck.Spring`) whose table is
+  Blankevoort's law (:func:`blankevoort_table`).
+
+:func:`joint_ef` solves the elastic foundation of the same surfaces, thickness and ligaments: the approach,
+and the comparison (SPEC §8). Its layers use each law's initial confined modulus (the EF's aggregate
+modulus; ν = 0.45 where the law is nearly incompressible, a choice that leaves the EF's linear law
+unchanged because it depends on the confined modulus only).
+
+Units: mm, N, MPa.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from articular.errors import InputError
+
+__all__ = ["APPROACH_FRACTION", "Bone", "Contact", "Joint", "Layer", "Ligament", "LoadInstant", "Stratum",
+           "blankevoort_table", "joint_ef", "joint_model", "refined"]
+
+#: The approach step drives the loaded bone to the EF's pose at this fraction of the instant's load.
+APPROACH_FRACTION = 0.05
+#: The Blankevoort table runs to this strain (past any ligament's failure at 10–20 %): CalculiX's spring
+#: has no stiffness beyond its table.
+TABLE_MAX_STRAIN = 1.0
+#: Strain step of the table in the toe region (linear beyond, where the law is exactly linear).
+TABLE_TOE_STEP = 5e-4
+
+
+@dataclass(frozen=True)
+class Layer:
+    """A deformable layer on a bone: its articular surface (normals into the joint, mm), thickness per face
+    (mm) and law (an :mod:`articular.fe.materials` law with a CalculiX card)."""
+
+    name: str
+    surface: object
+    thickness_mm: np.ndarray
+    law: object
+    source: str = ""
+
+
+@dataclass(frozen=True)
+class Stratum:
+    """Bone beneath every layer of a bone: ``thickness_mm`` deep, linear elastic ``law``, ``elements`` wedges."""
+
+    name: str
+    thickness_mm: float
+    law: object
+    elements: int = 1
+
+
+@dataclass(frozen=True)
+class Bone:
+    """A bone: its layers, bone strata beneath them (outermost first; none: rigid) and reference point (mm;
+    default the centroid of the layers' bone-side nodes). Below the strata the bone is rigid."""
+
+    name: str
+    layers: tuple[Layer, ...]
+    strata: tuple[Stratum, ...] = ()
+    reference_mm: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Contact:
+    """Penalty contact between two layers (by name); ``slave`` is the finer, deformable face whose pressure is
+    read out. ``friction`` μ (frictionless by default; μ = 0.02 did not converge on two joints, docs/fe3d.md)."""
+
+    slave: str
+    master: str
+    friction: float = 0.0
+
+
+@dataclass(frozen=True)
+class Ligament:
+    """A tension-only Blankevoort spring (SPEC §6) from ``point_a_mm`` on ``bone_a`` to ``point_b_mm`` on
+    ``bone_b`` (mm, in the joint's frame as built): ``stiffness_N`` per unit strain, ``slack_mm``."""
+
+    name: str
+    bone_a: str
+    point_a_mm: np.ndarray
+    bone_b: str
+    point_b_mm: np.ndarray
+    stiffness_N: float
+    slack_mm: float
+    transition_strain: float = 0.06
+
+    @property
+    def length_mm(self) -> float:
+        return float(np.linalg.norm(np.asarray(self.point_b_mm, float) - np.asarray(self.point_a_mm, float)))
+
+
+@dataclass(frozen=True)
+class LoadInstant:
+    """One load case of the loaded bone: a force (N; ``free`` its free translations, the others held) or a
+    displacement (mm; ``None`` for a free direction). Rotations are held."""
+
+    name: str
+    force_N: tuple[float, float, float] | None = None
+    displacement_mm: tuple | None = None
+    free: tuple[bool, bool, bool] = (True, True, True)
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A joint as data (module docstring). ``element_layers`` wedges through each layer; ``nlgeom`` finite
+    strains (needs a hyperelastic law to be meaningful: CalculiX's ``*ELASTIC`` with NLGEOM is St
+    Venant–Kirchhoff, which softens in compression); ``load_increments`` of the force step."""
+
+    name: str
+    bones: tuple[Bone, ...]
+    contacts: tuple[Contact, ...]
+    loaded: str
+    instants: tuple[LoadInstant, ...]
+    ligaments: tuple[Ligament, ...] = ()
+    element_layers: int = 3
+    nlgeom: bool = False
+    load_increments: int = 4
+    source: str = ""
+    notes: dict = field(default_factory=dict)
+
+    def bone(self, name: str) -> Bone:
+        for b in self.bones:
+            if b.name == name:
+                return b
+        raise InputError(f"{self.source or 'joint'}: no bone {name!r}; bones: {[b.name for b in self.bones]}")
+
+    def layer(self, name: str) -> tuple[Bone, Layer]:
+        for b in self.bones:
+            for lay in b.layers:
+                if lay.name == name:
+                    return b, lay
+        raise InputError(f"{self.source or 'joint'}: no layer {name!r}; layers: "
+                         f"{[lay.name for b in self.bones for lay in b.layers]}")
+
+    def instant(self, name: str) -> LoadInstant:
+        for i in self.instants:
+            if i.name == name:
+                return i
+        raise InputError(f"{self.source or 'joint'}: no instant {name!r}; instants: {[i.name for i in self.instants]}")
+
+
+def blankevoort_table(length_mm: float, slack_mm: float, stiffness_N: float,
+                      transition_strain: float = 0.06) -> tuple[np.ndarray, np.ndarray]:
+    """Blankevoort's law as a CalculiX spring table: (elongation from ``length_mm`` (mm), force (N)).
+
+    From shortening to nothing (zero force) through the slack length and the toe region (sampled every
+    :data:`TABLE_TOE_STEP` of strain, where the law is quadratic: the linear interpolation is off by
+    k·step²/(8 ε_t) at most, 0.01 N at k = 2000 N) to :data:`TABLE_MAX_STRAIN` (the linear region, exact).
+    """
+    from articular.musculoskeletal.ligament_law import blankevoort_force
+
+    L, l0, et = float(length_mm), float(slack_mm), float(transition_strain)
+    if not (L > 0 and l0 > 0 and stiffness_N > 0 and 0 < et < TABLE_MAX_STRAIN):
+        raise InputError(f"Blankevoort table: length {L} mm, slack {l0} mm, stiffness {stiffness_N} N and transition "
+                         f"strain {et} must all be > 0 (and the strain < {TABLE_MAX_STRAIN})")
+    strains = np.concatenate([np.arange(0.0, et, TABLE_TOE_STEP), [et, TABLE_MAX_STRAIN]])
+    lengths = np.concatenate([[0.0], l0 * (1.0 + strains)])
+    lengths = np.unique(lengths)
+    force = blankevoort_force(lengths, l0, stiffness_N, transition_strain=et)
+    return lengths - L, force
+
+
+def refined(layer: Layer, times: int = 1) -> Layer:
+    """``layer`` with each triangle split into four, ``times`` times (edge midpoints; thickness per face
+    inherited): the in-plane refinement of a mesh-convergence study."""
+    import trimesh
+
+    from articular.geometry.surface import Surface
+
+    v, f, h = np.asarray(layer.surface.vertices, float), np.asarray(layer.surface.faces), np.asarray(layer.thickness_mm)
+    for _ in range(int(times)):
+        v, f = trimesh.remesh.subdivide(v, f)
+        h = np.repeat(h, 4)                 # trimesh puts face i's four children at 4i … 4i + 3
+    return replace(layer, surface=Surface(v, f, name=layer.surface.name), thickness_mm=h)
+
+
+def _oriented(law) -> bool:
+    return hasattr(law, "calculix_material_oriented")
+
+
+def _bone_part(bone: Bone, element_layers: int):
+    """One part per bone: its layers' wedges merged, tied to the bone's reference node."""
+    from articular.fe.solid3d.deck import Part, Section
+    from articular.fe.solid3d.layer_mesh import articular_normals, extrude_surface
+
+    strata = tuple((s.name, float(s.thickness_mm), int(s.elements)) for s in bone.strata)
+    nodes, elements, sections, face_sets, bone_nodes, meshes, cartilage_nodes = [], [], [], {}, [], {}, {}
+    n_off = e_off = 0
+    for lay in bone.layers:
+        try:
+            m = extrude_surface(lay.surface, lay.thickness_mm, layers=element_layers, name=lay.name, strata=strata)
+        except InputError as exc:
+            raise InputError(f"layer {lay.name!r} of bone {bone.name!r}: {exc}") from None
+        meshes[lay.name] = m
+        nodes.append(m.nodes_mm)
+        elements.append(np.asarray(m.elements) + n_off)
+        bone_nodes.append(np.asarray(m.node_sets["bone"]) + n_off)
+        top_el, top_face = m.face_sets["articular"]
+        face_sets[lay.name] = (np.asarray(top_el) + e_off, np.asarray(top_face))
+        cart = np.asarray(m.element_sets.get("cartilage", np.arange(len(m.elements))))
+        # the cartilage's nodes off its bone interface (where CalculiX's nodal stresses average in the bone)
+        interface = np.asarray(m.node_sets["subchondral" if strata else "bone"])
+        cartilage_nodes[lay.name] = np.setdiff1d(np.unique(np.asarray(m.elements)[cart]), interface) + n_off
+        if _oriented(lay.law):
+            sections.append(Section(cart + e_off, lay.law.calculix_material_oriented(),
+                                    articular_normals(m)[cart], name=f"{lay.name}"))
+        else:
+            sections.append(Section(cart + e_off, lay.law.calculix_material(), name=f"{lay.name}"))
+        for s in bone.strata:
+            sections.append(Section(np.asarray(m.element_sets[s.name]) + e_off, s.law.calculix_material(),
+                                    name=f"{lay.name}_{s.name}"))
+        n_off += len(m.nodes_mm)
+        e_off += len(m.elements)
+    part = Part(bone.name, np.vstack(nodes), np.vstack(elements), "C3D15", bone_set="bone",
+                reference_mm=None if bone.reference_mm is None else np.asarray(bone.reference_mm, float),
+                node_sets={"bone": np.concatenate(bone_nodes)}, face_sets=face_sets, sections=tuple(sections))
+    return part, meshes, cartilage_nodes
+
+
+def _ef_layer(layer: Layer):
+    from articular.contact.laws import aggregate_modulus
+
+    M = float(layer.law.initial_confined_modulus_MPa)
+    G, K = float(layer.law.initial_shear_modulus_MPa), float(layer.law.initial_bulk_modulus_MPa)
+    nu = min((3 * K - 2 * G) / (2 * (3 * K + G)), 0.45)
+    E = M / aggregate_modulus(1.0, nu)           # the E that gives the law's confined modulus at this ν
+    return E, nu
+
+
+def _merged(layers) -> tuple[object, np.ndarray, np.ndarray, np.ndarray]:
+    from articular.geometry.surface import Surface
+
+    v, f, h, E, nu, off = [], [], [], [], [], 0
+    for lay in layers:
+        s = lay.surface
+        v.append(s.vertices)
+        f.append(np.asarray(s.faces) + off)
+        off += len(s.vertices)
+        h.append(np.broadcast_to(np.asarray(lay.thickness_mm, float), (s.n_faces,)))
+        e, n = _ef_layer(lay)
+        E.append(np.full(s.n_faces, e))
+        nu.append(np.full(s.n_faces, n))
+    return (Surface(np.vstack(v), np.vstack(f), name="+".join(lay.name for lay in layers)), np.concatenate(h),
+            np.concatenate(E), np.concatenate(nu))
+
+
+class _LigamentPull:
+    """The ligaments' pull on the loaded bone (the others fixed) for the EF's ``extra_load``."""
+
+    def __init__(self, ligaments, loaded: str, about_mm: np.ndarray):
+        self.ligs = [lg for lg in ligaments if loaded in (lg.bone_a, lg.bone_b)]
+        self.loaded, self.about = loaded, np.asarray(about_mm, float)
+
+    def __call__(self, pose: np.ndarray):
+        from articular.musculoskeletal.ligament_law import blankevoort_force
+
+        F, M = np.zeros(3), np.zeros(3)
+        for lg in self.ligs:
+            mine, other = ((lg.point_a_mm, lg.point_b_mm) if lg.bone_a == self.loaded else (lg.point_b_mm, lg.point_a_mm))
+            x = pose[:3, :3] @ np.asarray(mine, float) + pose[:3, 3]
+            d = np.asarray(other, float) - x
+            L = float(np.linalg.norm(d))
+            f = float(blankevoort_force(L, lg.slack_mm, lg.stiffness_N, transition_strain=lg.transition_strain)) * d / L
+            F += f
+            M += np.cross(x - self.about, f)
+        return F, M
+
+
+def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> dict:
+    """EF of the joint at ``instant`` (module docstring): the loaded bone's layers against every other layer.
+
+    Returns the loaded bone's translation (mm, ``translation_mm``), the contact metrics on the fixed side
+    (force N, area mm², peak, 2 mm² peak and mean pressure MPa), the ligament tensions (N) and the state.
+    """
+    from articular.contact.ef import ElasticFoundation, Layer as EFLayer
+    from articular.contact.equilibrium import solve_equilibrium
+    from articular.contact.metrics import comparison_metrics
+
+    moving = joint.bone(joint.loaded)
+    others = [lay for b in joint.bones if b.name != joint.loaded for lay in b.layers]
+    sa, ha, Ea, na = _merged(moving.layers)
+    sb, hb, Eb, nb = _merged(others)
+    ef = ElasticFoundation(sa, sb, layer_a=EFLayer(ha, Ea, na), layer_b=EFLayer(hb, Eb, nb))
+    about = np.mean(sa.vertices, axis=0)
+    pull = _LigamentPull(joint.ligaments, joint.loaded, about) if joint.ligaments else None
+    if instant.force_N is not None:
+        load = load_scale * np.asarray(instant.force_N, float)
+        eq = solve_equilibrium(ef, load, free_translations=instant.free, about_mm=about, extra_load=pull)
+        state, pose = eq.state, eq.pose_a
+        info = {"residual_N": float(eq.residual_N)}
+    else:
+        pose = np.eye(4)
+        pose[:3, 3] = [0.0 if v is None else load_scale * float(v) for v in instant.displacement_mm]
+        state, info = ef.evaluate(pose), {}
+    tensions = {}
+    for lg in (pull.ligs if pull else []):
+        from articular.musculoskeletal.ligament_law import blankevoort_force
+
+        a = np.asarray(lg.point_a_mm, float)
+        b = np.asarray(lg.point_b_mm, float)
+        if lg.bone_a == joint.loaded:
+            a = pose[:3, :3] @ a + pose[:3, 3]
+        else:
+            b = pose[:3, :3] @ b + pose[:3, 3]
+        tensions[lg.name] = float(blankevoort_force(np.linalg.norm(b - a), lg.slack_mm, lg.stiffness_N,
+                                                    transition_strain=lg.transition_strain))
+    b_side = state.side("b")
+    return {"translation_mm": pose[:3, 3].copy(), "force_N": (-np.asarray(b_side.force_N, float)).tolist(),
+            **comparison_metrics(state), "ligament_tension_N": tensions, "state": state, **info}
+
+
+def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_output: bool = True,
+                element_layers: int | None = None) -> tuple:
+    """The CalculiX model of ``joint`` at ``instant`` and its mesh facts (module docstring).
+
+    ``approach_mm`` (3,): the loaded bone's translation before a force is applied (default: the EF's at
+    :data:`APPROACH_FRACTION` of the load). ``element_layers`` overrides ``joint.element_layers``.
+    The facts (JSON-ready but ``_cartilage_nodes``: per layer, its part's node indices in the cartilage off the
+    bone interface, for the cartilage's von Mises stress) hold wedges, nodes, thickness percentiles and the
+    SPEC §5.2 quality report per layer, and the approach.
+    """
+    from articular.fe.solid3d.deck import ContactPair, LoadStep, SolidModel, Spring, layer_penalty_MPa_per_mm
+    from articular.fe.solid3d.quality import quality_report
+
+    n_layers = int(element_layers or joint.element_layers)
+    parts, meshes, cartilage_nodes = [], {}, {}
+    for b in joint.bones:
+        p, m, c = _bone_part(b, n_layers)
+        parts.append(p)
+        meshes.update(m)
+        cartilage_nodes.update(c)
+    contacts = []
+    for c in joint.contacts:
+        bs, ls = joint.layer(c.slave)
+        bm, lm = joint.layer(c.master)
+        edge = float(np.sqrt(2.0 * np.mean(ls.surface.areas)))
+        contacts.append(ContactPair((bs.name, ls.name), (bm.name, lm.name),
+                                    penalty_MPa_per_mm=layer_penalty_MPa_per_mm(ls.law, edge), friction=float(c.friction)))
+    springs = tuple(Spring(lg.name, lg.bone_a, np.asarray(lg.point_a_mm, float), lg.bone_b,
+                           np.asarray(lg.point_b_mm, float), *blankevoort_table(lg.length_mm, lg.slack_mm, lg.stiffness_N,
+                                                                                lg.transition_strain))
+                    for lg in joint.ligaments)
+    held = {b.name: (0.0, 0.0, 0.0) for b in joint.bones if b.name != joint.loaded}
+    info: dict = {}
+    if instant.force_N is not None:
+        if approach_mm is None:
+            ef = joint_ef(joint, instant, load_scale=APPROACH_FRACTION)
+            approach_mm = ef["translation_mm"]
+        a = np.asarray(approach_mm, float)
+        steps = (LoadStep("approach", displacement_mm={joint.loaded: tuple(a), **held}, nlgeom=joint.nlgeom),
+                 LoadStep("load", displacement_mm={joint.loaded: tuple(None if f else float(v)
+                                                                   for f, v in zip(instant.free, a)), **held},
+                          force_N={joint.loaded: tuple(float(v) if f else None
+                                                       for f, v in zip(instant.free, instant.force_N))},
+                          nlgeom=joint.nlgeom, increments=(1.0 / max(1, joint.load_increments), 1e-4)))
+        info["approach_mm"] = a.tolist()
+    else:
+        d = tuple(None if v is None else float(v) for v in instant.displacement_mm)
+        steps = (LoadStep("displacement", displacement_mm={joint.loaded: d, **held}, nlgeom=joint.nlgeom,
+                          increments=(1.0 / max(1, joint.load_increments), 1e-4)),)
+    model = SolidModel(tuple(parts), tuple(contacts), (), steps, title=f"{joint.name}: {instant.name}",
+                       volume_output=volume_output, springs=springs)
+    info.update({"element_layers": n_layers,
+                 "wedges": {n: len(m.elements) for n, m in meshes.items()},
+                 "nodes": int(sum(len(p.nodes_mm) for p in parts)),
+                 "thinned_vertices": {n: m.thinned for n, m in meshes.items()},
+                 "dropped_faces": {n: m.dropped_faces for n, m in meshes.items()},
+                 "thickness_percentiles_mm": {n: {f"p{q}": float(np.percentile(m.thickness_mm, q)) for q in (5, 50, 95)}
+                                              for n, m in meshes.items()},
+                 "edge_mm": {lay.name: float(lay.surface.mean_edge_mm) for b in joint.bones for lay in b.layers},
+                 "quality": {n: quality_report(m.nodes_mm, m.elements, "C3D15") for n, m in meshes.items()},
+                 "_cartilage_nodes": cartilage_nodes})
+    return model, info

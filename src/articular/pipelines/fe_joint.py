@@ -1,0 +1,334 @@
+"""A user's joint in 3-D FE (CalculiX) and EF, instant by instant: ``articular fe3d JOINT.toml``.
+
+For each load instant of a joint file (:mod:`articular.pipelines.fe_joint_file`): the EF of the same surfaces,
+thickness, moduli and ligaments (:func:`~articular.fe.solid3d.joint.joint_ef`), the FE model
+(:func:`~articular.fe.solid3d.joint.joint_model`) solved by CalculiX, and side by side per contact pair (on its
+slave layer): contact force (the loaded bone's reference node; per layer the recovered pressure's integral),
+contact area, peak, 2 mm² peak and mean pressure and where, the cartilage's peak von Mises stress per layer,
+the loaded bone's displacement, ligament tensions; raw and % difference FE − EF (SPEC §8).
+
+Each instant is kept as it finishes (``fe_references.json``, :mod:`articular.pipelines.fe_store`): a rerun with
+the same joint file and options resumes, and a crash loses at most the instant that was running. An instant
+CalculiX does not finish is kept as a partial result (its message and hint), not raised.
+
+:func:`mesh_convergence` solves one instant at several meshes (wedges through the thickness × in-plane
+subdivisions) and reports the quantities at each with their change against the finest.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+
+from articular.errors import InputError
+
+__all__ = ["QUANTITIES", "mesh_convergence", "run_joint"]
+
+#: Compared FE against EF, per slave layer.
+QUANTITIES = ("force_N", "contact_area_mm2", "peak_pressure_MPa", "peak_pressure_2mm2_MPa", "mean_pressure_MPa")
+
+
+def _slug(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "instant"
+
+
+def _sha256(path) -> str | None:
+    p = Path(path)
+    return hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else None
+
+
+def _settings(joint, element_layers: int, refine: int) -> dict:
+    """What a stored instant was computed from: the joint file and every mesh it names (their bytes), options
+    (JSON-normal, to compare with a stored one)."""
+    s = {"joint_file_sha256": _sha256(joint.source) if joint.source else None,
+         "mesh_files_sha256": {Path(f).name: _sha256(f) for f in joint.notes.get("mesh_files", [])},
+         "element_layers": int(element_layers), "refine": int(refine), "layers": joint.notes.get("layers", {})}
+    return json.loads(json.dumps(s))
+
+
+def _ef_layer_metrics(joint, state) -> dict:
+    """EF metrics per layer, from the merged surfaces of :func:`joint_ef` (the loaded bone's: side a)."""
+    from articular.contact.metrics import surface_metrics
+
+    out = {}
+    sides = {"a": [lay for lay in joint.bone(joint.loaded).layers],
+             "b": [lay for b in joint.bones if b.name != joint.loaded for lay in b.layers]}
+    for side, layers in sides.items():
+        res = state.side(side)
+        start = 0
+        for lay in layers:
+            mask = np.zeros(res.surface.n_faces, bool)
+            mask[start:start + lay.surface.n_faces] = True
+            m = surface_metrics(res, mask=mask)
+            out[lay.name] = {"force_N": float(np.linalg.norm(m.force_N)), "contact_area_mm2": m.contact_area_mm2,
+                             "peak_pressure_MPa": m.peak_pressure_MPa,
+                             "peak_pressure_2mm2_MPa": float(m.peak_pressure_2mm2_MPa),
+                             "mean_pressure_MPa": m.mean_pressure_MPa,
+                             "peak_location_mm": np.asarray(m.peak_location_mm, float).tolist(),
+                             "_pressure_MPa": np.asarray(res.pressure_MPa[start:start + lay.surface.n_faces], float)}
+            start += lay.surface.n_faces
+    return out
+
+
+def _percent(fe: float, ef: float) -> float:
+    from articular.studies.ef_doe import percent_difference
+
+    return percent_difference(fe, ef)
+
+
+def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, folder: Path | None,
+                   figures: bool = True) -> dict:
+    """One instant in EF and FE (module docstring); files into ``folder`` when given."""
+    from articular.fe.solid3d.joint import joint_ef, joint_model
+    from articular.fe.solid3d.run import run_solid
+
+    t0 = time.perf_counter()
+    ef = joint_ef(joint, instant)
+    ef_s = time.perf_counter() - t0
+    ef_layers = _ef_layer_metrics(joint, ef["state"])
+    model, info = joint_model(joint, instant, element_layers=element_layers, volume_output=True)
+    cart_nodes = info.pop("_cartilage_nodes")
+    result = run_solid(model, timeout_s=timeout_s, keep_files=folder is not None,
+                       workdir=None if folder is None else folder / "calculix")
+    rec: dict = {"name": instant.name, "converged": result.converged, "message": result.message,
+                 "steps_completed": result.steps_completed, "fe_wall_s": result.wall_s, "ef_s": ef_s,
+                 "threads": result.threads, "mesh": info,
+                 "load": {"force_N": None if instant.force_N is None else list(instant.force_N),
+                          "displacement_mm": None if instant.displacement_mm is None else list(instant.displacement_mm),
+                          "free_translations": ["xyz"[i] for i in range(3) if instant.free[i]]},
+                 "ef": {"translation_mm": np.asarray(ef["translation_mm"]).tolist(), "force_N": ef["force_N"],
+                        "ligament_tension_N": ef["ligament_tension_N"], "crushed_faces": ef["crushed_faces"],
+                        "layers": {n: {k: v for k, v in m.items() if not k.startswith("_")} for n, m in ef_layers.items()}}}
+    if not result.steps_completed or not result.converged:
+        rec["hint"] = ("the contact or the load step did not converge: try more load_increments, fewer element_layers "
+                       "for a first look, reach_mm to cut far faces, or a displacement instant")
+    if result.converged:
+        ref_f = result.reference_force_N[joint.loaded][-1]
+        rec["fe"] = {"reference_force_N": ref_f.tolist(),
+                     "translation_mm": result.reference_displacement_mm[joint.loaded][-1].tolist(),
+                     "ligament_tension_N": {k: float(v[-1]) for k, v in result.spring_force_N.items()},
+                     "ligament_length_mm": {k: float(v[-1]) for k, v in result.spring_length_mm.items()},
+                     "layers": {}}
+        comparison = {}
+        for c in joint.contacts:
+            bone = next(b.name for b in joint.bones if any(lay.name == c.slave for lay in b.layers))
+            surf = result.surface(bone, c.slave)
+            m = {"force_N": surf.pressure_force_N, **surf.metrics()}
+            vol = result.volume(bone)
+            vm = vol.von_mises_MPa[cart_nodes[c.slave]]
+            m["cartilage_von_mises_peak_MPa"] = float(np.nanmax(vm)) if len(vm) else 0.0
+            m["cartilage_von_mises_location_mm"] = (vol.coordinates_mm[cart_nodes[c.slave][int(np.nanargmax(vm))]].tolist()
+                                                    if len(vm) else None)
+            rec["fe"]["layers"][c.slave] = m
+            e = ef_layers[c.slave]
+            comparison[c.slave] = {q: {"fe": m[q], "ef": e[q], "raw": m[q] - e[q], "percent": _percent(m[q], e[q])}
+                                   for q in QUANTITIES}
+            comparison[c.slave]["peak_distance_mm"] = float(np.linalg.norm(np.subtract(m["peak_location_mm"],
+                                                                                        e["peak_location_mm"])))
+            if folder is not None:
+                _layer_files(folder, joint, c.slave, surf, ef_layers[c.slave]["_pressure_MPa"], rec)
+        rec["comparison"] = comparison
+        if folder is not None:
+            for b in joint.bones:
+                rec.setdefault("files", {})[f"{b.name}_vtu"] = str(result.volume(b.name).write_vtu(folder / f"fe_{b.name}.vtu"))
+            if figures:
+                rec.setdefault("files", {})["png"] = str(_maps(folder / "pressure.png", joint, instant, result,
+                                                                ef_layers, rec))
+    return rec
+
+
+def _layer_files(folder: Path, joint, layer: str, surf, ef_pressure: np.ndarray, rec: dict) -> None:
+    from articular.geometry.surface import Surface
+    from articular.io.surfaces import write_vtp
+
+    _, lay = joint.layer(layer)
+    files = rec.setdefault("files", {})
+    files[f"fe_{layer}_vtp"] = str(write_vtp(folder / f"fe_{layer}.vtp", Surface(surf.coordinates_mm, surf.faces,
+                                                                                  check=False),
+                                             {"pressure_MPa": surf.face_pressure_MPa,
+                                              "in_contact": surf.in_contact[surf.faces].all(axis=1).astype(float)}))
+    files[f"ef_{layer}_vtp"] = str(write_vtp(folder / f"ef_{layer}.vtp", lay.surface, {"pressure_MPa": ef_pressure}))
+
+
+def _view(instant, surf_normal_mean: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Look along the load (or the displacement) — onto the slave surface, from the loaded bone's side."""
+    d = np.asarray(instant.force_N if instant.force_N is not None else
+                   [0.0 if v is None else v for v in instant.displacement_mm], float)
+    if np.linalg.norm(d) == 0:
+        d = -surf_normal_mean
+    d = d / np.linalg.norm(d)
+    up = np.eye(3)[int(np.argmin(np.abs(d)))]
+    up = up - (up @ d) * d
+    return d, up / np.linalg.norm(up)
+
+
+def _maps(path: Path, joint, instant, result, ef_layers: dict, rec: dict) -> Path:
+    """FE and EF pressure on every slave layer, in one colour range."""
+    from articular.geometry.surface import Surface
+    from articular.reports.figures import surface_maps_png
+
+    panels = []
+    for c in joint.contacts:
+        bone = next(b.name for b in joint.bones if any(lay.name == c.slave for lay in b.layers))
+        surf = result.surface(bone, c.slave)
+        _, lay = joint.layer(c.slave)
+        view_dir, up = _view(instant, np.mean(lay.surface.face_normals, axis=0))
+        if bone == joint.loaded:
+            view_dir = -view_dir
+        # the triad names the joint file's own axes: articular cannot know which is anterior in a user's frame
+        view = dict(view_dir=tuple(view_dir), up=tuple(up), label="contact pressure (MPa)",
+                    orientation={"+x": (1.0, 0.0, 0.0), "+y": (0.0, 1.0, 0.0), "+z": (0.0, 0.0, 1.0)})
+        fe = rec["fe"]["layers"][c.slave]
+        ef = ef_layers[c.slave]
+        panels.append(dict(surface=Surface(surf.coordinates_mm, surf.faces, check=False), values=surf.face_pressure_MPa,
+                           marker=np.asarray(fe["peak_location_mm"]),
+                           title=f"FE {c.slave}: {fe['force_N']:.0f} N, 2 mm² peak {fe['peak_pressure_2mm2_MPa']:.2f} MPa",
+                           **view))
+        panels.append(dict(surface=lay.surface, values=ef["_pressure_MPa"], marker=np.asarray(ef["peak_location_mm"]),
+                           title=f"EF {c.slave}: {ef['force_N']:.0f} N, 2 mm² peak {ef['peak_pressure_2mm2_MPa']:.2f} MPa",
+                           **view))
+    return surface_maps_png(path, panels, title=f"{joint.name}, {instant.name}: seen along the load",
+                            ncols=2)
+
+
+def _records(cases: list[dict]) -> list[dict]:
+    rows = []
+    for c in cases:
+        for layer, comp in (c.get("comparison") or {None: None}).items():
+            row = {"instant": c["name"], "converged": c["converged"], "layer": layer or "",
+                   "fe_wall_s": c["fe_wall_s"]}
+            if comp:
+                for q in QUANTITIES:
+                    row[f"fe_{q}"] = comp[q]["fe"]
+                    row[f"ef_{q}"] = comp[q]["ef"]
+                    row[f"percent_difference_{q.rsplit('_', 1)[0]}"] = comp[q]["percent"]
+                row["fe_cartilage_von_mises_peak_MPa"] = c["fe"]["layers"][layer]["cartilage_von_mises_peak_MPa"]
+                row["peak_distance_mm"] = comp["peak_distance_mm"]
+            rows.append(row)
+    return rows
+
+
+def run_joint(joint, out: str | Path, *, instants: list[str] | None = None, element_layers: int | None = None,
+              refine: int = 0, timeout_s: float = 1800.0, figures: bool = True, progress=None) -> dict:
+    """Every (or the named) instant of ``joint`` in FE and EF, into ``out`` (module docstring); the summary.
+
+    ``element_layers`` overrides the joint file's; ``refine`` splits every layer's triangles into four that many
+    times. ``progress(name, done, total)`` is told before each instant.
+
+    Raises
+    ------
+    InputError
+        ``out`` not writable (checked first), ``ccx`` missing, an unknown instant, a store in ``out`` computed
+        from another joint file or other options.
+    """
+    from dataclasses import replace
+
+    from articular.fe.calculix import ccx_executable
+    from articular.fe.solid3d.joint import refined
+    from articular.io.output import check_output_dir, prepare_output_dir
+    from articular.io.provenance import provenance
+    from articular.io.tables import json_ready, write_records
+    from articular.pipelines.fe_store import STORE_NAME, load_store, save_store
+
+    check_output_dir(out)
+    ccx_executable()
+    if not int(refine) >= 0:
+        raise InputError(f"refine: 0 or more subdivisions, got {refine}")
+    layers_n = int(element_layers or joint.element_layers)
+    if layers_n < 1:
+        raise InputError(f"element layers: at least 1, got {element_layers}")
+    chosen = [joint.instant(n) for n in instants] if instants else list(joint.instants)
+    if refine:
+        joint = replace(joint, bones=tuple(replace(b, layers=tuple(refined(lay, refine) for lay in b.layers))
+                                           for b in joint.bones))
+    folder = prepare_output_dir(out)
+    settings = _settings(joint, layers_n, refine)
+    store_path = folder / STORE_NAME
+    cases = load_store(store_path, settings)
+    for k, inst in enumerate(chosen):
+        if inst.name in cases:
+            continue
+        if progress:
+            progress(inst.name, k, len(chosen))
+        sub = folder / _slug(inst.name)
+        sub.mkdir(exist_ok=True)
+        cases[inst.name] = json_ready(_solve_instant(joint, inst, element_layers=layers_n, timeout_s=timeout_s,
+                                                     folder=sub, figures=figures))
+        save_store(store_path, settings, cases)
+    done = [cases[i.name] for i in chosen]
+    summary = {"joint": joint.name, "joint_file": joint.source, "loaded_bone": joint.loaded,
+               "element_layers": layers_n, "refine": int(refine), "layers": joint.notes.get("layers", {}),
+               "mesh_units_of_files": joint.notes.get("mesh_units", "mm"),
+               "method": {"fe": "CalculiX, quadratic wedges (C3D15) through each layer on rigid (or strata over rigid) "
+                                "bones; penalty surface-to-surface contact; pressure recovered from stresses (p = -n.s.n); "
+                                "force from the loaded bone's reference node; rotations held",
+                          "ef": "elastic foundation on the same surfaces and thickness, each law's initial confined "
+                                "modulus (linear law), the same ligaments and free translations",
+                          "percent_difference": "100 |FE - EF| / ((FE + EF)/2) (SPEC §8)"},
+               "units": {"force": "N", "area": "mm2", "pressure": "MPa", "stress": "MPa", "length": "mm"},
+               "instants": done,
+               "failed": [c["name"] for c in done if not c["converged"]],
+               "provenance": provenance(command="articular fe3d", inputs={"joint": joint.source},
+                                        parameters={"element_layers": layers_n, "refine": int(refine),
+                                                    "timeout_s": timeout_s}, engines=["calculix"])}
+    write_records(folder / "instants.csv", _records(done))
+    (folder / "fe_joint.json").write_text(json.dumps(json_ready(summary), indent=2))
+    summary["files"] = {"json": str(folder / "fe_joint.json"), "csv": str(folder / "instants.csv"),
+                        "store": str(store_path)}
+    return summary
+
+
+def mesh_convergence(joint, out: str | Path, *, instant: str | None = None,
+                     levels: tuple[tuple[int, int], ...] = ((2, 0), (3, 0), (3, 1)), timeout_s: float = 3600.0,
+                     progress=None) -> dict:
+    """One instant at each mesh level ``(wedges through the thickness, in-plane subdivisions)``, coarse to fine.
+
+    Reports per slave layer the FE force, contact area, peak, 2 mm² peak and mean pressure and the cartilage's
+    peak von Mises stress at every level, and each one's % change against the finest level (``change_percent``,
+    100·(q − q_finest)/q_finest). Each level is an independent :func:`run_joint` in ``out/level_<n>x<k>`` (resumable).
+    """
+    from articular.io.output import check_output_dir, prepare_output_dir
+    from articular.io.tables import json_ready, write_records
+
+    check_output_dir(out)
+    if len(levels) < 2:
+        raise InputError("mesh convergence needs two or more levels")
+    for n, k in levels:
+        if int(n) < 1 or int(k) < 0:
+            raise InputError(f"level {n}x{k}: wedges through the thickness ≥ 1 and subdivisions ≥ 0")
+    name = instant or joint.instants[0].name
+    joint.instant(name)
+    folder = prepare_output_dir(out)
+    rows, runs = [], []
+    for i, (n, k) in enumerate(levels):
+        if progress:
+            progress(f"{n} wedges × {k} subdivisions", i, len(levels))
+        s = run_joint(joint, folder / f"level_{n}x{k}", instants=[name], element_layers=n, refine=k,
+                      timeout_s=timeout_s, figures=False)
+        case = s["instants"][0]
+        runs.append(case)
+        for layer, m in ((case.get("fe") or {}).get("layers") or {None: None}).items():
+            row = {"level": f"{n}x{k}", "element_layers": n, "subdivisions": k, "converged": case["converged"],
+                   "layer": layer or "", "wedges": sum(case["mesh"]["wedges"].values()), "fe_wall_s": case["fe_wall_s"]}
+            if m:
+                row.update({q: m[q] for q in QUANTITIES})
+                row["cartilage_von_mises_peak_MPa"] = m["cartilage_von_mises_peak_MPa"]
+            rows.append(row)
+    finest = {r["layer"]: r for r in rows if r["level"] == f"{levels[-1][0]}x{levels[-1][1]}" and r["converged"]}
+    for r in rows:
+        f = finest.get(r["layer"])
+        if f and r["converged"]:
+            for q in (*QUANTITIES, "cartilage_von_mises_peak_MPa"):
+                r[f"change_percent_{q.rsplit('_', 1)[0]}"] = (100.0 * (r[q] - f[q]) / f[q]) if f[q] else 0.0
+    write_records(folder / "convergence.csv", rows)
+    summary = {"joint": joint.name, "instant": name, "levels": [f"{n}x{k}" for n, k in levels], "rows": rows,
+               "definition": "change_percent = 100 (q - q_finest) / q_finest; level NxK = N quadratic wedges through "
+                             "each layer, its triangles split into four K times",
+               "files": {"csv": str(folder / "convergence.csv"), "json": str(folder / "convergence.json")}}
+    (folder / "convergence.json").write_text(json.dumps(json_ready(summary), indent=2))
+    return summary

@@ -1,0 +1,358 @@
+"""Read a joint file (TOML) into a :class:`~articular.fe.solid3d.joint.Joint` for the 3-D FE tier.
+
+A joint file names its meshes relative to itself; numbers carry their unit in the key (``_mm``,
+``_N``, ``_MPa``); material constants are those of :func:`articular.fe.materials.material_from_dict`
+(MPa). Every unknown key is refused (a misspelt key would otherwise fall back to a default without a
+word). The file is data: it is parsed, never executed. A complete example is
+``docs/examples/fe_joint_knee_medial.toml``::
+
+    [joint]
+    name = "medial tibiofemoral compartment"
+    mesh_units = "mm"            # "m" converts metres (OpenSim geometry), with a log line
+    loaded = "femur"             # the bone the loads move; the others are held
+    element_layers = 3           # quadratic wedges through each layer
+    reach_mm = 5.0               # optional: cut each layer to the faces within this of its contact partners
+
+    [[bones.femur.layers]]
+    name = "femoral_cartilage"
+    surface = "label1.ply"       # an open articular surface, or a closed cartilage volume with bone_surface
+    bone_surface = "label5.ply"  # per-face thickness from the bone (or thickness_mm = 2.0, uniform)
+    material = { law = "linear", E = 10.0, nu = 0.45 }
+
+    [[bones.femur.strata]]       # optional: elastic bone under every layer of the bone (else rigid)
+    name = "subchondral"
+    thickness_mm = 0.5
+    material = { law = "linear", E = 2000.0, nu = 0.3 }
+
+    [[contacts]]
+    slave = "tibial_cartilage"
+    master = "femoral_cartilage"
+
+    [[ligaments]]
+    name = "MCL"
+    bone_a = "femur"
+    point_a_mm = [10.0, 40.0, 20.0]
+    bone_b = "tibia"
+    point_b_mm = [5.0, 42.0, -40.0]
+    stiffness_N = 2750.0         # Blankevoort's k, N per unit strain
+    reference_strain = 0.03      # strain as built (or slack_mm)
+
+    [[instants]]
+    name = "1 BW"
+    force_N = [0.0, 0.0, -686.5]
+    free = ["z"]                 # free translations (default x, y, z); rotations are held
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from articular.errors import InputError
+
+log = logging.getLogger(__name__)
+
+_JOINT_KEYS = {"name", "mesh_units", "loaded", "element_layers", "nlgeom", "load_increments", "reach_mm"}
+_LAYER_KEYS = {"name", "surface", "bone_surface", "thickness_mm", "material", "decimate_to_faces"}
+_STRATUM_KEYS = {"name", "thickness_mm", "material", "elements"}
+_LIGAMENT_KEYS = {"name", "bone_a", "point_a_mm", "bone_b", "point_b_mm", "stiffness_N", "slack_mm",
+                  "reference_strain", "transition_strain"}
+_INSTANT_KEYS = {"name", "force_N", "displacement_mm", "free"}
+_TOP_KEYS = {"joint", "bones", "contacts", "ligaments", "instants"}
+#: A ligament end farther than this from its bone's layers and bone surface is "off the bone".
+LIGAMENT_REACH_MM = 150.0
+
+
+def _unknown(table: dict, allowed: set, where: str) -> None:
+    extra = sorted(set(table) - allowed)
+    if extra:
+        raise InputError(f"{where}: unknown key(s) {extra}; expected some of {sorted(allowed)} — check the spelling")
+
+
+def _table(t, allowed: set, required: tuple, where: str) -> dict:
+    """``t`` checked to be a table with only ``allowed`` keys and every ``required`` one."""
+    if not isinstance(t, dict):
+        raise InputError(f"{where}: expected a table")
+    _unknown(t, allowed, where)
+    for k in required:
+        if k not in t:
+            raise InputError(f"{where}: missing {k}")
+    return t
+
+
+def _number(v, where: str, *, positive: bool = False, integer: bool = False) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
+        raise InputError(f"{where}: expected a finite number, got {v!r}")
+    if integer and int(v) != v:
+        raise InputError(f"{where}: expected a whole number, got {v!r}")
+    if positive and not v > 0:
+        raise InputError(f"{where}: must be > 0, got {v!r}")
+    return float(v)
+
+
+def _vector(v, where: str) -> np.ndarray:
+    if not isinstance(v, list) or len(v) != 3:
+        raise InputError(f"{where}: expected a list of three numbers [x, y, z], got {v!r}")
+    return np.array([_number(x, f"{where}[{i}]") for i, x in enumerate(v)])
+
+
+def _name(v, where: str) -> str:
+    if not isinstance(v, str) or not v or not v.replace("_", "").isalnum() or "__" in v:
+        raise InputError(f"{where}: a name of letters, digits and single underscores (it names CalculiX sets), "
+                         f"got {v!r}")
+    return v
+
+
+def _path(base: Path, v, where: str) -> Path:
+    if not isinstance(v, str) or not v:
+        raise InputError(f"{where}: expected a file name (relative to the joint file), got {v!r}")
+    p = Path(v) if Path(v).is_absolute() else base / v
+    if not p.is_file():
+        raise InputError(f"{where}: no such file {p}")
+    return p
+
+
+def _material(v, where: str):
+    from articular.fe.materials import material_from_dict
+
+    if not isinstance(v, dict) or "law" not in v:
+        raise InputError(f"{where}: expected a table {{ law = \"linear\", E = 10.0, nu = 0.45 }} (MPa), got {v!r}")
+    consts = {k: x for k, x in v.items() if k != "law"}
+    law = material_from_dict(v["law"], consts, where=where)
+    if not hasattr(law, "calculix_material"):
+        raise InputError(f"{where}: law {v['law']!r} has no CalculiX card")
+    return law
+
+
+def _layer(t: dict, base: Path, units: str, where: str):
+    from articular.fe.solid3d.joint import Layer
+    from articular.geometry.cartilage import split_layers, thickness_from_surface
+    from articular.io.surfaces import read_surface
+
+    _table(t, _LAYER_KEYS, ("name",), where)
+    name = _name(t.get("name"), f"{where}.name")
+    where = f"{where} ({name})"
+    _table(t, _LAYER_KEYS, ("surface", "material"), where)
+    law = _material(t["material"], f"{where}.material")
+    surface = read_surface(_path(base, t["surface"], f"{where}.surface"), units=units, name=name)
+    if "decimate_to_faces" in t:
+        from articular.geometry.segmentation import decimate_closed
+        from articular.geometry.surface import Surface
+
+        n = int(_number(t["decimate_to_faces"], f"{where}.decimate_to_faces", positive=True, integer=True))
+        if not surface.is_closed:
+            raise InputError(f"{where}.decimate_to_faces: decimates closed cartilage volumes only; {t['surface']} is "
+                             "an open surface — decimate it before")
+        v, f = decimate_closed(surface.vertices, surface.faces, n, name=str(t["surface"]))
+        surface = Surface(v, f, name=name)
+    if ("bone_surface" in t) == ("thickness_mm" in t):
+        raise InputError(f"{where}: give exactly one of thickness_mm (uniform, mm) and bone_surface (per-face "
+                         "thickness from the bone under it)")
+    if "bone_surface" in t:
+        bone = read_surface(_path(base, t["bone_surface"], f"{where}.bone_surface"), units=units)
+        source = f"thickness from {t['bone_surface']}"
+        if surface.is_closed:
+            surface = split_layers(surface, bone).articular
+            source += " (articular side split from the closed volume)"
+        th = thickness_from_surface(surface, bone)
+        thickness = np.asarray(th.thickness_mm, float)
+        missing = int(np.count_nonzero(th.missing))
+        if missing:
+            source += f"; {missing} faces without a bone below took their neighbours' thickness"
+    else:
+        if surface.is_closed:
+            raise InputError(f"{where}: {t['surface']} is a closed volume; give bone_surface to split off its articular "
+                             "side (or the open articular surface itself)")
+        thickness = np.full(surface.n_faces, _number(t["thickness_mm"], f"{where}.thickness_mm", positive=True))
+        source = f"uniform {float(thickness[0]):g} mm"
+    files = [str(_path(base, t[k], k)) for k in ("surface", "bone_surface") if k in t]
+    return Layer(name, surface, thickness, law, source=f"{t['surface']}: {source}"), files
+
+
+def _crop(layers: dict, contacts, reach_mm: float, source: str) -> dict:
+    """Each layer cut to its faces within ``reach_mm`` of the layers it is paired with (largest piece kept)."""
+    from dataclasses import replace
+
+    from scipy.spatial import cKDTree
+
+    from articular.geometry.segmentation import connected_face_components
+
+    partners: dict[str, set] = {}
+    for c in contacts:
+        partners.setdefault(c.slave, set()).add(c.master)
+        partners.setdefault(c.master, set()).add(c.slave)
+    out = {}
+    for name, lay in layers.items():
+        if name not in partners:
+            out[name] = lay
+            continue
+        pts = np.vstack([layers[p].surface.vertices for p in partners[name]])
+        near = cKDTree(pts).query(lay.surface.centroids)[0] <= reach_mm
+        if near.sum() < 10:
+            raise InputError(f"{source}: layer {name!r} has {int(near.sum())} faces within reach_mm = {reach_mm} of "
+                             f"{sorted(partners[name])}; are the meshes in the same frame (and units)?")
+        sub = lay.surface.submesh(near)
+        comp = connected_face_components(sub.faces)
+        keep = comp == np.bincount(comp).argmax()
+        out[name] = replace(lay, surface=sub.submesh(keep, name=name), thickness_mm=lay.thickness_mm[near][keep],
+                            source=lay.source + f"; cut to {int(keep.sum())} of {lay.surface.n_faces} faces within "
+                                                f"{reach_mm:g} mm of {'/'.join(sorted(partners[name]))}")
+    return out
+
+
+def read_joint(path: str | Path):
+    """The :class:`~articular.fe.solid3d.joint.Joint` of a joint file (module docstring).
+
+    Raises
+    ------
+    InputError
+        A missing or unreadable file or mesh, an unknown key, a wrong type, a name used twice, a contact
+        or ligament naming a missing layer or bone, a ligament end off its bone, a load on no bone.
+    """
+    from articular.fe.solid3d.joint import Bone, Contact, Joint, Ligament, LoadInstant, Stratum
+    from articular.io.toml_files import read_toml
+    from articular.musculoskeletal.ligament_law import slack_length
+
+    path = Path(path)
+    data = read_toml(path, "joint file")
+    src = str(path)
+    base = path.parent
+    _unknown(data, _TOP_KEYS, src)
+    jt = data.get("joint")
+    if not isinstance(jt, dict):
+        raise InputError(f"{src}: needs a [joint] table (name, loaded, …)")
+    _unknown(jt, _JOINT_KEYS, f"{src} [joint]")
+    units = jt.get("mesh_units", "mm")
+    if units not in ("mm", "m"):
+        raise InputError(f"{src} [joint].mesh_units: \"mm\" or \"m\", got {units!r}")
+    bones_t = data.get("bones")
+    if not isinstance(bones_t, dict) or len(bones_t) < 2:
+        raise InputError(f"{src}: needs two or more [bones.<name>] tables, each with [[bones.<name>.layers]]")
+    layers: dict = {}
+    mesh_files: list[str] = []
+    owner: dict[str, str] = {}
+    strata: dict[str, tuple] = {}
+    refs: dict[str, np.ndarray | None] = {}
+    bone_points: dict[str, list[np.ndarray]] = {}
+    for bname, bt in bones_t.items():
+        _name(bname, f"{src} [bones.{bname}]")
+        where = f"{src} [bones.{bname}]"
+        _table(bt, {"layers", "strata", "reference_mm"}, (), where)
+        lts = bt.get("layers")
+        if not isinstance(lts, list) or not lts:
+            raise InputError(f"{where}: needs one or more [[bones.{bname}.layers]] (cartilage, menisci, an insert)")
+        for i, lt in enumerate(lts):
+            lay, read = _layer(lt, base, units, f"{where} layers[{i}]")
+            mesh_files += read
+            if lay.name in layers:
+                raise InputError(f"{where}: layer name {lay.name!r} is used twice")
+            layers[lay.name] = lay
+            owner[lay.name] = bname
+        st = []
+        for i, s in enumerate(bt.get("strata", [])):
+            w = f"{where} strata[{i}]"
+            _table(s, _STRATUM_KEYS, ("name", "thickness_mm", "material"), w)
+            st.append(Stratum(_name(s["name"], f"{w}.name"), _number(s["thickness_mm"], f"{w}.thickness_mm", positive=True),
+                              _material(s["material"], f"{w}.material"),
+                              int(_number(s.get("elements", 1), f"{w}.elements", positive=True, integer=True))))
+        strata[bname] = tuple(st)
+        refs[bname] = _vector(bt["reference_mm"], f"{where}.reference_mm") if "reference_mm" in bt else None
+    loaded = jt.get("loaded")
+    if loaded not in bones_t:
+        raise InputError(f"{src} [joint].loaded: the bone the loads move, one of {sorted(bones_t)}; got {loaded!r}")
+    contacts = []
+    for i, ct in enumerate(data.get("contacts", [])):
+        w = f"{src} contacts[{i}]"
+        _table(ct, {"slave", "master", "friction"}, (), w)
+        for k in ("slave", "master"):
+            if ct.get(k) not in layers:
+                raise InputError(f"{w}.{k}: one of the layers {sorted(layers)}, got {ct.get(k)!r}")
+        if owner[ct["slave"]] == owner[ct["master"]]:
+            raise InputError(f"{w}: {ct['slave']} and {ct['master']} are both on bone {owner[ct['slave']]!r}")
+        mu = _number(ct.get("friction", 0.0), f"{w}.friction")
+        if not 0.0 <= mu < 1.0:
+            raise InputError(f"{w}.friction: a Coulomb coefficient in [0, 1), got {mu}")
+        contacts.append(Contact(ct["slave"], ct["master"], mu))
+    if not contacts:
+        raise InputError(f"{src}: needs one or more [[contacts]] (slave = layer, master = layer)")
+    if not any(loaded in (owner[c.slave], owner[c.master]) for c in contacts):
+        raise InputError(f"{src}: no contact involves the loaded bone {loaded!r}; nothing can carry its load")
+    if "reach_mm" in jt:
+        layers = _crop(layers, contacts, _number(jt["reach_mm"], f"{src} [joint].reach_mm", positive=True), src)
+    for name, lay in layers.items():
+        bone_points.setdefault(owner[name], []).append(lay.surface.vertices)
+    ligaments = []
+    for i, lt in enumerate(data.get("ligaments", [])):
+        w = f"{src} ligaments[{i}]"
+        _table(lt, _LIGAMENT_KEYS, ("name", "bone_a", "point_a_mm", "bone_b", "point_b_mm", "stiffness_N"), w)
+        name = _name(lt["name"], f"{w}.name")
+        ends = []
+        for e in ("a", "b"):
+            b = lt[f"bone_{e}"]
+            if b not in bones_t:
+                raise InputError(f"{w}.bone_{e}: one of the bones {sorted(bones_t)}, got {b!r}")
+            p = _vector(lt[f"point_{e}_mm"], f"{w}.point_{e}_mm")
+            d = float(np.min(np.linalg.norm(np.vstack(bone_points[b]) - p, axis=1)))
+            if d > LIGAMENT_REACH_MM:
+                raise InputError(f"{w}.point_{e}_mm: {d:.0f} mm from bone {b!r}'s layers (more than "
+                                 f"{LIGAMENT_REACH_MM:g} mm): off the bone — is it in the meshes' frame and units (mm)?")
+            ends.append((b, p))
+        if ends[0][0] == ends[1][0]:
+            raise InputError(f"{w}: both ends on bone {ends[0][0]!r}; a ligament joins two bones")
+        L = float(np.linalg.norm(ends[1][1] - ends[0][1]))
+        if not L > 0:
+            raise InputError(f"{w}: its two points coincide")
+        k = _number(lt["stiffness_N"], f"{w}.stiffness_N", positive=True)
+        if ("slack_mm" in lt) == ("reference_strain" in lt):
+            raise InputError(f"{w}: give exactly one of slack_mm and reference_strain (the strain as built)")
+        if "slack_mm" in lt:
+            slack = _number(lt["slack_mm"], f"{w}.slack_mm", positive=True)
+        else:
+            eps = _number(lt["reference_strain"], f"{w}.reference_strain")
+            if not -0.5 < eps < 0.3:
+                raise InputError(f"{w}.reference_strain: expected a strain between −0.5 and 0.3, got {eps}")
+            slack = float(slack_length(L, eps))
+        if L / slack - 1.0 > 0.3:
+            raise InputError(f"{w}: strained {100 * (L / slack - 1):.0f} % as built, past any ligament's failure; "
+                             "check slack_mm or the points")
+        et = _number(lt.get("transition_strain", 0.06), f"{w}.transition_strain", positive=True)
+        ligaments.append(Ligament(name, ends[0][0], ends[0][1], ends[1][0], ends[1][1], k, slack, et))
+    instants = []
+    for i, it in enumerate(data.get("instants", [])):
+        w = f"{src} instants[{i}]"
+        _table(it, _INSTANT_KEYS, (), w)
+        name = it.get("name")
+        if not isinstance(name, str) or not name.strip():
+            raise InputError(f"{w}.name: a name for the instant, e.g. \"1 BW\"")
+        free = it.get("free", ["x", "y", "z"] if "force_N" in it else [])
+        if not isinstance(free, list) or not set(free) <= {"x", "y", "z"}:
+            raise InputError(f"{w}.free: a list of the free translations among \"x\", \"y\", \"z\", got {free!r}")
+        mask = tuple(a in free for a in "xyz")
+        if ("force_N" in it) == ("displacement_mm" in it):
+            raise InputError(f"{w}: give exactly one of force_N (force control) and displacement_mm")
+        if "force_N" in it:
+            f = _vector(it["force_N"], f"{w}.force_N")
+            if not any(mask):
+                raise InputError(f"{w}.free: a force needs at least one free translation")
+            if np.linalg.norm(f[list(mask)]) == 0:
+                raise InputError(f"{w}.force_N: no component along a free translation ({free}); nothing loads the joint")
+            instants.append(LoadInstant(name, tuple(float(x) for x in f), None, mask))
+        else:
+            d = _vector(it["displacement_mm"], f"{w}.displacement_mm")
+            instants.append(LoadInstant(name, None, tuple(None if m else float(x) for m, x in zip(mask, d)), mask))
+    if not instants:
+        raise InputError(f"{src}: needs one or more [[instants]] (name, force_N or displacement_mm)")
+    if len({i.name for i in instants}) != len(instants):
+        raise InputError(f"{src}: instant names must differ")
+    bones = tuple(Bone(b, tuple(layers[n] for n in layers if owner[n] == b), strata[b], refs[b]) for b in bones_t)
+    el = int(_number(jt.get("element_layers", 3), f"{src} [joint].element_layers", positive=True, integer=True))
+    inc = int(_number(jt.get("load_increments", 4), f"{src} [joint].load_increments", positive=True, integer=True))
+    nl = jt.get("nlgeom", False)
+    if not isinstance(nl, bool):
+        raise InputError(f"{src} [joint].nlgeom: true or false, got {nl!r}")
+    return Joint(str(jt.get("name", path.stem)), bones, tuple(contacts), loaded, tuple(instants), tuple(ligaments),
+                 element_layers=el, nlgeom=nl, load_increments=inc, source=src,
+                 notes={"layers": {n: lay.source for n, lay in layers.items()}, "mesh_units": units,
+                        "mesh_files": sorted(set(mesh_files))})

@@ -1,0 +1,218 @@
+"""A joint file through the 3-D FE tier (CalculiX) and EF: ``articular fe3d``.
+
+The closed form: two flat layers of ν = 0 bonded to rigid plates, pressed by a force. With ν = 0 nothing
+bulges, so each layer is in uniaxial strain: the pressure is F/A everywhere, and the plates approach by
+(F/A)(h₁/E₁ + h₂/E₂) plus the penalty's overclosure. FE and EF must both give it.
+"""
+
+import shutil
+import textwrap
+
+import numpy as np
+import pytest
+
+from articular.errors import InputError
+
+needs_ccx = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) not installed")
+
+SIDE_MM, N_CELLS = 10.0, 8
+
+
+def _plate(z: float, up: bool):
+    """A flat square of triangles at height z, normals +z (up) or −z."""
+    from articular.geometry.surface import Surface
+
+    g = np.linspace(0.0, SIDE_MM, N_CELLS + 1)
+    X, Y = np.meshgrid(g, g, indexing="ij")
+    v = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
+    idx = np.arange(v.shape[0]).reshape(N_CELLS + 1, N_CELLS + 1)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    f = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+    if not up:
+        f = f[:, ::-1]
+    return Surface(v, f)
+
+
+def write_flat_joint(folder, *, ligament: str = "", instants: str | None = None, extra_joint: str = "") -> object:
+    """Two plates: the top one (1 mm, E 5 MPa) loaded onto the bottom one (2 mm, E 10 MPa), 0.1 mm apart."""
+    _plate(0.0, up=True).to_trimesh().export(folder / "bottom.stl")
+    _plate(0.1, up=False).to_trimesh().export(folder / "top.stl")
+    instants = instants or textwrap.dedent("""
+        [[instants]]
+        name = "100 N"
+        force_N = [0.0, 0.0, -100.0]
+        free = ["z"]
+    """)
+    text = textwrap.dedent(f"""
+        [joint]
+        name = "two flat layers"
+        loaded = "upper"
+        element_layers = 2
+        load_increments = 2
+        {extra_joint}
+
+        [[bones.upper.layers]]
+        name = "top_layer"
+        surface = "top.stl"
+        thickness_mm = 1.0
+        material = {{ law = "linear", E = 5.0, nu = 0.0 }}
+
+        [[bones.lower.layers]]
+        name = "bottom_layer"
+        surface = "bottom.stl"
+        thickness_mm = 2.0
+        material = {{ law = "linear", E = 10.0, nu = 0.0 }}
+
+        [[contacts]]
+        slave = "bottom_layer"
+        master = "top_layer"
+    """) + ligament + instants
+    path = folder / "joint.toml"
+    path.write_text(text)
+    return path
+
+
+def test_the_joint_file_reads_into_bones_layers_and_instants(tmp_path):
+    from articular.pipelines.fe_joint_file import read_joint
+
+    j = read_joint(write_flat_joint(tmp_path))
+    assert [b.name for b in j.bones] == ["upper", "lower"] and j.loaded == "upper"
+    _, top = j.layer("top_layer")
+    assert top.surface.n_faces == 2 * N_CELLS ** 2 and np.all(top.thickness_mm == 1.0)
+    assert j.instants[0].free == (False, False, True) and j.instants[0].force_N == (0.0, 0.0, -100.0)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (("loaded = \"upper\"", "loaded = \"femur\""), "loaded: the bone the loads move"),
+    (("thickness_mm = 1.0", "thikness_mm = 1.0"), "unknown key"),
+    (("thickness_mm = 1.0", "thickness_mm = -1.0"), "must be > 0"),
+    (("surface = \"top.stl\"", "surface = \"missing.stl\""), "no such file"),
+    (("slave = \"bottom_layer\"", "slave = \"bottom\""), "contacts\\[0\\].slave: one of the layers"),
+    (("law = \"linear\", E = 5.0", "law = \"lineer\", E = 5.0"), "unknown material law"),
+    (("free = [\"z\"]", "free = [\"x\"]"), "no component along a free translation"),
+    (("free = [\"z\"]", "free = [\"up\"]"), "free: a list of the free translations"),
+    (("name = \"top_layer\"", "name = \"top layer\""), "letters, digits and single underscores"),
+])
+def test_bad_joint_files_name_the_field_and_the_fix(tmp_path, edit, message):
+    from articular.pipelines.fe_joint_file import read_joint
+
+    path = write_flat_joint(tmp_path)
+    text = path.read_text()
+    assert edit[0] in text
+    path.write_text(text.replace(edit[0], edit[1], 1))
+    with pytest.raises(InputError, match=message) as exc:
+        read_joint(path)
+    assert str(path) in str(exc.value)
+
+
+def test_metres_are_converted_and_a_ligament_off_the_bone_is_refused(tmp_path):
+    from articular.pipelines.fe_joint_file import read_joint
+
+    path = write_flat_joint(tmp_path, ligament=textwrap.dedent("""
+        [[ligaments]]
+        name = "far"
+        bone_a = "upper"
+        point_a_mm = [5.0, 5.0, 1000.0]
+        bone_b = "lower"
+        point_b_mm = [5.0, 5.0, -2.0]
+        stiffness_N = 500.0
+        reference_strain = 0.02
+    """))
+    with pytest.raises(InputError, match="point_a_mm: .* off the bone"):
+        read_joint(path)
+    # the same plates written in metres, declared as such, read back in mm
+    for name in ("top", "bottom"):
+        s = _plate(0.1 if name == "top" else 0.0, up=name == "bottom")
+        from articular.geometry.surface import Surface
+
+        Surface(s.vertices / 1000.0, s.faces).to_trimesh().export(tmp_path / f"{name}.stl")
+    path.write_text(path.read_text().replace("name = \"two flat layers\"", "name = \"two flat layers\"\nmesh_units = \"m\"")
+                    .replace("1000.0]", "5.0]"))
+    j = read_joint(path)
+    assert j.layer("top_layer")[1].surface.vertices[:, 0].max() == pytest.approx(SIDE_MM)
+    # and the same metres declared as mm are refused (a 10 µm joint)
+    path.write_text(path.read_text().replace("mesh_units = \"m\"", "mesh_units = \"mm\""))
+    with pytest.raises(InputError, match="(?i)metre|unit"):
+        read_joint(path)
+
+
+def _closed_form_approach_mm(force_N: float) -> float:
+    p = force_N / SIDE_MM ** 2
+    return 0.1 + p * (1.0 / 5.0 + 2.0 / 10.0)
+
+
+@needs_ccx
+def test_flat_layers_in_fe_and_ef_match_the_uniaxial_closed_form(tmp_path):
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    j = read_joint(write_flat_joint(tmp_path))
+    s = run_joint(j, tmp_path / "out")
+    case = s["instants"][0]
+    assert case["converged"], case["message"]
+    fe, ef = case["fe"], case["ef"]
+    # the loaded plate's reference node carries the load (CalculiX's equilibrium: 5e-3 of the force)
+    assert fe["reference_force_N"][2] == pytest.approx(-100.0, rel=5e-3)
+    # the approach: the uniaxial closed form; the penalty's overclosure p/K is 1 % of the layers' compression
+    # (K = 100 × the confined modulus over the 1.25 mm edge), so 2 % bounds it
+    assert -fe["translation_mm"][2] == pytest.approx(_closed_form_approach_mm(100.0), rel=0.02)
+    assert -ef["translation_mm"][2] == pytest.approx(_closed_form_approach_mm(100.0), rel=1e-3)
+    m = fe["layers"]["bottom_layer"]
+    # uniform pressure F/A = 1 MPa: the recovered pressure's integral and peak, to the nodal stresses' 2 %
+    assert m["force_N"] == pytest.approx(100.0, rel=0.02)
+    assert m["mean_pressure_MPa"] == pytest.approx(1.0, rel=0.02)
+    assert m["peak_pressure_MPa"] == pytest.approx(1.0, rel=0.03)
+    assert m["contact_area_mm2"] == pytest.approx(SIDE_MM ** 2, rel=1e-6)
+    # uniaxial strain with ν = 0: σ = diag(0, 0, −p) → von Mises = p
+    assert m["cartilage_von_mises_peak_MPa"] == pytest.approx(1.0, rel=0.03)
+    comp = case["comparison"]["bottom_layer"]
+    assert comp["peak_pressure_MPa"]["percent"] < 3.0 and comp["contact_area_mm2"]["percent"] < 1e-3
+    for key in ("json", "csv", "store"):
+        assert (tmp_path / "out" / s["files"][key].rsplit("/", 1)[-1]).exists()
+    for key in ("fe_bottom_layer_vtp", "ef_bottom_layer_vtp", "upper_vtu", "lower_vtu", "png"):
+        assert key in case["files"]
+    # a rerun resumes from the store without CalculiX
+    again = run_joint(j, tmp_path / "out")
+    assert again["instants"][0]["fe_wall_s"] == case["fe_wall_s"]
+
+
+@needs_ccx
+def test_a_ligament_spring_adds_its_tension_to_the_contact_force(tmp_path):
+    """A vertical Blankevoort ligament from the top plate to the bottom one, 2 % strained as built: the contact
+    carries the load plus the tension at the final length, in FE (CalculiX's spring) and in EF alike."""
+    from articular.musculoskeletal.ligament_law import blankevoort_force
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    lig = textwrap.dedent("""
+        [[ligaments]]
+        name = "post"
+        bone_a = "upper"
+        point_a_mm = [5.0, 5.0, 30.0]
+        bone_b = "lower"
+        point_b_mm = [5.0, 5.0, -20.0]
+        stiffness_N = 1000.0
+        reference_strain = 0.08
+    """)
+    j = read_joint(write_flat_joint(tmp_path, ligament=lig))
+    case = run_joint(j, tmp_path / "out")["instants"][0]
+    assert case["converged"], case["message"]
+    fe, ef = case["fe"], case["ef"]
+    slack = 50.0 / 1.08
+    for side in (fe, ef):
+        L = 50.0 + side["translation_mm"][2]
+        T = float(blankevoort_force(L, slack, 1000.0))
+        assert side["ligament_tension_N"]["post"] == pytest.approx(T, rel=1e-3)
+    T_fe = fe["ligament_tension_N"]["post"]
+    # the closed form: the plates approach by the uniaxial law under load + tension, which shortens the ligament
+    from scipy.optimize import brentq
+
+    T_exact = brentq(lambda T: T - float(blankevoort_force(50.0 - _closed_form_approach_mm(100.0 + T), slack, 1000.0)),
+                     0.0, 100.0)
+    assert 30.0 < T_exact < 40.0                    # 8 % as built, 6.5 % loaded: the linear region
+    # the FE's approach carries the penalty's overclosure (≤ 2 % of it, above): ≈ 0.3 N of tension here
+    assert T_fe == pytest.approx(T_exact, abs=0.5)
+    assert ef["ligament_tension_N"]["post"] == pytest.approx(T_exact, rel=1e-3)
+    # the contact carries load + tension (CalculiX's tolerance on the reaction; the recovered pressure to 2 %)
+    assert fe["layers"]["bottom_layer"]["force_N"] == pytest.approx(100.0 + T_fe, rel=0.02)
+    assert ef["layers"]["bottom_layer"]["force_N"] == pytest.approx(100.0 + ef["ligament_tension_N"]["post"], rel=1e-3)
