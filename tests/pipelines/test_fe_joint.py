@@ -216,3 +216,36 @@ def test_a_ligament_spring_adds_its_tension_to_the_contact_force(tmp_path):
     # the contact carries load + tension (CalculiX's tolerance on the reaction; the recovered pressure to 2 %)
     assert fe["layers"]["bottom_layer"]["force_N"] == pytest.approx(100.0 + T_fe, rel=0.02)
     assert ef["layers"]["bottom_layer"]["force_N"] == pytest.approx(100.0 + ef["ligament_tension_N"]["post"], rel=1e-3)
+
+
+@needs_ccx
+def test_an_instant_no_contact_can_carry_is_reported_and_the_others_are_solved(tmp_path):
+    """A shear on frictionless flat layers has no equilibrium: that instant fails with its reason, the next
+    one is solved and stored, and the command exits 0 (one instant done)."""
+    from typer.testing import CliRunner
+
+    from articular.cli.main import app
+
+    instants = textwrap.dedent("""
+        [[instants]]
+        name = "shear"
+        force_N = [50.0, 0.0, -100.0]
+        free = ["x", "z"]
+
+        [[instants]]
+        name = "100 N"
+        force_N = [0.0, 0.0, -100.0]
+        free = ["z"]
+    """)
+    path = write_flat_joint(tmp_path, instants=instants)
+    r = CliRunner().invoke(app, ["fe3d", str(path), "--out", str(tmp_path / "out"), "--json"])
+    assert r.exit_code == 0, r.output
+    import json
+
+    s = json.loads(r.stdout)
+    assert s["failed"] == ["shear"]
+    shear, ok = s["instants"]
+    assert "not solved" in shear["message"] and "equilibrium" in shear["message"]
+    assert ok["converged"]
+    stored = json.loads((tmp_path / "out" / "fe_references.json").read_text())
+    assert [c["name"] for c in stored["cases"]] == ["100 N"]

@@ -400,9 +400,9 @@ def decimate_closed(
         count = int(round(target_faces * factor))
         if count >= len(faces):
             return vertices, faces
-        v, f = fast_simplification.simplify(
-            np.ascontiguousarray(vertices, dtype=np.float64),
-            np.ascontiguousarray(faces, dtype=np.int32),
+        v, f = fast_simplification.simplify(     # writable copies: it refuses a read-only (Surface's) array
+            np.array(vertices, dtype=np.float64, order="C"),
+            np.array(faces, dtype=np.int32, order="C"),
             target_count=count,
         )
         v, f = clean_closed_mesh(np.asarray(v, float), np.asarray(f, np.int64))

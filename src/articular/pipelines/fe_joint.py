@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from articular.errors import InputError
+from articular.errors import ArticularError, InputError
 
 __all__ = ["QUANTITIES", "mesh_convergence", "run_joint"]
 
@@ -118,7 +118,10 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
         for c in joint.contacts:
             bone = next(b.name for b in joint.bones if any(lay.name == c.slave for lay in b.layers))
             surf = result.surface(bone, c.slave)
-            m = {"force_N": surf.pressure_force_N, **surf.metrics()}
+            # the force on the layer: the norm of the recovered pressure's resultant, as EF reports it (the scalar
+            # ∫p dA is larger on a curved contact); the whole joint's force is the reference node's reaction
+            m = {"force_N": float(np.linalg.norm(surf.pressure_resultant_N)), "pressure_integral_N": surf.pressure_force_N,
+                 **surf.metrics()}
             vol = result.volume(bone)
             vm = vol.von_mises_MPa[cart_nodes[c.slave]]
             m["cartilage_von_mises_peak_MPa"] = float(np.nanmax(vm)) if len(vm) else 0.0
@@ -220,6 +223,9 @@ def run_joint(joint, out: str | Path, *, instants: list[str] | None = None, elem
     ``element_layers`` overrides the joint file's; ``refine`` splits every layer's triangles into four that many
     times. ``progress(name, done, total)`` is told before each instant.
 
+    An instant that cannot be solved (the EF finds no pose that carries its load, a layer that cannot be meshed)
+    is reported in ``failed`` with its reason and the others go on; it is not stored, so a rerun tries it again.
+
     Raises
     ------
     InputError
@@ -250,6 +256,7 @@ def run_joint(joint, out: str | Path, *, instants: list[str] | None = None, elem
     settings = _settings(joint, layers_n, refine)
     store_path = folder / STORE_NAME
     cases = load_store(store_path, settings)
+    failed: dict[str, dict] = {}          # not stored: a rerun tries them again
     for k, inst in enumerate(chosen):
         if inst.name in cases:
             continue
@@ -257,10 +264,17 @@ def run_joint(joint, out: str | Path, *, instants: list[str] | None = None, elem
             progress(inst.name, k, len(chosen))
         sub = folder / _slug(inst.name)
         sub.mkdir(exist_ok=True)
-        cases[inst.name] = json_ready(_solve_instant(joint, inst, element_layers=layers_n, timeout_s=timeout_s,
-                                                     folder=sub, figures=figures))
+        try:
+            case = json_ready(_solve_instant(joint, inst, element_layers=layers_n, timeout_s=timeout_s, folder=sub,
+                                             figures=figures))
+        except ArticularError as exc:      # the EF finds no pose (a load no contact can carry), a mesh that folds
+            failed[inst.name] = {"name": inst.name, "converged": False, "steps_completed": 0, "fe_wall_s": 0.0,
+                                 "message": f"not solved: {exc}", "hint": "fix the joint file and rerun; the instants "
+                                 "that finished are kept"}
+            continue
+        cases[inst.name] = case
         save_store(store_path, settings, cases)
-    done = [cases[i.name] for i in chosen]
+    done = [cases.get(i.name) or failed[i.name] for i in chosen]
     summary = {"joint": joint.name, "joint_file": joint.source, "loaded_bone": joint.loaded,
                "element_layers": layers_n, "refine": int(refine), "layers": joint.notes.get("layers", {}),
                "mesh_units_of_files": joint.notes.get("mesh_units", "mm"),
@@ -314,7 +328,7 @@ def mesh_convergence(joint, out: str | Path, *, instant: str | None = None,
         runs.append(case)
         for layer, m in ((case.get("fe") or {}).get("layers") or {None: None}).items():
             row = {"level": f"{n}x{k}", "element_layers": n, "subdivisions": k, "converged": case["converged"],
-                   "layer": layer or "", "wedges": sum(case["mesh"]["wedges"].values()), "fe_wall_s": case["fe_wall_s"]}
+                   "layer": layer or "", "wedges": sum(case.get("mesh", {}).get("wedges", {}).values()), "fe_wall_s": case["fe_wall_s"]}
             if m:
                 row.update({q: m[q] for q in QUANTITIES})
                 row["cartilage_von_mises_peak_MPa"] = m["cartilage_von_mises_peak_MPa"]

@@ -55,12 +55,14 @@ from articular.errors import InputError
 log = logging.getLogger(__name__)
 
 _JOINT_KEYS = {"name", "mesh_units", "loaded", "element_layers", "nlgeom", "load_increments", "reach_mm"}
-_LAYER_KEYS = {"name", "surface", "bone_surface", "thickness_mm", "material", "decimate_to_faces"}
+_LAYER_KEYS = {"name", "surface", "bone_surface", "thickness_mm", "material", "decimate_to_faces", "element_layers"}
 _STRATUM_KEYS = {"name", "thickness_mm", "material", "elements"}
 _LIGAMENT_KEYS = {"name", "bone_a", "point_a_mm", "bone_b", "point_b_mm", "stiffness_N", "slack_mm",
                   "reference_strain", "transition_strain"}
 _INSTANT_KEYS = {"name", "force_N", "displacement_mm", "free"}
 _TOP_KEYS = {"joint", "bones", "contacts", "ligaments", "instants"}
+#: reach_mm keeps every connected piece of a cut layer with at least this fraction of the largest one's faces.
+ISLAND_FRACTION = 0.1
 #: A ligament end farther than this from its bone's layers and bone surface is "off the bone".
 LIGAMENT_REACH_MM = 150.0
 
@@ -168,11 +170,14 @@ def _layer(t: dict, base: Path, units: str, where: str):
         thickness = np.full(surface.n_faces, _number(t["thickness_mm"], f"{where}.thickness_mm", positive=True))
         source = f"uniform {float(thickness[0]):g} mm"
     files = [str(_path(base, t[k], k)) for k in ("surface", "bone_surface") if k in t]
-    return Layer(name, surface, thickness, law, source=f"{t['surface']}: {source}"), files
+    n = (int(_number(t["element_layers"], f"{where}.element_layers", positive=True, integer=True))
+         if "element_layers" in t else None)
+    return Layer(name, surface, thickness, law, source=f"{t['surface']}: {source}", element_layers=n), files
 
 
 def _crop(layers: dict, contacts, reach_mm: float, source: str) -> dict:
-    """Each layer cut to its faces within ``reach_mm`` of the layers it is paired with (largest piece kept)."""
+    """Each layer cut to its faces within ``reach_mm`` of the layers it is paired with (pieces smaller than
+    :data:`ISLAND_FRACTION` of the largest dropped)."""
     from dataclasses import replace
 
     from scipy.spatial import cKDTree
@@ -195,7 +200,8 @@ def _crop(layers: dict, contacts, reach_mm: float, source: str) -> dict:
                              f"{sorted(partners[name])}; are the meshes in the same frame (and units)?")
         sub = lay.surface.submesh(near)
         comp = connected_face_components(sub.faces)
-        keep = comp == np.bincount(comp).argmax()
+        sizes = np.bincount(comp)
+        keep = sizes[comp] >= ISLAND_FRACTION * sizes.max()       # both condyles of an implant, not crumbs
         out[name] = replace(lay, surface=sub.submesh(keep, name=name), thickness_mm=lay.thickness_mm[near][keep],
                             source=lay.source + f"; cut to {int(keep.sum())} of {lay.surface.n_faces} faces within "
                                                 f"{reach_mm:g} mm of {'/'.join(sorted(partners[name]))}")

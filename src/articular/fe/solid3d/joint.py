@@ -52,13 +52,15 @@ TABLE_TOE_STEP = 5e-4
 @dataclass(frozen=True)
 class Layer:
     """A deformable layer on a bone: its articular surface (normals into the joint, mm), thickness per face
-    (mm) and law (an :mod:`articular.fe.materials` law with a CalculiX card)."""
+    (mm) and law (an :mod:`articular.fe.materials` law with a CalculiX card); ``element_layers`` its own wedges
+    through the thickness (default: the joint's; one suffices for a metal component)."""
 
     name: str
     surface: object
     thickness_mm: np.ndarray
     law: object
     source: str = ""
+    element_layers: int | None = None
 
 
 @dataclass(frozen=True)
@@ -210,7 +212,8 @@ def _bone_part(bone: Bone, element_layers: int):
     n_off = e_off = 0
     for lay in bone.layers:
         try:
-            m = extrude_surface(lay.surface, lay.thickness_mm, layers=element_layers, name=lay.name, strata=strata)
+            m = extrude_surface(lay.surface, lay.thickness_mm, layers=lay.element_layers or element_layers,
+                                name=lay.name, strata=strata)
         except InputError as exc:
             raise InputError(f"layer {lay.name!r} of bone {bone.name!r}: {exc}") from None
         meshes[lay.name] = m
@@ -382,10 +385,12 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
                           increments=(1.0 / max(1, joint.load_increments), 1e-4)),)
     model = SolidModel(tuple(parts), tuple(contacts), (), steps, title=f"{joint.name}: {instant.name}",
                        volume_output=volume_output, springs=springs)
-    info.update({"element_layers": n_layers,
+    info.update({"element_layers": {lay.name: lay.element_layers or n_layers for b in joint.bones for lay in b.layers},
                  "wedges": {n: len(m.elements) for n, m in meshes.items()},
                  "nodes": int(sum(len(p.nodes_mm) for p in parts)),
                  "thinned_vertices": {n: m.thinned for n, m in meshes.items()},
+                 # thinner than extrude_layer's 0.2 mm minimum (a tapering rim): raised to it
+                 "clipped_vertices": {n: m.clipped for n, m in meshes.items()},
                  "dropped_faces": {n: m.dropped_faces for n, m in meshes.items()},
                  "thickness_percentiles_mm": {n: {f"p{q}": float(np.percentile(m.thickness_mm, q)) for q in (5, 50, 95)}
                                               for n, m in meshes.items()},

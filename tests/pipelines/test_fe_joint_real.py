@@ -1,0 +1,134 @@
+"""``articular fe3d`` on two real joints it was not built on: the shared knee MRI (cartilage from
+``articular segment``'s surfaces, as a user makes them) and a total knee replacement (OpenSim-JAM's implant
+surfaces, in metres). The fast tests build the FE models and solve the EF; the slow ones run CalculiX.
+"""
+
+import shutil
+
+import numpy as np
+import pytest
+
+from pathlib import Path
+
+needs_ccx = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) not installed")
+EXAMPLES = Path(__file__).resolve().parents[2] / "docs" / "examples"
+
+
+@pytest.fixture(scope="module")
+def knee_joint_file(knee_labels, tmp_path_factory):
+    """The docs example next to the surfaces `articular segment -l 1 -l 2 -l 5 -l 6` writes."""
+    from articular.geometry.segmentation import extract_label
+    from articular.io.labelmap import read_label_map
+
+    d = tmp_path_factory.mktemp("knee_joint")
+    (d / "surf").mkdir()
+    lm = read_label_map(knee_labels)
+    for lab in (1, 2, 5, 6):
+        extract_label(lm, lab).surface.to_trimesh().export(d / "surf" / f"label{lab}.ply")
+    shutil.copy(EXAMPLES / "fe_joint_knee_medial.toml", d / "joint.toml")
+    return d / "joint.toml"
+
+
+@pytest.fixture(scope="module")
+def tka_joint_file(shared_data, tmp_path_factory):
+    """The docs example beside the component as shipped and the insert seated under it (in metres, as the
+    files come): the insert moved to where EF balances 2 kN with every translation free, then 0.31 mm down."""
+    from articular.contact import ElasticFoundation, Layer, solve_equilibrium
+    from articular.geometry.surface import Surface
+    from articular.geometry.transforms import translation
+    from articular.io.surfaces import read_surface
+
+    d = tmp_path_factory.mktemp("tka_joint")
+    src = shared_data / "tka_dm"
+    fem = read_surface(src / "femoral_component_contact.stl", units="m")
+    ins = read_surface(src / "tibial_insert_contact.stl", units="m")
+    gap = ins.vertices[:, 1].max() - fem.vertices[:, 1].min()
+    ins = ins.transformed(translation([0.0, -gap - 3.0, 0.0]))
+    eq = solve_equilibrium(ElasticFoundation(fem, ins, layer_a=None, layer_b=Layer(6.0, 463.0, 0.46)), [0, -2000.0, 0])
+    seated = ins.transformed(translation(-eq.pose_a[:3, 3] + np.array([0.0, -0.31, 0.0])))
+    shutil.copy(src / "femoral_component_contact.stl", d / "femoral_component_contact.stl")
+    Surface(seated.vertices / 1000.0, seated.faces).to_trimesh().export(d / "tibial_insert_seated.stl")
+    shutil.copy(EXAMPLES / "fe_joint_tka.toml", d / "joint.toml")
+    return d / "joint.toml"
+
+
+def test_the_mri_knee_from_segmented_surfaces_meshes_with_three_wedges_through_the_cartilage(knee_joint_file):
+    from articular.fe.solid3d.joint import joint_ef, joint_model
+    from articular.pipelines.fe_joint_file import read_joint
+
+    j = read_joint(knee_joint_file)
+    _, fem = j.layer("femoral_cartilage")
+    _, tib = j.layer("tibial_cartilage")
+    # the articular sides split off the closed volumes and cut to the compartment (docs/fe3d.md)
+    assert 1000 < fem.surface.n_faces < 4000 and 1000 < tib.surface.n_faces < 4000
+    for lay in (fem, tib):
+        assert 1.5 < np.median(lay.thickness_mm) < 3.0          # knee cartilage, mm
+    model, info = joint_model(j, j.instants[0])
+    assert info["element_layers"] == {"femoral_cartilage": 3, "tibial_cartilage": 3}
+    assert [p.element_type for p in model.parts] == ["C3D15", "C3D15"]
+    for name in ("femoral_cartilage", "tibial_cartilage"):
+        assert info["quality"][name]["elements"] == info["wedges"][name]
+        assert info["dropped_faces"][name] <= 0.01 * info["wedges"][name] / 3
+    # the approach: down along z, a fraction of a millimetre past first touch
+    a = info["approach_mm"]
+    assert a[0] == a[1] == 0.0 and -2.0 < a[2] < 0.0
+    ef = joint_ef(j, j.instants[0])
+    # the femur's side balances the load (solver tolerance); the tibial side reported here differs from it by
+    # the two meshes' discretisation (EquilibriumResult.primary): 0.8 % measured
+    assert ef["residual_N"] < 0.1
+    assert ef["force_N"][2] == pytest.approx(700.0, rel=0.02)
+    assert 100.0 < ef["contact_area_mm2"] < 600.0 and 2.0 < ef["peak_pressure_2mm2_MPa"] < 15.0
+
+
+def test_the_tka_in_metres_is_read_in_mm_and_its_ef_lies_in_the_published_range(tka_joint_file):
+    from articular.fe.solid3d.joint import joint_ef, joint_model
+    from articular.pipelines.fe_joint_file import read_joint
+
+    j = read_joint(tka_joint_file)
+    _, ins = j.layer("uhmwpe_insert")
+    # in mm, and both condyles kept by the cut: its pieces span 40–80 mm medio-laterally (OpenSim's z)
+    assert 40.0 < np.ptp(ins.surface.vertices[:, 2]) < 80.0
+    ef = joint_ef(j, j.instants[0])
+    # both condyles carry load (the cut keeps both pieces), 100–600 mm² and 10–40 MPa at 2 kN (test_implants)
+    # the insert's resultant differs from the balanced component's by 3 % (curved faces of unequal area)
+    assert ef["residual_N"] < 0.1 and ef["force_N"][1] == pytest.approx(2000.0, rel=0.05)
+    assert 100.0 < ef["contact_area_mm2"] < 600.0 and 10.0 < ef["peak_pressure_MPa"] < 40.0
+    _, info = joint_model(j, j.instants[0])
+    assert info["element_layers"] == {"cocr_component": 1, "uhmwpe_insert": 3}
+
+
+@pytest.mark.slow
+@needs_ccx
+def test_the_mri_knee_compartment_in_calculix_balances_and_is_softer_than_the_confined_ef(knee_joint_file, tmp_path):
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    s = run_joint(read_joint(knee_joint_file), tmp_path / "out")
+    case = s["instants"][0]
+    assert case["converged"], case["message"]
+    reaction = np.asarray(case["fe"]["reference_force_N"])
+    assert reaction[2] == pytest.approx(700.0, rel=5e-3)        # the load, to CalculiX's residual tolerance
+    fe = case["fe"]["layers"]["tibial_cartilage"]
+    # the recovered pressure's resultant against the reaction (the load and the held directions' shear):
+    # nodal stresses on a curved 1.2 mm mesh, +3.8 % measured (docs/fe3d.md)
+    assert fe["force_N"] == pytest.approx(np.linalg.norm(reaction), rel=0.06)
+    # EF with the confined modulus is stiffer than FE on a thin bulging layer: FE spreads the load wider
+    comp = case["comparison"]["tibial_cartilage"]
+    assert comp["contact_area_mm2"]["fe"] > comp["contact_area_mm2"]["ef"]
+    assert comp["peak_pressure_2mm2_MPa"]["fe"] < comp["peak_pressure_2mm2_MPa"]["ef"]
+
+
+@pytest.mark.slow
+@needs_ccx
+def test_the_tka_in_calculix_balances_in_the_published_range(tka_joint_file, tmp_path):
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    s = run_joint(read_joint(tka_joint_file), tmp_path / "out")
+    case = s["instants"][0]
+    assert case["converged"], case["message"]
+    reaction = np.asarray(case["fe"]["reference_force_N"])
+    assert reaction[1] == pytest.approx(-2000.0, rel=5e-3)
+    fe = case["fe"]["layers"]["uhmwpe_insert"]
+    assert fe["force_N"] == pytest.approx(np.linalg.norm(reaction), rel=0.06)
+    assert 100.0 < fe["contact_area_mm2"] < 600.0 and 10.0 < fe["peak_pressure_MPa"] < 40.0
