@@ -92,6 +92,8 @@ def test_the_joint_file_reads_into_bones_layers_and_instants(tmp_path):
     (("free = [\"z\"]", "free = [\"x\"]"), "no component along a free translation"),
     (("free = [\"z\"]", "free = [\"up\"]"), "free: a list of the free translations"),
     (("name = \"top_layer\"", "name = \"top layer\""), "letters, digits and single underscores"),
+    (("free = [\"z\"]", "free = [\"z\"]\nmoment_Nmm = [5.0, 0.0, 0.0]"), "moment about a held rotation"),
+    (("free = [\"z\"]", "free = [\"z\"]\nfree_rotations = [\"roll\"]"), "free_rotations: a list"),
 ])
 def test_bad_joint_files_name_the_field_and_the_fix(tmp_path, edit, message):
     from articular.pipelines.fe_joint_file import read_joint
@@ -249,3 +251,52 @@ def test_an_instant_no_contact_can_carry_is_reported_and_the_others_are_solved(t
     assert ok["converged"]
     stored = json.loads((tmp_path / "out" / "fe_references.json").read_text())
     assert [c["name"] for c in stored["cases"]] == ["100 N"]
+
+
+@needs_ccx
+def test_a_moment_on_a_free_rotation_tilts_the_plate_as_the_linear_closed_form_says(tmp_path):
+    """100 N down and M_x = 50 N·mm on the top plate, free to move along z and turn about x (through its
+    reference point, the plates' centre): uniaxial layers give p(y) = F/A − M_x (y − 5)/I with I = 10⁴/12 mm⁴, and
+    the plate turns by θ = M_x / (k I), k = 1/(h₁/E₁ + h₂/E₂) = 2.5 MPa/mm: 0.024 rad."""
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    instants = textwrap.dedent("""
+        [[instants]]
+        name = "tilt"
+        force_N = [0.0, 0.0, -100.0]
+        free = ["z"]
+        moment_Nmm = [50.0, 0.0, 0.0]
+        free_rotations = ["x"]
+    """)
+    j = read_joint(write_flat_joint(tmp_path, instants=instants))
+    case = run_joint(j, tmp_path / "out")["instants"][0]
+    assert case["converged"], case["message"]
+    inertia = SIDE_MM ** 4 / 12.0
+    theta = 50.0 / (2.5 * inertia)
+    fe, ef = case["fe"], case["ef"]
+    assert fe["reference_moment_Nmm"][0] == pytest.approx(50.0, rel=5e-3)       # the applied moment
+    # EF's pressure is one value per face: its second moment of area is the faces' centroids', a few % of h²/b²
+    # below I at 1.25 mm faces on 10 mm (1.0 % stiffer-looking turn measured)
+    assert ef["rotation_rad"][0] == pytest.approx(theta, rel=0.02)
+    # the closed form is Winkler's: it leaves out the bonded layers' shear under a strain gradient, an
+    # O((h/b)²) stiffening — (2 mm / 10 mm)² = 4 %; 4.9 % measured
+    assert fe["rotation_rad"][0] == pytest.approx(theta, rel=0.07)
+    assert fe["rotation_rad"][0] < theta
+    assert fe["rotation_rad"][1] == fe["rotation_rad"][2] == 0.0
+    # the mean approach is the force's alone (the moment's pressure sums to zero)
+    assert -fe["translation_mm"][2] == pytest.approx(_closed_form_approach_mm(100.0), rel=0.02)
+    # the pressure's first moment balances M_x, from the recovered surface in the VTP
+    from articular.io.surfaces import read_vtp_fields
+
+    surf, fields = read_vtp_fields(case["files"]["fe_bottom_layer_vtp"])
+    y = surf.centroids[:, 1] - 5.0
+    # the reaction's moment is exact; the pressure recovered from nodal stresses carries 6.2 % less of it
+    # (measured; its face values on a linear field would give 1 % less, the centroid rule): the recovery's
+    # error where the stress varies across a free edge
+    first_moment = np.sum(fields["pressure_MPa"] * surf.areas * y)
+    assert first_moment == pytest.approx(-50.0, rel=0.08)
+    # and its peak is on the −y edge: Winkler's p = 1 + 50·5/I = 1.3 MPa there (1.279 measured)
+    peak = fe["layers"]["bottom_layer"]
+    assert peak["peak_location_mm"][1] == pytest.approx(0.0, abs=1e-6)
+    assert peak["peak_pressure_MPa"] == pytest.approx(1.3, rel=0.03)

@@ -100,8 +100,11 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
                  "threads": result.threads, "mesh": info,
                  "load": {"force_N": None if instant.force_N is None else list(instant.force_N),
                           "displacement_mm": None if instant.displacement_mm is None else list(instant.displacement_mm),
-                          "free_translations": ["xyz"[i] for i in range(3) if instant.free[i]]},
-                 "ef": {"translation_mm": np.asarray(ef["translation_mm"]).tolist(), "force_N": ef["force_N"],
+                          "free_translations": ["xyz"[i] for i in range(3) if instant.free[i]],
+                          "moment_Nmm": list(instant.moment_Nmm),
+                          "free_rotations": ["xyz"[i] for i in range(3) if instant.free_rotations[i]]},
+                 "ef": {"translation_mm": np.asarray(ef["translation_mm"]).tolist(),
+                        "rotation_rad": np.asarray(ef["rotation_rad"]).tolist(), "force_N": ef["force_N"],
                         "ligament_tension_N": ef["ligament_tension_N"], "crushed_faces": ef["crushed_faces"],
                         "layers": {n: {k: v for k, v in m.items() if not k.startswith("_")} for n, m in ef_layers.items()}}}
     if not result.steps_completed or not result.converged:
@@ -111,6 +114,10 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
         ref_f = result.reference_force_N[joint.loaded][-1]
         rec["fe"] = {"reference_force_N": ref_f.tolist(),
                      "translation_mm": result.reference_displacement_mm[joint.loaded][-1].tolist(),
+                     "rotation_rad": (result.reference_rotation_rad[joint.loaded][-1].tolist()
+                                      if result.reference_rotation_rad else [0.0, 0.0, 0.0]),
+                     "reference_moment_Nmm": (result.reference_moment_Nmm[joint.loaded][-1].tolist()
+                                              if result.reference_moment_Nmm else None),
                      "ligament_tension_N": {k: float(v[-1]) for k, v in result.spring_force_N.items()},
                      "ligament_length_mm": {k: float(v[-1]) for k, v in result.spring_length_mm.items()},
                      "layers": {}}

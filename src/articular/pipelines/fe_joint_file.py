@@ -59,7 +59,7 @@ _LAYER_KEYS = {"name", "surface", "bone_surface", "thickness_mm", "material", "d
 _STRATUM_KEYS = {"name", "thickness_mm", "material", "elements"}
 _LIGAMENT_KEYS = {"name", "bone_a", "point_a_mm", "bone_b", "point_b_mm", "stiffness_N", "slack_mm",
                   "reference_strain", "transition_strain"}
-_INSTANT_KEYS = {"name", "force_N", "displacement_mm", "free"}
+_INSTANT_KEYS = {"name", "force_N", "displacement_mm", "free", "moment_Nmm", "free_rotations"}
 _TOP_KEYS = {"joint", "bones", "contacts", "ligaments", "instants"}
 #: reach_mm keeps every connected piece of a cut layer with at least this fraction of the largest one's faces.
 ISLAND_FRACTION = 0.1
@@ -344,8 +344,19 @@ def read_joint(path: str | Path):
                 raise InputError(f"{w}.free: a force needs at least one free translation")
             if np.linalg.norm(f[list(mask)]) == 0:
                 raise InputError(f"{w}.force_N: no component along a free translation ({free}); nothing loads the joint")
-            instants.append(LoadInstant(name, tuple(float(x) for x in f), None, mask))
+            rot = it.get("free_rotations", [])
+            if not isinstance(rot, list) or not set(rot) <= {"x", "y", "z"}:
+                raise InputError(f"{w}.free_rotations: a list of the free rotations (about the loaded bone's reference "
+                                 f"point) among \"x\", \"y\", \"z\", got {rot!r}")
+            rmask = tuple(a in rot for a in "xyz")
+            m = _vector(it["moment_Nmm"], f"{w}.moment_Nmm") if "moment_Nmm" in it else np.zeros(3)
+            if np.any(m[~np.array(rmask)] != 0):
+                raise InputError(f"{w}.moment_Nmm: a moment about a held rotation does nothing (rotations held but "
+                                 f"{rot}); free that rotation in free_rotations or drop the component")
+            instants.append(LoadInstant(name, tuple(float(x) for x in f), None, mask, tuple(float(x) for x in m), rmask))
         else:
+            if "moment_Nmm" in it or "free_rotations" in it:
+                raise InputError(f"{w}: moment_Nmm and free_rotations go with force_N (a force instant)")
             d = _vector(it["displacement_mm"], f"{w}.displacement_mm")
             instants.append(LoadInstant(name, None, tuple(None if m else float(x) for m, x in zip(mask, d)), mask))
     if not instants:

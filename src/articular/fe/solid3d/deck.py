@@ -273,13 +273,18 @@ class LoadStep:
     """One static step.
 
     ``displacement_mm[part]`` / ``force_N[part]``: (3,) per rigid part, with ``None`` (or NaN) for
-    a direction left free; a direction prescribed in neither is free. ``increments`` is
+    a direction left free; a direction prescribed in neither is free. ``rotation_rad[part]`` /
+    ``moment_Nmm[part]`` likewise for the rotations about x, y, z through the part's reference node
+    (its rotation node's degrees of freedom; only with ``SolidModel.free_rotation``, where a rotation
+    given in neither is free). ``increments`` is
     (initial, minimum) as fractions of the step; ``max_increments`` its ``INC=``.
     """
 
     name: str
     displacement_mm: dict[str, tuple] = field(default_factory=dict)
     force_N: dict[str, tuple] = field(default_factory=dict)
+    rotation_rad: dict[str, tuple] = field(default_factory=dict)
+    moment_Nmm: dict[str, tuple] = field(default_factory=dict)
     increments: tuple[float, float] = (1.0, 1e-4)
     max_increments: int = 100
     nlgeom: bool = False
@@ -474,10 +479,13 @@ def _check_model(model: SolidModel) -> None:
     if not model.steps:
         raise InputError("the model has no load step")
     for st in model.steps:
-        for part in list(st.displacement_mm) + list(st.force_N):
+        for part in list(st.displacement_mm) + list(st.force_N) + list(st.rotation_rad) + list(st.moment_Nmm):
             if not model.part(part).has_reference:
                 raise InputError(f"step {st.name!r}: loads go on reference nodes (rigid parts, bone sets); {part!r} "
                                  "has none")
+        if (st.rotation_rad or st.moment_Nmm) and not model.free_rotation:
+            raise InputError(f"step {st.name!r}: rotations and moments need SolidModel(free_rotation=True) (rotations "
+                             "are held otherwise)")
 
 
 def _section_lines(p: Part, first_element: int) -> list[str]:
@@ -604,6 +612,8 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
                 if not p.rigid:
                     L += _ids(np.arange(len(p.nodes_mm)) + node_offset[p.name] + 1)
     L += ["*NSET, NSET=REFERENCE_NODES"] + (_ids(list(ref.values())) if ref else [])
+    if model.free_rotation and rot:
+        L += ["*NSET, NSET=ROTATION_NODES"] + _ids(list(rot.values()))
     for p in model.parts:
         L += _section_lines(p, elem_offset[p.name])
         if p.has_reference:
@@ -627,14 +637,16 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
         L.append(f"{_g(st.increments[0])}, 1.0, {_g(st.increments[1])}, 1.0")
         bc, loads = [], []
         for name in ref:
-            disp = st.displacement_mm.get(name, (None,) * 3)
-            force = st.force_N.get(name, (None,) * 3)
-            for d in range(3):
-                dv, fv = disp[d], force[d]
-                if dv is not None and np.isfinite(dv):
-                    bc.append(f"{ref[name]}, {d + 1}, {d + 1}, {_g(dv)}")
-                elif fv is not None and np.isfinite(fv):
-                    loads.append(f"{ref[name]}, {d + 1}, {_g(fv)}")
+            for node, disp, force in ((ref[name], st.displacement_mm.get(name, (None,) * 3),
+                                       st.force_N.get(name, (None,) * 3)),
+                                      (rot[name], st.rotation_rad.get(name, (None,) * 3),
+                                       st.moment_Nmm.get(name, (None,) * 3))):
+                for d in range(3):
+                    dv, fv = disp[d], force[d]
+                    if dv is not None and np.isfinite(dv):
+                        bc.append(f"{node}, {d + 1}, {d + 1}, {_g(dv)}")
+                    elif fv is not None and np.isfinite(fv):
+                        loads.append(f"{node}, {d + 1}, {_g(fv)}")
         # OP=NEW replaces every earlier boundary: the supports and held rotations are repeated
         L.append("*BOUNDARY, OP=NEW")
         for s in model.supports:
@@ -648,6 +660,8 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
             L += ["*NODE PRINT, NSET=REFERENCE_NODES", "RF, U"]
             if model.springs:
                 L += ["*NODE PRINT, NSET=SPRING_NODES", "U"]
+            if model.free_rotation and rot:   # the rotation nodes' U are rotations (rad), their RF moments (N·mm)
+                L += ["*NODE PRINT, NSET=ROTATION_NODES", "RF, U"]
             if out_nodes:
                 L += ["*NODE FILE, NSET=CONTACT_NODES", "U, S", "*CONTACT FILE", "CDIS, CSTR"]
         L.append("*END STEP")

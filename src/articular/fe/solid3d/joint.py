@@ -116,12 +116,16 @@ class Ligament:
 @dataclass(frozen=True)
 class LoadInstant:
     """One load case of the loaded bone: a force (N; ``free`` its free translations, the others held) or a
-    displacement (mm; ``None`` for a free direction). Rotations are held."""
+    displacement (mm; ``None`` for a free direction). Rotations about x, y, z through the bone's reference
+    point (:func:`reference_point`) are held but those in ``free_rotations``, which carry ``moment_Nmm``
+    (N·mm about that point; zero where not given)."""
 
     name: str
     force_N: tuple[float, float, float] | None = None
     displacement_mm: tuple | None = None
     free: tuple[bool, bool, bool] = (True, True, True)
+    moment_Nmm: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    free_rotations: tuple[bool, bool, bool] = (False, False, False)
 
 
 @dataclass(frozen=True)
@@ -184,6 +188,14 @@ def blankevoort_table(length_mm: float, slack_mm: float, stiffness_N: float,
     return lengths - L, force
 
 
+def reference_point(bone: Bone) -> np.ndarray:
+    """The point (mm) a bone's load, moment and rotations refer to: ``bone.reference_mm``, or the centroid of its
+    layers' articular vertices (the same point for the FE's reference node and the EF's moments)."""
+    if bone.reference_mm is not None:
+        return np.asarray(bone.reference_mm, float)
+    return np.vstack([lay.surface.vertices for lay in bone.layers]).mean(axis=0)
+
+
 def refined(layer: Layer, times: int = 1) -> Layer:
     """``layer`` with each triangle split into four, ``times`` times (edge midpoints; thickness per face
     inherited): the in-plane refinement of a mesh-convergence study."""
@@ -237,7 +249,7 @@ def _bone_part(bone: Bone, element_layers: int):
         n_off += len(m.nodes_mm)
         e_off += len(m.elements)
     part = Part(bone.name, np.vstack(nodes), np.vstack(elements), "C3D15", bone_set="bone",
-                reference_mm=None if bone.reference_mm is None else np.asarray(bone.reference_mm, float),
+                reference_mm=reference_point(bone),
                 node_sets={"bone": np.concatenate(bone_nodes)}, face_sets=face_sets, sections=tuple(sections))
     return part, meshes, cartilage_nodes
 
@@ -306,13 +318,16 @@ def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> 
     sa, ha, Ea, na = _merged(moving.layers)
     sb, hb, Eb, nb = _merged(others)
     ef = ElasticFoundation(sa, sb, layer_a=EFLayer(ha, Ea, na), layer_b=EFLayer(hb, Eb, nb))
-    about = np.mean(sa.vertices, axis=0)
+    about = reference_point(moving)
     pull = _LigamentPull(joint.ligaments, joint.loaded, about) if joint.ligaments else None
     if instant.force_N is not None:
         load = load_scale * np.asarray(instant.force_N, float)
-        eq = solve_equilibrium(ef, load, free_translations=instant.free, about_mm=about, extra_load=pull)
+        axes = np.eye(3)[list(instant.free_rotations)]
+        eq = solve_equilibrium(ef, load, moment_Nmm=load_scale * np.asarray(instant.moment_Nmm, float),
+                               free_translations=instant.free, rotation_axes=axes if len(axes) else None,
+                               about_mm=about, extra_load=pull)
         state, pose = eq.state, eq.pose_a
-        info = {"residual_N": float(eq.residual_N)}
+        info = {"residual_N": float(eq.residual_N), "residual_Nmm": float(eq.residual_Nmm)}
     else:
         pose = np.eye(4)
         pose[:3, 3] = [0.0 if v is None else load_scale * float(v) for v in instant.displacement_mm]
@@ -329,8 +344,12 @@ def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> 
             b = pose[:3, :3] @ b + pose[:3, 3]
         tensions[lg.name] = float(blankevoort_force(np.linalg.norm(b - a), lg.slack_mm, lg.stiffness_N,
                                                     transition_strain=lg.transition_strain))
+    from scipy.spatial.transform import Rotation
+
     b_side = state.side("b")
-    return {"translation_mm": pose[:3, 3].copy(), "force_N": (-np.asarray(b_side.force_N, float)).tolist(),
+    # the pose's translation is of the frame's origin: the reference point's own is what the FE reports
+    moved = pose[:3, :3] @ about + pose[:3, 3] - about
+    return {"translation_mm": moved, "rotation_rad": Rotation.from_matrix(pose[:3, :3]).as_rotvec(), "force_N": (-np.asarray(b_side.force_N, float)).tolist(),
             **comparison_metrics(state), "ligament_tension_N": tensions, "state": state, **info}
 
 
@@ -367,24 +386,40 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
                     for lg in joint.ligaments)
     held = {b.name: (0.0, 0.0, 0.0) for b in joint.bones if b.name != joint.loaded}
     info: dict = {}
+    turns = any(instant.free_rotations)
+    # with a free rotation every rotation is given per step: the held bones' and the loaded bone's held ones at 0
+    held_rot = {b.name: (0.0, 0.0, 0.0) for b in joint.bones if b.name != joint.loaded} if turns else {}
     if instant.force_N is not None:
+        r = np.zeros(3)
         if approach_mm is None:
             ef = joint_ef(joint, instant, load_scale=APPROACH_FRACTION)
-            approach_mm = ef["translation_mm"]
+            approach_mm, r = ef["translation_mm"], ef["rotation_rad"]
         a = np.asarray(approach_mm, float)
-        steps = (LoadStep("approach", displacement_mm={joint.loaded: tuple(a), **held}, nlgeom=joint.nlgeom),
+        rot = {}
+        if turns:
+            rot = {"approach": {joint.loaded: tuple(float(v) for v in r), **held_rot},
+                   "load": {joint.loaded: tuple(None if f else 0.0 for f in instant.free_rotations), **held_rot}}
+        moment = ({joint.loaded: tuple(float(m) if f else None for f, m in zip(instant.free_rotations,
+                                                                              instant.moment_Nmm))} if turns else {})
+        steps = (LoadStep("approach", displacement_mm={joint.loaded: tuple(a), **held}, nlgeom=joint.nlgeom,
+                          rotation_rad=rot.get("approach", {})),
                  LoadStep("load", displacement_mm={joint.loaded: tuple(None if f else float(v)
                                                                    for f, v in zip(instant.free, a)), **held},
                           force_N={joint.loaded: tuple(float(v) if f else None
                                                        for f, v in zip(instant.free, instant.force_N))},
+                          rotation_rad=rot.get("load", {}), moment_Nmm=moment,
                           nlgeom=joint.nlgeom, increments=(1.0 / max(1, joint.load_increments), 1e-4)))
         info["approach_mm"] = a.tolist()
+        if turns:
+            info["approach_rotation_rad"] = [float(v) for v in r]
     else:
+        if turns:
+            raise InputError(f"instant {instant.name!r}: free rotations go with a force instant (force_N, moment_Nmm)")
         d = tuple(None if v is None else float(v) for v in instant.displacement_mm)
         steps = (LoadStep("displacement", displacement_mm={joint.loaded: d, **held}, nlgeom=joint.nlgeom,
                           increments=(1.0 / max(1, joint.load_increments), 1e-4)),)
     model = SolidModel(tuple(parts), tuple(contacts), (), steps, title=f"{joint.name}: {instant.name}",
-                       volume_output=volume_output, springs=springs)
+                       volume_output=volume_output, springs=springs, free_rotation=turns)
     info.update({"element_layers": {lay.name: lay.element_layers or n_layers for b in joint.bones for lay in b.layers},
                  "wedges": {n: len(m.elements) for n, m in meshes.items()},
                  "nodes": int(sum(len(p.nodes_mm) for p in parts)),

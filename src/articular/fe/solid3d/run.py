@@ -199,6 +199,10 @@ class SolidResult:
     workdir: str | None = None
     extra: dict = field(default_factory=dict)
     volumes: list[dict[str, VolumeResult]] = field(default_factory=list)
+    #: with ``SolidModel.free_rotation``, per part with a reference node and completed step: its rotation node's
+    #: rotation (rad, about x, y, z) and moment (N·mm: the reaction where held, the load where applied)
+    reference_rotation_rad: dict[str, np.ndarray] = field(default_factory=dict)
+    reference_moment_Nmm: dict[str, np.ndarray] = field(default_factory=dict)
     #: per spring, its length at the end of each completed step (mm) and the table's force there (N)
     spring_length_mm: dict[str, np.ndarray] = field(default_factory=dict)
     spring_force_N: dict[str, np.ndarray] = field(default_factory=dict)
@@ -333,6 +337,13 @@ def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout:
             disps.append(dat["displacements"][u_steps[k]].get(node, np.full(3, np.nan)))
         ref_force[name] = np.array(forces).reshape(-1, 3)
         ref_disp[name] = np.array(disps).reshape(-1, 3)
+    rotations, moments = {}, {}
+    if model.free_rotation:
+        for name, node in numbering.rotation_node.items():
+            rotations[name] = np.array([dat["displacements"][u_steps[k]].get(node, np.full(3, np.nan))
+                                        for k in range(1, done + 1)]).reshape(-1, 3)
+            moments[name] = np.array([dat["forces"][f_steps[k]].get(node, np.full(3, np.nan))
+                                      for k in range(1, done + 1)]).reshape(-1, 3)
     lengths, tensions = {}, {}
     for sp in model.springs:
         a, b = numbering.spring_nodes[sp.name]
@@ -353,6 +364,8 @@ def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout:
         ref_force = {n: v[:done] for n, v in ref_force.items()}
         ref_disp = {n: v[:done] for n, v in ref_disp.items()}
         lengths = {n: v[:done] for n, v in lengths.items()}
+        rotations = {n: v[:done] for n, v in rotations.items()}
+        moments = {n: v[:done] for n, v in moments.items()}
         tensions = {n: v[:done] for n, v in tensions.items()}
 
     surfaces: list[dict] = []
@@ -411,4 +424,5 @@ def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout:
                       "approach step before a force-controlled one"))
     return SolidResult(converged, done, message, ref_force, ref_disp, surfaces[:done], wall, threads,
                        extra={"ccx_errors": errors, "stdout_tail": stdout[-2000:]}, volumes=volumes[:done],
-                       spring_length_mm=lengths, spring_force_N=tensions)
+                       spring_length_mm=lengths, spring_force_N=tensions, reference_rotation_rad=rotations,
+                       reference_moment_Nmm=moments)
