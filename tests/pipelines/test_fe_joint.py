@@ -93,6 +93,15 @@ def test_the_joint_file_reads_into_bones_layers_and_instants(tmp_path):
     (("free = [\"z\"]", "free = [\"up\"]"), "free: a list of the free translations"),
     (("name = \"top_layer\"", "name = \"top layer\""), "letters, digits and single underscores"),
     (("free = [\"z\"]", "free = [\"z\"]\nmoment_Nmm = [5.0, 0.0, 0.0]"), "moment about a held rotation"),
+    (("force_N = [0.0, 0.0, -100.0]", "force_N = [50.0, 0.0, -100.0]"), "held translation"),
+    (("force_N = [0.0, 0.0, -100.0]", "force_N = [0.0, 0.0, -1e9]"), "beyond any joint's load"),
+    (("force_N = [0.0, 0.0, -100.0]", "displacement_mm = [0.0, 0.0, -0.3]"), "leave out free"),
+    (("bones.lower.layers", "bones.upper_lower.layers"), "starts with bone 'upper'"),
+    (("loaded = \"upper\"", "loaded = [\"upper\"]"), "loaded: the bone the loads move"),
+    (("slave = \"bottom_layer\"", "slave = [\"bottom_layer\"]"), "slave: one of the layers"),
+    (("free = [\"z\"]", "free = [[\"z\"]]"), "free: a list of the free translations"),
+    (("thickness_mm = 1.0", "thickness_mm = 1000.0"), "thicker than any cartilage"),
+    (("element_layers = 2", "element_layers = 1e30"), "whole number|at most"),
     (("free = [\"z\"]", "free = [\"z\"]\nfree_rotations = [\"roll\"]"), "free_rotations: a list"),
 ])
 def test_bad_joint_files_name_the_field_and_the_fix(tmp_path, edit, message):
@@ -300,3 +309,156 @@ def test_a_moment_on_a_free_rotation_tilts_the_plate_as_the_linear_closed_form_s
     peak = fe["layers"]["bottom_layer"]
     assert peak["peak_location_mm"][1] == pytest.approx(0.0, abs=1e-6)
     assert peak["peak_pressure_MPa"] == pytest.approx(1.3, rel=0.03)
+
+
+def test_names_that_would_clash_as_calculix_sets_are_refused(tmp_path):
+    from articular.pipelines.fe_joint_file import read_joint
+
+    path = write_flat_joint(tmp_path)
+    text = path.read_text()
+    path.write_text(text.replace("top_layer", "Bottom_Layer"))          # bottom_layer, ignoring case
+    with pytest.raises(InputError, match="ignoring case"):
+        read_joint(path)
+    path.write_text(text.replace("top_layer", "rest"))
+    with pytest.raises(InputError, match="taken by the deck"):
+        read_joint(path)
+
+
+def test_the_deck_refuses_two_owners_of_one_set_name():
+    """Part a_b's section c and part a's section b_c are both A_B_C: CalculiX would give both one material."""
+    from articular.fe.solid3d.deck import LoadStep, Part, Section, SolidModel, write_deck
+    from articular.fe.solid3d.mesh import box_mesh
+
+    m = box_mesh(np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.array([0.0, 1.0]))
+    card = ["*ELASTIC", "10, 0.3"]
+    a_b = Part("a_b", m.nodes_mm, m.elements, "C3D8", sections=(Section(np.array([0]), card, name="c"),))
+    a = Part("a", m.nodes_mm + 5.0, m.elements, "C3D8", sections=(Section(np.array([0]), card, name="b_c"),))
+    with pytest.raises(InputError, match="A_B_C would belong to both"):
+        write_deck(SolidModel((a_b, a), (), (), (LoadStep("s"),)), "/dev/null")
+
+
+def _ti_or_strata_joint(tmp_path, which: str):
+    path = write_flat_joint(tmp_path)
+    text = path.read_text()
+    if which == "ti":       # E1 (through the layer) 5 MPa, E2 20 MPa, no Poisson coupling: uniaxial along the normal
+        text = text.replace('material = { law = "linear", E = 5.0, nu = 0.0 }',
+                            'material = { law = "transversely_isotropic", E1 = 5.0, E2 = 20.0, nu12 = 0.0, nu23 = 0.0, '
+                            'G12 = 2.0 }')
+    else:                   # 1 mm of E 10 MPa bone under the bottom layer
+        text = text.replace("[[contacts]]", textwrap.dedent("""
+            [[bones.lower.strata]]
+            name = "subchondral_plate"
+            thickness_mm = 1.0
+            material = { law = "linear", E = 10.0, nu = 0.0 }
+
+            [[contacts]]"""), 1)
+    path.write_text(text)
+    return path
+
+
+@pytest.mark.parametrize("which, approach_mm", [("ti", _closed_form_approach_mm(100.0)),
+                                                ("strata", _closed_form_approach_mm(100.0) + 1.0 * 1.0 / 10.0)])
+def test_ef_uses_the_normal_stiffness_of_an_oriented_law_and_the_strata_in_series(tmp_path, which, approach_mm):
+    """EF against the closed form: the TI layer's confined modulus along its normal is E1 when ν = 0 (not the
+    Reuss average), and a stratum adds h/M in series."""
+    from articular.fe.solid3d.joint import joint_ef
+    from articular.pipelines.fe_joint_file import read_joint
+
+    j = read_joint(_ti_or_strata_joint(tmp_path, which))
+    ef = joint_ef(j, j.instants[0])
+    assert -ef["translation_mm"][2] == pytest.approx(approach_mm, rel=1e-3)
+
+
+@needs_ccx
+@pytest.mark.parametrize("which, approach_mm", [("ti", _closed_form_approach_mm(100.0)),
+                                                ("strata", _closed_form_approach_mm(100.0) + 1.0 * 1.0 / 10.0)])
+def test_fe_of_an_oriented_law_and_of_strata_meets_the_same_closed_form(tmp_path, which, approach_mm):
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    case = run_joint(read_joint(_ti_or_strata_joint(tmp_path, which)), tmp_path / "out")["instants"][0]
+    assert case["converged"], case["message"]
+    assert -case["fe"]["translation_mm"][2] == pytest.approx(approach_mm, rel=0.02)     # the penalty's ≈ 1 %
+    assert case["fe"]["layers"]["bottom_layer"]["mean_pressure_MPa"] == pytest.approx(1.0, rel=5e-3)
+
+
+@needs_ccx
+def test_an_unfinished_instant_is_not_stored_and_a_rerun_solves_it(tmp_path):
+    import json
+
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    j = read_joint(write_flat_joint(tmp_path))
+    first = run_joint(j, tmp_path / "out", timeout_s=0.01)
+    assert first["failed"] == ["100 N"] and "timeout" in first["instants"][0]["message"]
+    store = tmp_path / "out" / "fe_references.json"
+    assert not store.exists() or json.loads(store.read_text())["cases"] == []
+    again = run_joint(j, tmp_path / "out")
+    assert again["failed"] == [] and again["instants"][0]["converged"]
+
+
+@pytest.mark.parametrize("names, message", [(["..", "100 N"], "cannot name a folder"),
+                                            (["a/b", "a b"], "would share the folder")])
+def test_instant_names_that_cannot_be_folders_are_refused(tmp_path, names, message):
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    instants = "".join(textwrap.dedent(f"""
+        [[instants]]
+        name = "{n}"
+        force_N = [0.0, 0.0, -100.0]
+        free = ["z"]
+    """) for n in names)
+    j = read_joint(write_flat_joint(tmp_path, instants=instants))
+    with pytest.raises(InputError, match=message):
+        run_joint(j, tmp_path / "out")
+    assert not (tmp_path / "fe_upper.vtu").exists()
+
+
+@needs_ccx
+def test_mesh_convergence_reports_each_level_against_the_finest(tmp_path):
+    from typer.testing import CliRunner
+
+    from articular.cli.main import app
+
+    path = write_flat_joint(tmp_path)
+    r = CliRunner().invoke(app, ["fe3d", str(path), "--out", str(tmp_path / "conv"), "--convergence", "1x0,2x0,2x1",
+                                 "--json"])
+    assert r.exit_code == 0, r.output
+    import json
+
+    rows = json.loads(r.stdout)["rows"]
+    assert [row["level"] for row in rows] == ["1x0", "2x0", "2x1"]
+    assert [row["wedges"] for row in rows] == [256, 512, 2048]
+    for row in rows:       # the uniaxial case is exact at every mesh: the changes are round-off
+        assert row["converged"] and abs(row["change_percent_peak_pressure"]) < 0.1
+    assert rows[-1]["change_percent_force"] == 0.0
+    bad = CliRunner().invoke(app, ["fe3d", str(path), "--out", str(tmp_path / "c2"), "--convergence", "1x0,2x0",
+                                   "--refine", "1"])
+    text = " ".join(bad.output.replace("│", " ").split())       # rich wraps the message in a box
+    assert bad.exit_code == 2 and "leave out --refine" in text
+
+
+@needs_ccx
+def test_a_displacement_instant_meets_the_closed_form_and_refine_keeps_it(tmp_path):
+    """The top plate driven 0.5 mm down: 0.4 mm past the 0.1 mm gap, p = 0.4/(h₁/E₁ + h₂/E₂) = 1 MPa, 100 N; the
+    same with every triangle split in four (--refine 1)."""
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    instants = textwrap.dedent("""
+        [[instants]]
+        name = "0.5 mm"
+        displacement_mm = [0.0, 0.0, -0.5]
+    """)
+    j = read_joint(write_flat_joint(tmp_path, instants=instants))
+    for refine in (0, 1):
+        case = run_joint(j, tmp_path / f"out{refine}", refine=refine)["instants"][0]
+        assert case["converged"], case["message"]
+        # the penalty's overclosure takes ≈ 1 % of the approach (the force test above)
+        # RF: the force that holds the plate there, along −z as a load would be
+        assert case["fe"]["reference_force_N"][2] == pytest.approx(-100.0, rel=0.02)
+        assert case["fe"]["layers"]["bottom_layer"]["mean_pressure_MPa"] == pytest.approx(1.0, rel=0.02)
+        assert case["ef"]["layers"]["bottom_layer"]["force_N"] == pytest.approx(100.0, rel=1e-3)
+        assert case["mesh"]["wedges"]["bottom_layer"] == 2 * 2 * N_CELLS ** 2 * 4 ** refine

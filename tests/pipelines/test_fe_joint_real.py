@@ -16,17 +16,24 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "docs" / "examples"
 
 @pytest.fixture(scope="module")
 def knee_joint_file(knee_labels, tmp_path_factory):
-    """The docs example next to the surfaces `articular segment -l 1 -l 2 -l 5 -l 6` writes."""
+    """The docs examples next to the surfaces `articular segment -l 1 -l 2 -l 3 -l 5 -l 6` writes."""
     from articular.geometry.segmentation import extract_label
     from articular.io.labelmap import read_label_map
 
     d = tmp_path_factory.mktemp("knee_joint")
     (d / "surf").mkdir()
     lm = read_label_map(knee_labels)
-    for lab in (1, 2, 5, 6):
+    for lab in (1, 2, 3, 5, 6):
         extract_label(lm, lab).surface.to_trimesh().export(d / "surf" / f"label{lab}.ply")
     shutil.copy(EXAMPLES / "fe_joint_knee_medial.toml", d / "joint.toml")
     return d / "joint.toml"
+
+
+@pytest.fixture(scope="module")
+def knee_both_joint_file(knee_joint_file):
+    """Both compartments (labels 2 and 3 beside the same femoral cartilage), varus–valgus free."""
+    shutil.copy(EXAMPLES / "fe_joint_knee_both.toml", knee_joint_file.parent / "both.toml")
+    return knee_joint_file.parent / "both.toml"
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +83,7 @@ def test_the_mri_knee_from_segmented_surfaces_meshes_with_three_wedges_through_t
     # the femur's side balances the load (solver tolerance); the tibial side reported here differs from it by
     # the two meshes' discretisation (EquilibriumResult.primary): 0.8 % measured
     assert ef["residual_N"] < 0.1
-    assert ef["force_N"][2] == pytest.approx(700.0, rel=0.02)
+    assert ef["contact_force_on_loaded_bone_N"][2] == pytest.approx(700.0, rel=0.02)
     assert 100.0 < ef["contact_area_mm2"] < 600.0 and 2.0 < ef["peak_pressure_2mm2_MPa"] < 15.0
 
 
@@ -91,7 +98,7 @@ def test_the_tka_in_metres_is_read_in_mm_and_its_ef_lies_in_the_published_range(
     ef = joint_ef(j, j.instants[0])
     # both condyles carry load (the cut keeps both pieces), 100–600 mm² and 10–40 MPa at 2 kN (test_implants)
     # the insert's resultant differs from the balanced component's by 3 % (curved faces of unequal area)
-    assert ef["residual_N"] < 0.1 and ef["force_N"][1] == pytest.approx(2000.0, rel=0.05)
+    assert ef["residual_N"] < 0.1 and ef["contact_force_on_loaded_bone_N"][1] == pytest.approx(2000.0, rel=0.05)
     assert 100.0 < ef["contact_area_mm2"] < 600.0 and 10.0 < ef["peak_pressure_MPa"] < 40.0
     _, info = joint_model(j, j.instants[0])
     assert info["element_layers"] == {"cocr_component": 1, "uhmwpe_insert": 3}
@@ -107,7 +114,7 @@ def test_the_mri_knee_compartment_in_calculix_balances_and_is_softer_than_the_co
     case = s["instants"][0]
     assert case["converged"], case["message"]
     reaction = np.asarray(case["fe"]["reference_force_N"])
-    assert reaction[2] == pytest.approx(700.0, rel=5e-3)        # the load, to CalculiX's residual tolerance
+    assert reaction[2] == pytest.approx(-700.0, rel=5e-3)       # the load (RF along a loaded direction), CalculiX's tolerance
     fe = case["fe"]["layers"]["tibial_cartilage"]
     # the recovered pressure's resultant against the reaction (the load and the held directions' shear):
     # nodal stresses on a curved 1.2 mm mesh, +3.8 % measured (docs/fe3d.md)
@@ -132,3 +139,34 @@ def test_the_tka_in_calculix_balances_in_the_published_range(tka_joint_file, tmp
     fe = case["fe"]["layers"]["uhmwpe_insert"]
     assert fe["force_N"] == pytest.approx(np.linalg.norm(reaction), rel=0.06)
     assert 100.0 < fe["contact_area_mm2"] < 600.0 and 10.0 < fe["peak_pressure_MPa"] < 40.0
+
+
+def test_both_compartments_with_varus_valgus_free_balance_in_ef(knee_both_joint_file):
+    from articular.fe.solid3d.joint import joint_ef
+    from articular.pipelines.fe_joint import _ef_layer_metrics
+    from articular.pipelines.fe_joint_file import read_joint
+
+    j = read_joint(knee_both_joint_file)
+    ef = joint_ef(j, j.instants[0])
+    assert ef["residual_N"] < 0.5 and ef["residual_Nmm"] < 50.0
+    layers = _ef_layer_metrics(j, ef["state"], ef["pose"])
+    a, b = layers["tibial_cartilage_a"]["force_N"], layers["tibial_cartilage_b"]["force_N"]
+    # label 2 lies at larger x (LPS: towards the body's left, the medial side of a right knee): 0.56 measured
+    assert 0.4 < a / (a + b) < 0.7
+    assert ef["rotation_rad"][1] != 0.0 and ef["rotation_rad"][0] == ef["rotation_rad"][2] == 0.0
+
+
+@pytest.mark.slow
+@needs_ccx
+def test_both_compartments_in_calculix_share_the_load_with_varus_valgus_free(knee_both_joint_file, tmp_path):
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    case = run_joint(read_joint(knee_both_joint_file), tmp_path / "out")["instants"][0]
+    assert case["converged"], case["message"]
+    fe = case["fe"]
+    assert fe["reference_force_N"][2] == pytest.approx(-1400.0, rel=5e-3)
+    assert abs(fe["reference_moment_Nmm"][1]) < 1.0          # the free rotation carries no moment (CalculiX's residual)
+    a = fe["layers"]["tibial_cartilage_a"]["force_N"]
+    b = fe["layers"]["tibial_cartilage_b"]["force_N"]
+    assert 0.3 < a / (a + b) < 0.8

@@ -815,6 +815,9 @@ def fe3d_cmd(
             raise typer.BadParameter(f"--convergence: levels like 2x0,3x0,3x1 (wedges x subdivisions), got {convergence!r}")
         if len(instant or []) > 1:
             raise typer.BadParameter("--convergence studies one instant: give at most one --instant")
+        if refine or element_layers is not None:
+            raise typer.BadParameter("--convergence sets the mesh of each level itself: leave out --refine and "
+                                     "--element-layers")
     progress = None if as_json else (lambda name, k, n: typer.echo(f"… {name} ({k + 1}/{n})", err=True))
     try:
         from articular.io.output import check_output_dir
@@ -858,7 +861,11 @@ def fe3d_cmd(
                 f"{q} FE {d['fe']:.3g} / EF {d['ef']:.3g} ({d['percent']:.1f} %)"
                 for q, d in comp.items() if isinstance(d, dict)))
         for name, t in c["fe"]["ligament_tension_N"].items():
-            typer.echo(f"  ligament {name}: FE {t:.1f} N, EF {c['ef']['ligament_tension_N'][name]:.1f} N")
+            e = c["ef"]["ligament_tension_N"].get(name)
+            typer.echo(f"  ligament {name}: FE {t:.1f} N, EF " + ("–" if e is None else f"{e:.1f} N"))
+    for c in s["instants"]:
+        for w in c.get("warnings", []):
+            typer.secho(f"warning ({c['name']}): {w}", fg=typer.colors.YELLOW, err=True)
     _print_files(s["files"])
     if s["failed"] and len(s["failed"]) == len(s["instants"]):
         raise typer.Exit(code=1)

@@ -29,6 +29,9 @@ from articular.errors import ArticularError, InputError
 
 __all__ = ["QUANTITIES", "mesh_convergence", "run_joint"]
 
+#: Bounds of the mesh options (each subdivision multiplies the elements by four).
+MAX_REFINE = 3
+MAX_ELEMENT_LAYERS = 20
 #: Compared FE against EF, per slave layer.
 QUANTITIES = ("force_N", "contact_area_mm2", "peak_pressure_MPa", "peak_pressure_2mm2_MPa", "mean_pressure_MPa")
 
@@ -42,34 +45,46 @@ def _sha256(path) -> str | None:
     return hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else None
 
 
+def _relative(path, source) -> str:
+    """A mesh's path as the joint file names it (relative to the file where it can be)."""
+    p = Path(path).resolve()
+    try:
+        return str(p.relative_to(Path(source).resolve().parent)) if source else str(p)
+    except ValueError:
+        return str(p)
+
+
 def _settings(joint, element_layers: int, refine: int) -> dict:
     """What a stored instant was computed from: the joint file and every mesh it names (their bytes), options
     (JSON-normal, to compare with a stored one)."""
     s = {"joint_file_sha256": _sha256(joint.source) if joint.source else None,
-         "mesh_files_sha256": {Path(f).name: _sha256(f) for f in joint.notes.get("mesh_files", [])},
+         "mesh_files_sha256": {_relative(f, joint.source): _sha256(f) for f in joint.notes.get("mesh_files", [])},
          "element_layers": int(element_layers), "refine": int(refine), "layers": joint.notes.get("layers", {})}
     return json.loads(json.dumps(s))
 
 
-def _ef_layer_metrics(joint, state) -> dict:
-    """EF metrics per layer, from the merged surfaces of :func:`joint_ef` (the loaded bone's: side a)."""
+def _ef_layer_metrics(joint, state, pose: np.ndarray) -> dict:
+    """EF metrics per layer, from the merged surfaces of :func:`joint_ef` (:func:`ef_layers`' order); peak
+    locations in the layer's frame as built (the loaded bone's taken back by ``pose``), as the FE reports them."""
     from articular.contact.metrics import surface_metrics
+    from articular.fe.solid3d.joint import ef_layers
 
     out = {}
-    sides = {"a": [lay for lay in joint.bone(joint.loaded).layers],
-             "b": [lay for b in joint.bones if b.name != joint.loaded for lay in b.layers]}
-    for side, layers in sides.items():
+    inverse = np.linalg.inv(pose)
+    for side, layers in ef_layers(joint).items():
         res = state.side(side)
         start = 0
         for lay in layers:
             mask = np.zeros(res.surface.n_faces, bool)
             mask[start:start + lay.surface.n_faces] = True
             m = surface_metrics(res, mask=mask)
+            peak = np.asarray(m.peak_location_mm, float)
+            if side == "a":
+                peak = inverse[:3, :3] @ peak + inverse[:3, 3]
             out[lay.name] = {"force_N": float(np.linalg.norm(m.force_N)), "contact_area_mm2": m.contact_area_mm2,
                              "peak_pressure_MPa": m.peak_pressure_MPa,
                              "peak_pressure_2mm2_MPa": float(m.peak_pressure_2mm2_MPa),
-                             "mean_pressure_MPa": m.mean_pressure_MPa,
-                             "peak_location_mm": np.asarray(m.peak_location_mm, float).tolist(),
+                             "mean_pressure_MPa": m.mean_pressure_MPa, "peak_location_mm": peak.tolist(),
                              "_pressure_MPa": np.asarray(res.pressure_MPa[start:start + lay.surface.n_faces], float)}
             start += lay.surface.n_faces
     return out
@@ -84,13 +99,13 @@ def _percent(fe: float, ef: float) -> float:
 def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, folder: Path | None,
                    figures: bool = True) -> dict:
     """One instant in EF and FE (module docstring); files into ``folder`` when given."""
-    from articular.fe.solid3d.joint import joint_ef, joint_model
+    from articular.fe.solid3d.joint import ef_warnings, joint_ef, joint_model
     from articular.fe.solid3d.run import run_solid
 
     t0 = time.perf_counter()
     ef = joint_ef(joint, instant)
     ef_s = time.perf_counter() - t0
-    ef_layers = _ef_layer_metrics(joint, ef["state"])
+    ef_layers = _ef_layer_metrics(joint, ef["state"], ef["pose"])
     model, info = joint_model(joint, instant, element_layers=element_layers, volume_output=True)
     cart_nodes = info.pop("_cartilage_nodes")
     result = run_solid(model, timeout_s=timeout_s, keep_files=folder is not None,
@@ -103,13 +118,19 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
                           "free_translations": ["xyz"[i] for i in range(3) if instant.free[i]],
                           "moment_Nmm": list(instant.moment_Nmm),
                           "free_rotations": ["xyz"[i] for i in range(3) if instant.free_rotations[i]]},
+                 "warnings": ef_warnings(joint),
                  "ef": {"translation_mm": np.asarray(ef["translation_mm"]).tolist(),
-                        "rotation_rad": np.asarray(ef["rotation_rad"]).tolist(), "force_N": ef["force_N"],
+                        "rotation_rad": np.asarray(ef["rotation_rad"]).tolist(),
+                        "contact_force_on_loaded_bone_N": ef["contact_force_on_loaded_bone_N"],
                         "ligament_tension_N": ef["ligament_tension_N"], "crushed_faces": ef["crushed_faces"],
                         "layers": {n: {k: v for k, v in m.items() if not k.startswith("_")} for n, m in ef_layers.items()}}}
-    if not result.steps_completed or not result.converged:
-        rec["hint"] = ("the contact or the load step did not converge: try more load_increments, fewer element_layers "
+    if not result.converged:
+        rec["hint"] = ("raise --timeout (each instant is tried again on a rerun)" if "timeout" in result.message else
+                       "the contact or the load step did not converge: try more load_increments, fewer element_layers "
                        "for a first look, reach_mm to cut far faces, or a displacement instant")
+    if all(m["contact_area_mm2"] == 0.0 for m in ef_layers.values()):
+        rec["warnings"].append("the EF finds no contact at this instant: the surfaces do not touch (a displacement "
+                               "too small, or normals facing away from each other)")
     if result.converged:
         ref_f = result.reference_force_N[joint.loaded][-1]
         rec["fe"] = {"reference_force_N": ref_f.tolist(),
@@ -250,12 +271,21 @@ def run_joint(joint, out: str | Path, *, instants: list[str] | None = None, elem
 
     check_output_dir(out)
     ccx_executable()
-    if not int(refine) >= 0:
-        raise InputError(f"refine: 0 or more subdivisions, got {refine}")
-    layers_n = int(element_layers or joint.element_layers)
-    if layers_n < 1:
-        raise InputError(f"element layers: at least 1, got {element_layers}")
+    if not 0 <= int(refine) <= MAX_REFINE:
+        raise InputError(f"refine: 0 to {MAX_REFINE} subdivisions (each multiplies the elements by 4), got {refine}")
+    if element_layers is not None and not 1 <= int(element_layers) <= MAX_ELEMENT_LAYERS:
+        raise InputError(f"element layers: 1 to {MAX_ELEMENT_LAYERS} wedges through each layer, got {element_layers}")
+    layers_n = int(element_layers if element_layers is not None else joint.element_layers)
     chosen = [joint.instant(n) for n in instants] if instants else list(joint.instants)
+    slugs: dict[str, str] = {}
+    for inst in chosen:
+        slug = _slug(inst.name)
+        if slug in (".", "..") or slug.lower() in slugs:
+            other = slugs.get(slug.lower())
+            raise InputError(f"{joint.source or 'joint'}: instant {inst.name!r} "
+                             + (f"would share the folder {slug!r} with instant {other!r}" if other else
+                                f"cannot name a folder ({slug!r})") + "; rename it")
+        slugs[slug.lower()] = inst.name
     if refine:
         joint = replace(joint, bones=tuple(replace(b, layers=tuple(refined(lay, refine) for lay in b.layers))
                                            for b in joint.bones))
@@ -263,7 +293,7 @@ def run_joint(joint, out: str | Path, *, instants: list[str] | None = None, elem
     settings = _settings(joint, layers_n, refine)
     store_path = folder / STORE_NAME
     cases = load_store(store_path, settings)
-    failed: dict[str, dict] = {}          # not stored: a rerun tries them again
+    failed: dict[str, dict] = {}          # not stored: a rerun tries them again (a longer --timeout, a fixed file)
     for k, inst in enumerate(chosen):
         if inst.name in cases:
             continue
@@ -278,6 +308,9 @@ def run_joint(joint, out: str | Path, *, instants: list[str] | None = None, elem
             failed[inst.name] = {"name": inst.name, "converged": False, "steps_completed": 0, "fe_wall_s": 0.0,
                                  "message": f"not solved: {exc}", "hint": "fix the joint file and rerun; the instants "
                                  "that finished are kept"}
+            continue
+        if not case["converged"]:          # a timeout or a diverged step: reported, and tried again on a rerun
+            failed[inst.name] = case
             continue
         cases[inst.name] = case
         save_store(store_path, settings, cases)
@@ -320,8 +353,9 @@ def mesh_convergence(joint, out: str | Path, *, instant: str | None = None,
     if len(levels) < 2:
         raise InputError("mesh convergence needs two or more levels")
     for n, k in levels:
-        if int(n) < 1 or int(k) < 0:
-            raise InputError(f"level {n}x{k}: wedges through the thickness ≥ 1 and subdivisions ≥ 0")
+        if not (1 <= int(n) <= MAX_ELEMENT_LAYERS and 0 <= int(k) <= MAX_REFINE):
+            raise InputError(f"level {n}x{k}: 1–{MAX_ELEMENT_LAYERS} wedges through the thickness and 0–{MAX_REFINE} "
+                             "subdivisions")
     name = instant or joint.instants[0].name
     joint.instant(name)
     folder = prepare_output_dir(out)
@@ -345,7 +379,9 @@ def mesh_convergence(joint, out: str | Path, *, instant: str | None = None,
         f = finest.get(r["layer"])
         if f and r["converged"]:
             for q in (*QUANTITIES, "cartilage_von_mises_peak_MPa"):
-                r[f"change_percent_{q.rsplit('_', 1)[0]}"] = (100.0 * (r[q] - f[q]) / f[q]) if f[q] else 0.0
+                # relative to a finest value of zero there is no percentage (None), unless both are zero
+                r[f"change_percent_{q.rsplit('_', 1)[0]}"] = (100.0 * (r[q] - f[q]) / f[q] if f[q] else
+                                                              (0.0 if r[q] == 0 else None))
     write_records(folder / "convergence.csv", rows)
     summary = {"joint": joint.name, "instant": name, "levels": [f"{n}x{k}" for n, k in levels], "rows": rows,
                "definition": "change_percent = 100 (q - q_finest) / q_finest; level NxK = N quadratic wedges through "

@@ -61,9 +61,16 @@ _LIGAMENT_KEYS = {"name", "bone_a", "point_a_mm", "bone_b", "point_b_mm", "stiff
                   "reference_strain", "transition_strain"}
 _INSTANT_KEYS = {"name", "force_N", "displacement_mm", "free", "moment_Nmm", "free_rotations"}
 _TOP_KEYS = {"joint", "bones", "contacts", "ligaments", "instants"}
+#: Bounds that catch a wrong unit or a typo rather than any joint's real value.
+MAX_FORCE_N = 1e5
+MAX_THICKNESS_MM = 50.0
+MAX_ELEMENT_LAYERS = 20
+#: Names the deck gives its own sets (with the part's name in front): a layer or stratum may not take them.
+RESERVED_NAMES = {"n", "rest", "bone", "articular", "subchondral", "cartilage", "nall", "spring", "reference",
+                  "rotation", "contact"}
 #: reach_mm keeps every connected piece of a cut layer with at least this fraction of the largest one's faces.
 ISLAND_FRACTION = 0.1
-#: A ligament end farther than this from its bone's layers and bone surface is "off the bone".
+#: A ligament end farther than this from its bone's layers (as cut by reach_mm) is "off the bone".
 LIGAMENT_REACH_MM = 150.0
 
 
@@ -92,6 +99,13 @@ def _number(v, where: str, *, positive: bool = False, integer: bool = False) -> 
     if positive and not v > 0:
         raise InputError(f"{where}: must be > 0, got {v!r}")
     return float(v)
+
+
+def _count(v, where: str) -> int:
+    n = int(_number(v, where, positive=True, integer=True))
+    if n > MAX_ELEMENT_LAYERS:
+        raise InputError(f"{where}: at most {MAX_ELEMENT_LAYERS} wedges through a layer, got {n}")
+    return n
 
 
 def _vector(v, where: str) -> np.ndarray:
@@ -128,17 +142,29 @@ def _material(v, where: str):
     return law
 
 
+def _read(path: Path, units: str, where: str, name: str | None = None):
+    """A mesh in mm; a size that contradicts ``mesh_units`` names the joint file's key, not a CLI option."""
+    from articular.errors import UnitsError
+    from articular.io.surfaces import read_surface
+
+    try:
+        return read_surface(path, units=units, name=name)
+    except UnitsError as exc:
+        msg = str(exc).split(" It looks like", 1)[0]
+        raise InputError(f"{where}: {msg}; set mesh_units = \"{'m' if units == 'mm' else 'mm'}\" in [joint] if "
+                         "that is its unit") from None
+
+
 def _layer(t: dict, base: Path, units: str, where: str):
     from articular.fe.solid3d.joint import Layer
     from articular.geometry.cartilage import split_layers, thickness_from_surface
-    from articular.io.surfaces import read_surface
 
     _table(t, _LAYER_KEYS, ("name",), where)
     name = _name(t.get("name"), f"{where}.name")
     where = f"{where} ({name})"
     _table(t, _LAYER_KEYS, ("surface", "material"), where)
     law = _material(t["material"], f"{where}.material")
-    surface = read_surface(_path(base, t["surface"], f"{where}.surface"), units=units, name=name)
+    surface = _read(_path(base, t["surface"], f"{where}.surface"), units, where, name=name)
     if "decimate_to_faces" in t:
         from articular.geometry.segmentation import decimate_closed
         from articular.geometry.surface import Surface
@@ -153,7 +179,7 @@ def _layer(t: dict, base: Path, units: str, where: str):
         raise InputError(f"{where}: give exactly one of thickness_mm (uniform, mm) and bone_surface (per-face "
                          "thickness from the bone under it)")
     if "bone_surface" in t:
-        bone = read_surface(_path(base, t["bone_surface"], f"{where}.bone_surface"), units=units)
+        bone = _read(_path(base, t["bone_surface"], f"{where}.bone_surface"), units, where)
         source = f"thickness from {t['bone_surface']}"
         if surface.is_closed:
             surface = split_layers(surface, bone).articular
@@ -167,12 +193,43 @@ def _layer(t: dict, base: Path, units: str, where: str):
         if surface.is_closed:
             raise InputError(f"{where}: {t['surface']} is a closed volume; give bone_surface to split off its articular "
                              "side (or the open articular surface itself)")
-        thickness = np.full(surface.n_faces, _number(t["thickness_mm"], f"{where}.thickness_mm", positive=True))
+        th = _number(t["thickness_mm"], f"{where}.thickness_mm", positive=True)
+        if th > MAX_THICKNESS_MM:
+            raise InputError(f"{where}.thickness_mm: {th:g} mm is thicker than any cartilage or insert "
+                             f"({MAX_THICKNESS_MM:g} mm); is it in mm?")
+        thickness = np.full(surface.n_faces, th)
         source = f"uniform {float(thickness[0]):g} mm"
     files = [str(_path(base, t[k], k)) for k in ("surface", "bone_surface") if k in t]
-    n = (int(_number(t["element_layers"], f"{where}.element_layers", positive=True, integer=True))
-         if "element_layers" in t else None)
+    n = _count(t["element_layers"], f"{where}.element_layers") if "element_layers" in t else None
     return Layer(name, surface, thickness, law, source=f"{t['surface']}: {source}", element_layers=n), files
+
+
+def _check_names(src: str, bones: list[str], owner: dict[str, str], strata: dict[str, list[str]],
+                 ligaments: list[str]) -> None:
+    """Names become CalculiX set names joined by ``_`` and compared ignoring case: each must be unique among all
+    bones, layers, strata and ligaments, none a name the deck uses itself, no bone a prefix of another's, and no
+    layer or stratum may end in ``_<digits>`` (the deck numbers its orientation groups so)."""
+    import re
+
+    seen: dict[str, str] = {}
+    every = ([("bone", b) for b in bones] + [("layer", n) for n in owner] +
+             [("stratum", n) for ns in strata.values() for n in ns] + [("ligament", n) for n in ligaments])
+    for kind, name in every:
+        key = name.lower()
+        if key in seen:
+            raise InputError(f"{src}: {kind} {name!r} has the name of {seen[key]} (names are compared ignoring case: "
+                             "they name CalculiX sets); rename one")
+        seen[key] = f"{kind} {name!r}"
+        if kind in ("layer", "stratum") and (key in RESERVED_NAMES or re.search(r"_\d+$", name)):
+            raise InputError(f"{src}: {kind} name {name!r} is taken by the deck's own sets (or ends in _<digits>, "
+                             "which it numbers its orientations with); rename it")
+        if kind == "bone" and key in RESERVED_NAMES:
+            raise InputError(f"{src}: bone name {name!r} is taken by the deck's own sets; rename it")
+    for a in bones:
+        for b in bones:
+            if a != b and b.lower().startswith(a.lower() + "_"):
+                raise InputError(f"{src}: bone {b!r} starts with bone {a!r} and '_': their CalculiX sets could clash; "
+                                 "rename one")
 
 
 def _crop(layers: dict, contacts, reach_mm: float, source: str) -> dict:
@@ -262,21 +319,24 @@ def read_joint(path: str | Path):
             _table(s, _STRATUM_KEYS, ("name", "thickness_mm", "material"), w)
             st.append(Stratum(_name(s["name"], f"{w}.name"), _number(s["thickness_mm"], f"{w}.thickness_mm", positive=True),
                               _material(s["material"], f"{w}.material"),
-                              int(_number(s.get("elements", 1), f"{w}.elements", positive=True, integer=True))))
+                              _count(s.get("elements", 1), f"{w}.elements")))
         strata[bname] = tuple(st)
         refs[bname] = _vector(bt["reference_mm"], f"{where}.reference_mm") if "reference_mm" in bt else None
     loaded = jt.get("loaded")
-    if loaded not in bones_t:
+    if not isinstance(loaded, str) or loaded not in bones_t:
         raise InputError(f"{src} [joint].loaded: the bone the loads move, one of {sorted(bones_t)}; got {loaded!r}")
     contacts = []
     for i, ct in enumerate(data.get("contacts", [])):
         w = f"{src} contacts[{i}]"
         _table(ct, {"slave", "master", "friction"}, (), w)
         for k in ("slave", "master"):
-            if ct.get(k) not in layers:
+            if not isinstance(ct.get(k), str) or ct.get(k) not in layers:
                 raise InputError(f"{w}.{k}: one of the layers {sorted(layers)}, got {ct.get(k)!r}")
         if owner[ct["slave"]] == owner[ct["master"]]:
             raise InputError(f"{w}: {ct['slave']} and {ct['master']} are both on bone {owner[ct['slave']]!r}")
+        if loaded not in (owner[ct["slave"]], owner[ct["master"]]):
+            raise InputError(f"{w}: {ct['slave']} and {ct['master']} are on two held bones; only contacts of the loaded "
+                             f"bone {loaded!r} carry load (both others stay where they are)")
         mu = _number(ct.get("friction", 0.0), f"{w}.friction")
         if not 0.0 <= mu < 1.0:
             raise InputError(f"{w}.friction: a Coulomb coefficient in [0, 1), got {mu}")
@@ -297,7 +357,7 @@ def read_joint(path: str | Path):
         ends = []
         for e in ("a", "b"):
             b = lt[f"bone_{e}"]
-            if b not in bones_t:
+            if not isinstance(b, str) or b not in bones_t:
                 raise InputError(f"{w}.bone_{e}: one of the bones {sorted(bones_t)}, got {b!r}")
             p = _vector(lt[f"point_{e}_mm"], f"{w}.point_{e}_mm")
             d = float(np.min(np.linalg.norm(np.vstack(bone_points[b]) - p, axis=1)))
@@ -324,6 +384,9 @@ def read_joint(path: str | Path):
             raise InputError(f"{w}: strained {100 * (L / slack - 1):.0f} % as built, past any ligament's failure; "
                              "check slack_mm or the points")
         et = _number(lt.get("transition_strain", 0.06), f"{w}.transition_strain", positive=True)
+        if not et < 0.5:
+            raise InputError(f"{w}.transition_strain: a strain below 0.5 (Blankevoort's toe region ends near 0.06), "
+                             f"got {et}")
         ligaments.append(Ligament(name, ends[0][0], ends[0][1], ends[1][0], ends[1][1], k, slack, et))
     instants = []
     for i, it in enumerate(data.get("instants", [])):
@@ -332,8 +395,11 @@ def read_joint(path: str | Path):
         name = it.get("name")
         if not isinstance(name, str) or not name.strip():
             raise InputError(f"{w}.name: a name for the instant, e.g. \"1 BW\"")
+        if "displacement_mm" in it and "free" in it:
+            raise InputError(f"{w}: a displacement instant prescribes every translation; leave out free (its EF and "
+                             "FE would treat a free direction differently)")
         free = it.get("free", ["x", "y", "z"] if "force_N" in it else [])
-        if not isinstance(free, list) or not set(free) <= {"x", "y", "z"}:
+        if not isinstance(free, list) or not all(isinstance(a, str) for a in free) or not set(free) <= {"x", "y", "z"}:
             raise InputError(f"{w}.free: a list of the free translations among \"x\", \"y\", \"z\", got {free!r}")
         mask = tuple(a in free for a in "xyz")
         if ("force_N" in it) == ("displacement_mm" in it):
@@ -344,8 +410,15 @@ def read_joint(path: str | Path):
                 raise InputError(f"{w}.free: a force needs at least one free translation")
             if np.linalg.norm(f[list(mask)]) == 0:
                 raise InputError(f"{w}.force_N: no component along a free translation ({free}); nothing loads the joint")
+            held = [a for a, m_, v in zip("xyz", mask, f) if not m_ and v != 0]
+            if held:
+                raise InputError(f"{w}.force_N: a component along the held translation(s) {held} would go to the support "
+                                 "unseen; free them in free or set those components to 0")
+            if np.linalg.norm(f) > MAX_FORCE_N:
+                raise InputError(f"{w}.force_N: {np.linalg.norm(f):.3g} N is beyond any joint's load ({MAX_FORCE_N:g} N); "
+                                 "is it in N?")
             rot = it.get("free_rotations", [])
-            if not isinstance(rot, list) or not set(rot) <= {"x", "y", "z"}:
+            if not isinstance(rot, list) or not all(isinstance(a, str) for a in rot) or not set(rot) <= {"x", "y", "z"}:
                 raise InputError(f"{w}.free_rotations: a list of the free rotations (about the loaded bone's reference "
                                  f"point) among \"x\", \"y\", \"z\", got {rot!r}")
             rmask = tuple(a in rot for a in "xyz")
@@ -363,8 +436,10 @@ def read_joint(path: str | Path):
         raise InputError(f"{src}: needs one or more [[instants]] (name, force_N or displacement_mm)")
     if len({i.name for i in instants}) != len(instants):
         raise InputError(f"{src}: instant names must differ")
+    _check_names(src, list(bones_t), owner, {b: [st.name for st in strata[b]] for b in bones_t},
+                 [lg.name for lg in ligaments])
     bones = tuple(Bone(b, tuple(layers[n] for n in layers if owner[n] == b), strata[b], refs[b]) for b in bones_t)
-    el = int(_number(jt.get("element_layers", 3), f"{src} [joint].element_layers", positive=True, integer=True))
+    el = _count(jt.get("element_layers", 3), f"{src} [joint].element_layers")
     inc = int(_number(jt.get("load_increments", 4), f"{src} [joint].load_increments", positive=True, integer=True))
     nl = jt.get("nlgeom", False)
     if not isinstance(nl, bool):

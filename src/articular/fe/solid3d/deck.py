@@ -425,6 +425,37 @@ def _check_sections(p: Part) -> None:
         raise InputError(f"part {p.name!r} is rigid: it takes no sections")
 
 
+def _check_set_names(model: SolidModel) -> None:
+    """Every CalculiX set name the deck writes, checked for two owners within its kind (node sets, element sets
+    and surfaces are apart in CalculiX): names are joined with one ``_``, so part ``a_b`` with set ``c`` and part
+    ``a`` with set ``b_c`` would both be ``A_B_C`` — and CalculiX would silently give both the material or nodes
+    of the last one."""
+    owners: dict[tuple[str, str], str] = {}
+
+    def claim(kind: str, name: str, owner: str) -> None:
+        key = (kind, name.upper())
+        if key in owners and owners[key] != owner:
+            raise InputError(f"CalculiX {kind} {key[1]} would belong to both {owners[key]} and {owner}: rename one "
+                             "(names are joined by '_' in the deck)")
+        owners[key] = owner
+
+    for fixed in ("NALL", "CONTACT_NODES", "REFERENCE_NODES", "ROTATION_NODES", "SPRING_NODES"):
+        claim("node set", fixed, "the deck")
+    for p in model.parts:
+        P = p.name.upper()
+        claim("element set", P, f"part {p.name}")
+        claim("element set", f"{P}_REST", f"part {p.name}")
+        claim("node set", f"{P}_N", f"part {p.name}")
+        for n in p.node_sets:
+            claim("node set", f"{P}_{n}", f"part {p.name}, node set {n}")
+        for n in p.face_sets:
+            claim("surface", f"{P}_{n}", f"part {p.name}, face set {n}")
+        for sec in p.sections:
+            claim("element set", f"{P}_{sec.name}", f"part {p.name}, section {sec.name}")
+    for sp in model.springs:
+        claim("element set", f"SPRING_{sp.name}", f"spring {sp.name}")
+
+
 def _check_model(model: SolidModel) -> None:
     names = [p.name for p in model.parts]
     if len(set(n.upper() for n in names)) != len(names):
@@ -476,6 +507,7 @@ def _check_model(model: SolidModel) -> None:
             raise InputError(f"spring {sp.name!r}: elongations must increase strictly")
         if not sp.length_mm > 0:
             raise InputError(f"spring {sp.name!r}: its ends coincide")
+    _check_set_names(model)
     if not model.steps:
         raise InputError("the model has no load step")
     for st in model.steps:

@@ -22,9 +22,10 @@ One bone is loaded (``Joint.loaded``); the others are held.
   Blankevoort's law (:func:`blankevoort_table`).
 
 :func:`joint_ef` solves the elastic foundation of the same surfaces, thickness and ligaments: the approach,
-and the comparison (SPEC §8). Its layers use each law's initial confined modulus (the EF's aggregate
-modulus; ν = 0.45 where the law is nearly incompressible, a choice that leaves the EF's linear law
-unchanged because it depends on the confined modulus only).
+and the comparison (SPEC §8). Its layers use each law's small-strain confined modulus along the articular
+normal (:func:`confined_modulus_MPa`: C₁₁ in material axes for an oriented law), in series with the bone
+strata under them; the EF's linear law depends on that modulus only. It pairs only the layers of the
+contact pairs (:func:`ef_layers`).
 
 Units: mm, N, MPa.
 """
@@ -38,7 +39,8 @@ import numpy as np
 from articular.errors import InputError
 
 __all__ = ["APPROACH_FRACTION", "Bone", "Contact", "Joint", "Layer", "Ligament", "LoadInstant", "Stratum",
-           "blankevoort_table", "joint_ef", "joint_model", "refined"]
+           "blankevoort_table", "confined_modulus_MPa", "ef_layers", "ef_warnings", "joint_ef", "joint_model",
+           "reference_point", "refined"]
 
 #: The approach step drives the loaded bone to the EF's pose at this fraction of the instant's load.
 APPROACH_FRACTION = 0.05
@@ -254,17 +256,54 @@ def _bone_part(bone: Bone, element_layers: int):
     return part, meshes, cartilage_nodes
 
 
-def _ef_layer(layer: Layer):
+def confined_modulus_MPa(law) -> float:
+    """A law's small-strain stiffness through a laterally confined layer along its axis 1 (MPa): C₁₁ in material
+    axes for an oriented (orthotropic, transversely isotropic) law, whose axis 1 the FE puts on the articular
+    normal; K + 4G/3 for an isotropic one."""
+    if _oriented(law):
+        return float(law.stiffness[1, 1, 1, 1])        # material direction 1 is the tensor's index 1
+    return float(law.initial_confined_modulus_MPa)
+
+
+#: An EF layer whose law is this much stiffer confined than in uniaxial tension is nearly incompressible: the
+#: EF's confined modulus then overstates the stiffness of a layer free to bulge (SPEC §5.1; docs/fe3d.md).
+NEARLY_INCOMPRESSIBLE_RATIO = 10.0
+
+
+def _ef_constants(layer: Layer, strata: tuple) -> tuple[np.ndarray, float, float]:
+    """(thickness per face, E, ν) of the EF layer standing for ``layer`` and the bone strata under it.
+
+    The EF's linear law is p = M d/h with M the confined modulus: the cartilage (h_c, M_c) and strata (h_s, M_s)
+    in series give d = p (h_c/M_c + Σ h_s/M_s), i.e. one layer of thickness h_c + Σ h_s and modulus
+    (h_c + Σ h_s)/(h_c/M_c + Σ h_s/M_s). E is chosen so that the EF's aggregate modulus at ν = 0.3 equals it
+    (the linear law depends on M alone).
+    """
     from articular.contact.laws import aggregate_modulus
 
-    M = float(layer.law.initial_confined_modulus_MPa)
-    G, K = float(layer.law.initial_shear_modulus_MPa), float(layer.law.initial_bulk_modulus_MPa)
-    nu = min((3 * K - 2 * G) / (2 * (3 * K + G)), 0.45)
-    E = M / aggregate_modulus(1.0, nu)           # the E that gives the law's confined modulus at this ν
-    return E, nu
+    h = np.broadcast_to(np.asarray(layer.thickness_mm, float), (layer.surface.n_faces,))
+    compliance = h / confined_modulus_MPa(layer.law) + sum(st.thickness_mm / confined_modulus_MPa(st.law)
+                                                           for st in strata)
+    total = h + sum(st.thickness_mm for st in strata)
+    M = total / compliance
+    nu = 0.3
+    return total, M / aggregate_modulus(1.0, nu), nu
 
 
-def _merged(layers) -> tuple[object, np.ndarray, np.ndarray, np.ndarray]:
+def ef_warnings(joint: Joint) -> list[str]:
+    """Where the EF of :func:`joint_ef` is known to stand poorly for the FE of the same layers."""
+    out = []
+    for b in joint.bones:
+        for lay in b.layers:
+            G = float(lay.law.initial_shear_modulus_MPa)
+            ratio = confined_modulus_MPa(lay.law) / (3.0 * G) if G > 0 else np.inf
+            if ratio > NEARLY_INCOMPRESSIBLE_RATIO and not _oriented(lay.law):
+                out.append(f"layer {lay.name}: nearly incompressible (confined modulus {confined_modulus_MPa(lay.law):.0f} "
+                           f"MPa, {ratio:.0f}× 3G): the EF, laterally confined, will be far stiffer than the FE; calibrate "
+                           "it (articular ef-calibrate) before trusting its pressures")
+    return out
+
+
+def _merged(layers, strata_of: dict) -> tuple[object, np.ndarray, np.ndarray, np.ndarray]:
     from articular.geometry.surface import Surface
 
     v, f, h, E, nu, off = [], [], [], [], [], 0
@@ -273,12 +312,25 @@ def _merged(layers) -> tuple[object, np.ndarray, np.ndarray, np.ndarray]:
         v.append(s.vertices)
         f.append(np.asarray(s.faces) + off)
         off += len(s.vertices)
-        h.append(np.broadcast_to(np.asarray(lay.thickness_mm, float), (s.n_faces,)))
-        e, n = _ef_layer(lay)
+        t, e, n = _ef_constants(lay, strata_of[lay.name])
+        h.append(t)
         E.append(np.full(s.n_faces, e))
         nu.append(np.full(s.n_faces, n))
     return (Surface(np.vstack(v), np.vstack(f), name="+".join(lay.name for lay in layers)), np.concatenate(h),
             np.concatenate(E), np.concatenate(nu))
+
+
+def ef_layers(joint: Joint) -> dict[str, list]:
+    """The layers of the EF, side ``a`` (the loaded bone's, in contact pairs) and ``b`` (their partners), in the
+    order :func:`joint_ef` merges them (the contacts' order)."""
+    sides: dict[str, list] = {"a": [], "b": []}
+    for c in joint.contacts:
+        for name in (c.slave, c.master):
+            bone, lay = joint.layer(name)
+            side = "a" if bone.name == joint.loaded else "b"
+            if all(x.name != lay.name for x in sides[side]):
+                sides[side].append(lay)
+    return sides
 
 
 class _LigamentPull:
@@ -304,19 +356,29 @@ class _LigamentPull:
 
 
 def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> dict:
-    """EF of the joint at ``instant`` (module docstring): the loaded bone's layers against every other layer.
+    """EF of the joint at ``instant`` (module docstring): the loaded bone's layers in contact pairs against their
+    partners (:func:`ef_layers`), bone strata in series with each layer (:func:`_ef_constants`).
 
-    Returns the loaded bone's translation (mm, ``translation_mm``), the contact metrics on the fixed side
-    (force N, area mm², peak, 2 mm² peak and mean pressure MPa), the ligament tensions (N) and the state.
+    Returns the loaded bone's reference point's translation (mm, ``translation_mm``), its rotation vector (rad),
+    the pose (4 × 4), ``contact_force_on_loaded_bone_N`` (what the contact pushes the loaded bone with; the FE's
+    ``reference_force_N`` is the load, its opposite at equilibrium along free directions), the contact metrics on
+    side b (area mm², peak, 2 mm² peak and mean pressure MPa), every ligament's tension (N; those between held
+    bones keep their tension as built) and the state.
     """
+    from scipy.spatial.transform import Rotation
+
     from articular.contact.ef import ElasticFoundation, Layer as EFLayer
     from articular.contact.equilibrium import solve_equilibrium
     from articular.contact.metrics import comparison_metrics
+    from articular.musculoskeletal.ligament_law import blankevoort_force
 
     moving = joint.bone(joint.loaded)
-    others = [lay for b in joint.bones if b.name != joint.loaded for lay in b.layers]
-    sa, ha, Ea, na = _merged(moving.layers)
-    sb, hb, Eb, nb = _merged(others)
+    strata_of = {lay.name: b.strata for b in joint.bones for lay in b.layers}
+    sides = ef_layers(joint)
+    if not sides["a"] or not sides["b"]:
+        raise InputError(f"{joint.source or 'joint'}: no contact pairs the loaded bone {joint.loaded!r} with another bone")
+    sa, ha, Ea, na = _merged(sides["a"], strata_of)
+    sb, hb, Eb, nb = _merged(sides["b"], strata_of)
     ef = ElasticFoundation(sa, sb, layer_a=EFLayer(ha, Ea, na), layer_b=EFLayer(hb, Eb, nb))
     about = reference_point(moving)
     pull = _LigamentPull(joint.ligaments, joint.loaded, about) if joint.ligaments else None
@@ -333,23 +395,20 @@ def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> 
         pose[:3, 3] = [0.0 if v is None else load_scale * float(v) for v in instant.displacement_mm]
         state, info = ef.evaluate(pose), {}
     tensions = {}
-    for lg in (pull.ligs if pull else []):
-        from articular.musculoskeletal.ligament_law import blankevoort_force
-
+    for lg in joint.ligaments:
         a = np.asarray(lg.point_a_mm, float)
         b = np.asarray(lg.point_b_mm, float)
         if lg.bone_a == joint.loaded:
             a = pose[:3, :3] @ a + pose[:3, 3]
-        else:
+        elif lg.bone_b == joint.loaded:
             b = pose[:3, :3] @ b + pose[:3, 3]
         tensions[lg.name] = float(blankevoort_force(np.linalg.norm(b - a), lg.slack_mm, lg.stiffness_N,
                                                     transition_strain=lg.transition_strain))
-    from scipy.spatial.transform import Rotation
-
     b_side = state.side("b")
     # the pose's translation is of the frame's origin: the reference point's own is what the FE reports
     moved = pose[:3, :3] @ about + pose[:3, 3] - about
-    return {"translation_mm": moved, "rotation_rad": Rotation.from_matrix(pose[:3, :3]).as_rotvec(), "force_N": (-np.asarray(b_side.force_N, float)).tolist(),
+    return {"translation_mm": moved, "rotation_rad": Rotation.from_matrix(pose[:3, :3]).as_rotvec(), "pose": pose,
+            "contact_force_on_loaded_bone_N": (-np.asarray(b_side.force_N, float)).tolist(),
             **comparison_metrics(state), "ligament_tension_N": tensions, "state": state, **info}
 
 
