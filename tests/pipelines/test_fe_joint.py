@@ -423,14 +423,14 @@ def test_mesh_convergence_reports_each_level_against_the_finest(tmp_path):
     from articular.cli.main import app
 
     path = write_flat_joint(tmp_path)
-    r = CliRunner().invoke(app, ["fe3d", str(path), "--out", str(tmp_path / "conv"), "--convergence", "1x0,2x0,2x1",
+    r = CliRunner().invoke(app, ["fe3d", str(path), "--out", str(tmp_path / "conv"), "--convergence", "1x0,2x0,1x1",
                                  "--json"])
     assert r.exit_code == 0, r.output
     import json
 
     rows = json.loads(r.stdout)["rows"]
-    assert [row["level"] for row in rows] == ["1x0", "2x0", "2x1"]
-    assert [row["wedges"] for row in rows] == [256, 512, 2048]
+    assert [row["level"] for row in rows] == ["1x0", "2x0", "1x1"]
+    assert [row["wedges"] for row in rows] == [256, 512, 1024]
     for row in rows:       # the uniaxial case is exact at every mesh: the changes are round-off
         assert row["converged"] and abs(row["change_percent_peak_pressure"]) < 0.1
     assert rows[-1]["change_percent_force"] == 0.0

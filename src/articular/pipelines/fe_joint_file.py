@@ -54,7 +54,8 @@ from articular.errors import InputError
 
 log = logging.getLogger(__name__)
 
-_JOINT_KEYS = {"name", "mesh_units", "loaded", "element_layers", "nlgeom", "load_increments", "reach_mm"}
+_JOINT_KEYS = {"name", "mesh_units", "loaded", "element_layers", "nlgeom", "load_increments", "reach_mm",
+               "approach_fraction"}
 _LAYER_KEYS = {"name", "surface", "bone_surface", "thickness_mm", "material", "decimate_to_faces", "element_layers"}
 _STRATUM_KEYS = {"name", "thickness_mm", "material", "elements"}
 _LIGAMENT_KEYS = {"name", "bone_a", "point_a_mm", "bone_b", "point_b_mm", "stiffness_N", "slack_mm",
@@ -441,10 +442,13 @@ def read_joint(path: str | Path):
     bones = tuple(Bone(b, tuple(layers[n] for n in layers if owner[n] == b), strata[b], refs[b]) for b in bones_t)
     el = _count(jt.get("element_layers", 3), f"{src} [joint].element_layers")
     inc = int(_number(jt.get("load_increments", 4), f"{src} [joint].load_increments", positive=True, integer=True))
+    af = _number(jt.get("approach_fraction", 0.05), f"{src} [joint].approach_fraction", positive=True)
+    if af > 1.0:
+        raise InputError(f"{src} [joint].approach_fraction: a fraction of the load in (0, 1], got {af}")
     nl = jt.get("nlgeom", False)
     if not isinstance(nl, bool):
         raise InputError(f"{src} [joint].nlgeom: true or false, got {nl!r}")
     return Joint(str(jt.get("name", path.stem)), bones, tuple(contacts), loaded, tuple(instants), tuple(ligaments),
-                 element_layers=el, nlgeom=nl, load_increments=inc, source=src,
+                 element_layers=el, nlgeom=nl, load_increments=inc, approach_fraction=af, source=src,
                  notes={"layers": {n: lay.source for n, lay in layers.items()}, "mesh_units": units,
                         "mesh_files": sorted(set(mesh_files))})

@@ -42,7 +42,8 @@ __all__ = ["APPROACH_FRACTION", "Bone", "Contact", "Joint", "Layer", "Ligament",
            "blankevoort_table", "confined_modulus_MPa", "ef_layers", "ef_warnings", "joint_ef", "joint_model",
            "reference_point", "refined"]
 
-#: The approach step drives the loaded bone to the EF's pose at this fraction of the instant's load.
+#: The approach step drives the loaded bone to the EF's pose at this fraction of the instant's load (the default
+#: of ``Joint.approach_fraction``).
 APPROACH_FRACTION = 0.05
 #: The Blankevoort table runs to this strain (past any ligament's failure at 10–20 %): CalculiX's spring
 #: has no stiffness beyond its table.
@@ -134,7 +135,9 @@ class LoadInstant:
 class Joint:
     """A joint as data (module docstring). ``element_layers`` wedges through each layer; ``nlgeom`` finite
     strains (needs a hyperelastic law to be meaningful: CalculiX's ``*ELASTIC`` with NLGEOM is St
-    Venant–Kirchhoff, which softens in compression); ``load_increments`` of the force step."""
+    Venant–Kirchhoff, which softens in compression); ``load_increments`` of the force step;
+    ``approach_fraction`` of the load at whose EF pose the force step starts (default
+    :data:`APPROACH_FRACTION`; up to 1: the EF, stiffer than the FE, stops short of the FE's pose)."""
 
     name: str
     bones: tuple[Bone, ...]
@@ -145,6 +148,7 @@ class Joint:
     element_layers: int = 3
     nlgeom: bool = False
     load_increments: int = 4
+    approach_fraction: float = 0.05
     source: str = ""
     notes: dict = field(default_factory=dict)
 
@@ -451,7 +455,7 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
     if instant.force_N is not None:
         r = np.zeros(3)
         if approach_mm is None:
-            ef = joint_ef(joint, instant, load_scale=APPROACH_FRACTION)
+            ef = joint_ef(joint, instant, load_scale=joint.approach_fraction)
             approach_mm, r = ef["translation_mm"], ef["rotation_rad"]
         a = np.asarray(approach_mm, float)
         rot = {}
