@@ -72,6 +72,18 @@ def write_flat_joint(folder, *, ligament: str = "", instants: str | None = None,
     return path
 
 
+def vertical_ligament(name: str, law: str, top_z: float = 30.0) -> str:
+    """A ligament from (5, 5, top_z) on the top plate to (5, 5, −20) on the bottom one (50 mm as built at 30)."""
+    return textwrap.dedent(f"""
+        [[ligaments]]
+        name = "{name}"
+        bone_a = "upper"
+        point_a_mm = [5.0, 5.0, {top_z}]
+        bone_b = "lower"
+        point_b_mm = [5.0, 5.0, -20.0]
+    """) + textwrap.dedent(law)
+
+
 def test_the_joint_file_reads_into_bones_layers_and_instants(tmp_path):
     from articular.pipelines.fe_joint_file import read_joint
 
@@ -119,16 +131,10 @@ def test_bad_joint_files_name_the_field_and_the_fix(tmp_path, edit, message):
 def test_metres_are_converted_and_a_ligament_off_the_bone_is_refused(tmp_path):
     from articular.pipelines.fe_joint_file import read_joint
 
-    path = write_flat_joint(tmp_path, ligament=textwrap.dedent("""
-        [[ligaments]]
-        name = "far"
-        bone_a = "upper"
-        point_a_mm = [5.0, 5.0, 1000.0]
-        bone_b = "lower"
-        point_b_mm = [5.0, 5.0, -2.0]
+    path = write_flat_joint(tmp_path, ligament=vertical_ligament("far", """
         stiffness_N = 500.0
         reference_strain = 0.02
-    """))
+    """, top_z=1000.0))
     with pytest.raises(InputError, match="point_a_mm: .* off the bone"):
         read_joint(path)
     # the same plates written in metres, declared as such, read back in mm
@@ -195,13 +201,7 @@ def test_a_ligament_spring_adds_its_tension_to_the_contact_force(tmp_path):
     from articular.pipelines.fe_joint import run_joint
     from articular.pipelines.fe_joint_file import read_joint
 
-    lig = textwrap.dedent("""
-        [[ligaments]]
-        name = "post"
-        bone_a = "upper"
-        point_a_mm = [5.0, 5.0, 30.0]
-        bone_b = "lower"
-        point_b_mm = [5.0, 5.0, -20.0]
+    lig = vertical_ligament("post", """
         stiffness_N = 1000.0
         reference_strain = 0.08
     """)
@@ -462,3 +462,39 @@ def test_a_displacement_instant_meets_the_closed_form_and_refine_keeps_it(tmp_pa
         assert case["fe"]["layers"]["bottom_layer"]["mean_pressure_MPa"] == pytest.approx(1.0, rel=0.02)
         assert case["ef"]["layers"]["bottom_layer"]["force_N"] == pytest.approx(100.0, rel=1e-3)
         assert case["mesh"]["wedges"]["bottom_layer"] == 2 * 2 * N_CELLS ** 2 * 4 ** refine
+
+
+@needs_ccx
+def test_a_measured_force_elongation_curve_is_the_spring_in_fe_and_ef(tmp_path):
+    """A ligament given as a curve (0, 0), (1 mm, 20 N), (2 mm, 60 N) beyond a 49 mm slack length, 50 mm as built:
+    its tension at the final length is the curve's, in CalculiX and in EF, and the contact carries load + it."""
+    from scipy.optimize import brentq
+
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    lig = vertical_ligament("measured", """
+        slack_mm = 49.0
+        force_elongation = { elongation_mm = [0.0, 1.0, 2.0], force_N = [0.0, 20.0, 60.0] }
+    """)
+    j = read_joint(write_flat_joint(tmp_path, ligament=lig))
+    curve = lambda x: np.interp(x, [0.0, 1.0, 2.0], [0.0, 20.0, 60.0])      # noqa: E731
+    T_exact = brentq(lambda T: T - curve(50.0 - _closed_form_approach_mm(100.0 + T) - 49.0), 0.0, 60.0)
+    assert 5.0 < T_exact < 15.0          # on the curve's first segment: 0.5 mm beyond slack, less the approach
+    case = run_joint(j, tmp_path / "out")["instants"][0]
+    assert case["converged"], case["message"]
+    # FE: the penalty's overclosure (≈ 1 % of the approach) shifts the tension by 20 N/mm × 0.005 mm
+    assert case["fe"]["ligament_tension_N"]["measured"] == pytest.approx(T_exact, abs=0.3)
+    assert case["ef"]["ligament_tension_N"]["measured"] == pytest.approx(T_exact, rel=1e-3)
+    assert case["fe"]["layers"]["bottom_layer"]["force_N"] == pytest.approx(100.0 + T_exact, rel=0.02)
+
+
+def test_a_force_elongation_curve_must_start_at_the_slack_length(tmp_path):
+    from articular.pipelines.fe_joint_file import read_joint
+
+    lig = vertical_ligament("measured", """
+        slack_mm = 49.0
+        force_elongation = { elongation_mm = [0.5, 1.0], force_N = [0.0, 20.0] }
+    """)
+    with pytest.raises(InputError, match="must start at \\(0 mm, 0 N\\)"):
+        read_joint(write_flat_joint(tmp_path, ligament=lig))

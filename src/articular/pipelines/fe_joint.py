@@ -223,8 +223,8 @@ def _maps(path: Path, joint, instant, result, ef_layers: dict, rec: dict) -> Pat
         panels.append(dict(surface=lay.surface, values=ef["_pressure_MPa"], marker=np.asarray(ef["peak_location_mm"]),
                            title=f"EF {c.slave}: {ef['force_N']:.0f} N, 2 mm² peak {ef['peak_pressure_2mm2_MPa']:.2f} MPa",
                            **view))
-    return surface_maps_png(path, panels, title=f"{joint.name}, {instant.name}: seen along the load",
-                            ncols=2)
+    return surface_maps_png(path, panels, title=f"{joint.name}, {instant.name}: seen along the load (+: the highest "
+                                                 "face)", ncols=2)
 
 
 def _records(cases: list[dict]) -> list[dict]:

@@ -59,7 +59,7 @@ _JOINT_KEYS = {"name", "mesh_units", "loaded", "element_layers", "nlgeom", "load
 _LAYER_KEYS = {"name", "surface", "bone_surface", "thickness_mm", "material", "decimate_to_faces", "element_layers"}
 _STRATUM_KEYS = {"name", "thickness_mm", "material", "elements"}
 _LIGAMENT_KEYS = {"name", "bone_a", "point_a_mm", "bone_b", "point_b_mm", "stiffness_N", "slack_mm",
-                  "reference_strain", "transition_strain"}
+                  "reference_strain", "transition_strain", "force_elongation"}
 _INSTANT_KEYS = {"name", "force_N", "displacement_mm", "free", "moment_Nmm", "free_rotations"}
 _TOP_KEYS = {"joint", "bones", "contacts", "ligaments", "instants"}
 #: Bounds that catch a wrong unit or a typo rather than any joint's real value.
@@ -107,6 +107,21 @@ def _count(v, where: str) -> int:
     if n > MAX_ELEMENT_LAYERS:
         raise InputError(f"{where}: at most {MAX_ELEMENT_LAYERS} wedges through a layer, got {n}")
     return n
+
+
+def _curve(t, where: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """A measured force–elongation curve: elongations beyond the slack length increasing strictly from 0 (mm),
+    forces from 0, never decreasing (N)."""
+    _table(t, {"elongation_mm", "force_N", "source"}, ("elongation_mm", "force_N"), where)
+    e, f = t["elongation_mm"], t["force_N"]
+    if not (isinstance(e, list) and isinstance(f, list) and len(e) == len(f) >= 2):
+        raise InputError(f"{where}: elongation_mm and force_N must be lists of the same length, two or more points")
+    e = [_number(x, f"{where}.elongation_mm[{i}]") for i, x in enumerate(e)]
+    f = [_number(x, f"{where}.force_N[{i}]") for i, x in enumerate(f)]
+    if e[0] != 0.0 or f[0] != 0.0 or np.any(np.diff(e) <= 0) or np.any(np.diff(f) < 0) or f[-1] <= 0:
+        raise InputError(f"{where}: the curve must start at (0 mm, 0 N) — elongation is beyond the slack length — with "
+                         "elongations increasing strictly and forces never decreasing (a ligament in tension)")
+    return tuple(e), tuple(f)
 
 
 def _vector(v, where: str) -> np.ndarray:
@@ -353,7 +368,11 @@ def read_joint(path: str | Path):
     ligaments = []
     for i, lt in enumerate(data.get("ligaments", [])):
         w = f"{src} ligaments[{i}]"
-        _table(lt, _LIGAMENT_KEYS, ("name", "bone_a", "point_a_mm", "bone_b", "point_b_mm", "stiffness_N"), w)
+        _table(lt, _LIGAMENT_KEYS, ("name", "bone_a", "point_a_mm", "bone_b", "point_b_mm"), w)
+        if ("stiffness_N" in lt) == ("force_elongation" in lt):
+            raise InputError(f"{w}: give exactly one of stiffness_N (Blankevoort's law, N per unit strain) and "
+                             "force_elongation = { elongation_mm = [...], force_N = [...] } (a measured curve beyond the "
+                             "slack length)")
         name = _name(lt["name"], f"{w}.name")
         ends = []
         for e in ("a", "b"):
@@ -371,7 +390,8 @@ def read_joint(path: str | Path):
         L = float(np.linalg.norm(ends[1][1] - ends[0][1]))
         if not L > 0:
             raise InputError(f"{w}: its two points coincide")
-        k = _number(lt["stiffness_N"], f"{w}.stiffness_N", positive=True)
+        k = _number(lt["stiffness_N"], f"{w}.stiffness_N", positive=True) if "stiffness_N" in lt else None
+        curve = _curve(lt["force_elongation"], f"{w}.force_elongation") if "force_elongation" in lt else (None, None)
         if ("slack_mm" in lt) == ("reference_strain" in lt):
             raise InputError(f"{w}: give exactly one of slack_mm and reference_strain (the strain as built)")
         if "slack_mm" in lt:
@@ -388,7 +408,7 @@ def read_joint(path: str | Path):
         if not et < 0.5:
             raise InputError(f"{w}.transition_strain: a strain below 0.5 (Blankevoort's toe region ends near 0.06), "
                              f"got {et}")
-        ligaments.append(Ligament(name, ends[0][0], ends[0][1], ends[1][0], ends[1][1], k, slack, et))
+        ligaments.append(Ligament(name, ends[0][0], ends[0][1], ends[1][0], ends[1][1], k, slack, et, *curve))
     instants = []
     for i, it in enumerate(data.get("instants", [])):
         w = f"{src} instants[{i}]"

@@ -99,21 +99,47 @@ class Contact:
 
 @dataclass(frozen=True)
 class Ligament:
-    """A tension-only Blankevoort spring (SPEC §6) from ``point_a_mm`` on ``bone_a`` to ``point_b_mm`` on
-    ``bone_b`` (mm, in the joint's frame as built): ``stiffness_N`` per unit strain, ``slack_mm``."""
+    """A tension-only spring from ``point_a_mm`` on ``bone_a`` to ``point_b_mm`` on ``bone_b`` (mm, in the joint's
+    frame as built), slack below ``slack_mm``: Blankevoort's law (SPEC §6, ``stiffness_N`` per unit strain), or a
+    measured force–elongation curve (``curve_elongation_mm`` beyond the slack length, increasing from 0, and
+    ``curve_force_N``), continued beyond its last point with its last slope."""
 
     name: str
     bone_a: str
     point_a_mm: np.ndarray
     bone_b: str
     point_b_mm: np.ndarray
-    stiffness_N: float
+    stiffness_N: float | None
     slack_mm: float
     transition_strain: float = 0.06
+    curve_elongation_mm: tuple[float, ...] | None = None
+    curve_force_N: tuple[float, ...] | None = None
 
     @property
     def length_mm(self) -> float:
         return float(np.linalg.norm(np.asarray(self.point_b_mm, float) - np.asarray(self.point_a_mm, float)))
+
+    def tension_N(self, length_mm) -> np.ndarray:
+        """Tension (N) at a length (mm)."""
+        from articular.musculoskeletal.ligament_law import blankevoort_force
+
+        L = np.asarray(length_mm, float)
+        if self.curve_elongation_mm is None:
+            return blankevoort_force(L, self.slack_mm, self.stiffness_N, transition_strain=self.transition_strain)
+        e, f = np.asarray(self.curve_elongation_mm, float), np.asarray(self.curve_force_N, float)
+        x = L - self.slack_mm
+        slope = (f[-1] - f[-2]) / (e[-1] - e[-2])
+        return np.where(x <= 0.0, 0.0, np.where(x <= e[-1], np.interp(x, e, f), f[-1] + slope * (x - e[-1])))
+
+    def table(self) -> tuple[np.ndarray, np.ndarray]:
+        """The CalculiX spring table: (elongation from the length as built (mm), force (N)), from zero length to
+        :data:`TABLE_MAX_STRAIN` beyond the slack length."""
+        if self.curve_elongation_mm is None:
+            return blankevoort_table(self.length_mm, self.slack_mm, self.stiffness_N, self.transition_strain)
+        e = np.asarray(self.curve_elongation_mm, float)
+        far = max(TABLE_MAX_STRAIN * self.slack_mm, 2.0 * e[-1])
+        lengths = np.unique(np.concatenate([[0.0, self.slack_mm], self.slack_mm + e, [self.slack_mm + far]]))
+        return lengths - self.length_mm, self.tension_N(lengths)
 
 
 @dataclass(frozen=True)
@@ -345,15 +371,13 @@ class _LigamentPull:
         self.loaded, self.about = loaded, np.asarray(about_mm, float)
 
     def __call__(self, pose: np.ndarray):
-        from articular.musculoskeletal.ligament_law import blankevoort_force
-
         F, M = np.zeros(3), np.zeros(3)
         for lg in self.ligs:
             mine, other = ((lg.point_a_mm, lg.point_b_mm) if lg.bone_a == self.loaded else (lg.point_b_mm, lg.point_a_mm))
             x = pose[:3, :3] @ np.asarray(mine, float) + pose[:3, 3]
             d = np.asarray(other, float) - x
             L = float(np.linalg.norm(d))
-            f = float(blankevoort_force(L, lg.slack_mm, lg.stiffness_N, transition_strain=lg.transition_strain)) * d / L
+            f = float(lg.tension_N(L)) * d / L
             F += f
             M += np.cross(x - self.about, f)
         return F, M
@@ -374,7 +398,6 @@ def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> 
     from articular.contact.ef import ElasticFoundation, Layer as EFLayer
     from articular.contact.equilibrium import solve_equilibrium
     from articular.contact.metrics import comparison_metrics
-    from articular.musculoskeletal.ligament_law import blankevoort_force
 
     moving = joint.bone(joint.loaded)
     strata_of = {lay.name: b.strata for b in joint.bones for lay in b.layers}
@@ -406,8 +429,7 @@ def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> 
             a = pose[:3, :3] @ a + pose[:3, 3]
         elif lg.bone_b == joint.loaded:
             b = pose[:3, :3] @ b + pose[:3, 3]
-        tensions[lg.name] = float(blankevoort_force(np.linalg.norm(b - a), lg.slack_mm, lg.stiffness_N,
-                                                    transition_strain=lg.transition_strain))
+        tensions[lg.name] = float(lg.tension_N(np.linalg.norm(b - a)))
     b_side = state.side("b")
     # the pose's translation is of the frame's origin: the reference point's own is what the FE reports
     moved = pose[:3, :3] @ about + pose[:3, 3] - about
@@ -444,9 +466,7 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
         contacts.append(ContactPair((bs.name, ls.name), (bm.name, lm.name),
                                     penalty_MPa_per_mm=layer_penalty_MPa_per_mm(ls.law, edge), friction=float(c.friction)))
     springs = tuple(Spring(lg.name, lg.bone_a, np.asarray(lg.point_a_mm, float), lg.bone_b,
-                           np.asarray(lg.point_b_mm, float), *blankevoort_table(lg.length_mm, lg.slack_mm, lg.stiffness_N,
-                                                                                lg.transition_strain))
-                    for lg in joint.ligaments)
+                           np.asarray(lg.point_b_mm, float), *lg.table()) for lg in joint.ligaments)
     held = {b.name: (0.0, 0.0, 0.0) for b in joint.bones if b.name != joint.loaded}
     info: dict = {}
     turns = any(instant.free_rotations)
