@@ -498,3 +498,56 @@ def test_a_force_elongation_curve_must_start_at_the_slack_length(tmp_path):
     """)
     with pytest.raises(InputError, match="must start at \\(0 mm, 0 N\\)"):
         read_joint(write_flat_joint(tmp_path, ligament=lig))
+
+
+@needs_ccx
+def test_a_region_of_a_layer_reads_out_its_own_share(tmp_path):
+    """The tilted plates of the moment test, the bottom layer split at y = 5 mm: the −y half (where M_x presses)
+    carries more than half of the load, in FE and EF, and the two halves add up to the layer."""
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    instants = textwrap.dedent("""
+        [[instants]]
+        name = "tilt"
+        force_N = [0.0, 0.0, -100.0]
+        free = ["z"]
+        moment_Nmm = [50.0, 0.0, 0.0]
+        free_rotations = ["x"]
+
+        [[regions]]
+        name = "minus_y"
+        layer = "bottom_layer"
+        point_mm = [5.0, 5.0, 0.0]
+        normal = [0.0, -1.0, 0.0]
+
+        [[regions]]
+        name = "plus_y"
+        layer = "bottom_layer"
+        point_mm = [5.0, 5.0, 0.0]
+        normal = [0.0, 1.0, 0.0]
+    """)
+    j = read_joint(write_flat_joint(tmp_path, instants=instants))
+    case = run_joint(j, tmp_path / "out")["instants"][0]
+    assert case["converged"], case["message"]
+    for side in ("fe", "ef"):
+        layers = case["fe"]["layers"] if side == "fe" else case["ef"]["layers"]
+        lo, hi = layers["bottom_layer:minus_y"]["force_N"], layers["bottom_layer:plus_y"]["force_N"]
+        # Winkler: the −y half carries F/2 + (3/2) M/b = 50 + 7.5 N; the FE's stiffer tilt a little less
+        assert lo > hi and lo == pytest.approx(57.5, rel=0.05)
+        assert lo + hi == pytest.approx(layers["bottom_layer"]["force_N"], rel=0.02)   # faces on the plane: none
+    assert "bottom_layer:minus_y" in case["comparison"]
+
+
+@pytest.mark.parametrize("region, message", [
+    ('layer = "top_layer"\npoint_mm = [5.0, 5.0, 0.0]\nnormal = [0.0, 1.0, 0.0]', "slave layers"),
+    ('layer = "bottom_layer"\npoint_mm = [5.0, 50.0, 0.0]\nnormal = [0.0, 1.0, 0.0]', "no face of bottom_layer"),
+    ('layer = "bottom_layer"\npoint_mm = [5.0, 5.0, 0.0]\nnormal = [0.0, 0.0, 0.0]', "a direction"),
+])
+def test_bad_regions_are_refused(tmp_path, region, message):
+    from articular.pipelines.fe_joint_file import read_joint
+
+    path = write_flat_joint(tmp_path)
+    path.write_text(path.read_text() + f'\n[[regions]]\nname = "half"\n{region}\n')
+    with pytest.raises(InputError, match=message):
+        read_joint(path)

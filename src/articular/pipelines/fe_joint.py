@@ -75,18 +75,22 @@ def _ef_layer_metrics(joint, state, pose: np.ndarray) -> dict:
         res = state.side(side)
         start = 0
         for lay in layers:
-            mask = np.zeros(res.surface.n_faces, bool)
-            mask[start:start + lay.surface.n_faces] = True
-            m = surface_metrics(res, mask=mask)
-            peak = np.asarray(m.peak_location_mm, float)
-            if side == "a":
-                peak = inverse[:3, :3] @ peak + inverse[:3, 3]
-            out[lay.name] = {"force_N": float(np.linalg.norm(m.force_N)), "contact_area_mm2": m.contact_area_mm2,
-                             "peak_pressure_MPa": m.peak_pressure_MPa,
-                             "peak_pressure_2mm2_MPa": float(m.peak_pressure_2mm2_MPa),
-                             "mean_pressure_MPa": m.mean_pressure_MPa, "peak_location_mm": peak.tolist(),
-                             "_pressure_MPa": np.asarray(res.pressure_MPa[start:start + lay.surface.n_faces], float)}
-            start += lay.surface.n_faces
+            n = lay.surface.n_faces
+            parts = [(lay.name, np.ones(n, bool))] + [(f"{lay.name}:{r.name}", r.mask(lay.surface.centroids))
+                                                      for r in joint.regions if r.layer == lay.name]
+            for key, sub in parts:
+                mask = np.zeros(res.surface.n_faces, bool)
+                mask[start:start + n] = sub
+                m = surface_metrics(res, mask=mask)
+                peak = np.asarray(m.peak_location_mm, float)
+                if side == "a":
+                    peak = inverse[:3, :3] @ peak + inverse[:3, 3]
+                out[key] = {"force_N": float(np.linalg.norm(m.force_N)), "contact_area_mm2": m.contact_area_mm2,
+                            "peak_pressure_MPa": m.peak_pressure_MPa,
+                            "peak_pressure_2mm2_MPa": float(m.peak_pressure_2mm2_MPa),
+                            "mean_pressure_MPa": m.mean_pressure_MPa, "peak_location_mm": peak.tolist()}
+            out[lay.name]["_pressure_MPa"] = np.asarray(res.pressure_MPa[start:start + n], float)
+            start += n
     return out
 
 
@@ -119,6 +123,8 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
                           "moment_Nmm": list(instant.moment_Nmm),
                           "free_rotations": ["xyz"[i] for i in range(3) if instant.free_rotations[i]]},
                  "warnings": ef_warnings(joint),
+                 "regions": [{"name": r.name, "layer": r.layer, "point_mm": r.point_mm.tolist(),
+                              "normal": r.normal.tolist()} for r in joint.regions],
                  "ef": {"translation_mm": np.asarray(ef["translation_mm"]).tolist(),
                         "rotation_rad": np.asarray(ef["rotation_rad"]).tolist(),
                         "contact_force_on_loaded_bone_N": ef["contact_force_on_loaded_bone_N"],
@@ -163,6 +169,18 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
                                                                                         e["peak_location_mm"])))
             if folder is not None:
                 _layer_files(folder, joint, c.slave, surf, ef_layers[c.slave]["_pressure_MPa"], rec)
+        for r in joint.regions:           # a named part of a slave layer: the same read-out on its faces
+            bone = next(b.name for b in joint.bones if any(lay.name == r.layer for lay in b.layers))
+            surf = result.surface(bone, r.layer)
+            sub = surf.restricted(r.mask(surf.coordinates_mm[surf.faces].mean(axis=1)))
+            key = f"{r.layer}:{r.name}"
+            m = {"force_N": float(np.linalg.norm(sub.pressure_resultant_N)), **sub.metrics()}
+            rec["fe"]["layers"][key] = m
+            e = ef_layers[key]
+            comparison[key] = {q: {"fe": m[q], "ef": e[q], "raw": m[q] - e[q], "percent": _percent(m[q], e[q])}
+                               for q in QUANTITIES}
+            comparison[key]["peak_distance_mm"] = float(np.linalg.norm(np.subtract(m["peak_location_mm"],
+                                                                                   e["peak_location_mm"])))
         rec["comparison"] = comparison
         if folder is not None:
             for b in joint.bones:
@@ -238,7 +256,7 @@ def _records(cases: list[dict]) -> list[dict]:
                     row[f"fe_{q}"] = comp[q]["fe"]
                     row[f"ef_{q}"] = comp[q]["ef"]
                     row[f"percent_difference_{q.rsplit('_', 1)[0]}"] = comp[q]["percent"]
-                row["fe_cartilage_von_mises_peak_MPa"] = c["fe"]["layers"][layer]["cartilage_von_mises_peak_MPa"]
+                row["fe_cartilage_von_mises_peak_MPa"] = c["fe"]["layers"][layer].get("cartilage_von_mises_peak_MPa")
                 row["peak_distance_mm"] = comp["peak_distance_mm"]
             rows.append(row)
     return rows
@@ -372,13 +390,16 @@ def mesh_convergence(joint, out: str | Path, *, instant: str | None = None,
                    "layer": layer or "", "wedges": sum(case.get("mesh", {}).get("wedges", {}).values()), "fe_wall_s": case["fe_wall_s"]}
             if m:
                 row.update({q: m[q] for q in QUANTITIES})
-                row["cartilage_von_mises_peak_MPa"] = m["cartilage_von_mises_peak_MPa"]
+                if "cartilage_von_mises_peak_MPa" in m:          # a layer's, not a region's
+                    row["cartilage_von_mises_peak_MPa"] = m["cartilage_von_mises_peak_MPa"]
             rows.append(row)
     finest = {r["layer"]: r for r in rows if r["level"] == f"{levels[-1][0]}x{levels[-1][1]}" and r["converged"]}
     for r in rows:
         f = finest.get(r["layer"])
         if f and r["converged"]:
             for q in (*QUANTITIES, "cartilage_von_mises_peak_MPa"):
+                if q not in r or q not in f:
+                    continue
                 # relative to a finest value of zero there is no percentage (None), unless both are zero
                 r[f"change_percent_{q.rsplit('_', 1)[0]}"] = (100.0 * (r[q] - f[q]) / f[q] if f[q] else
                                                               (0.0 if r[q] == 0 else None))

@@ -61,7 +61,7 @@ _STRATUM_KEYS = {"name", "thickness_mm", "material", "elements"}
 _LIGAMENT_KEYS = {"name", "bone_a", "point_a_mm", "bone_b", "point_b_mm", "stiffness_N", "slack_mm",
                   "reference_strain", "transition_strain", "force_elongation"}
 _INSTANT_KEYS = {"name", "force_N", "displacement_mm", "free", "moment_Nmm", "free_rotations"}
-_TOP_KEYS = {"joint", "bones", "contacts", "ligaments", "instants"}
+_TOP_KEYS = {"joint", "bones", "contacts", "ligaments", "instants", "regions"}
 #: Bounds that catch a wrong unit or a typo rather than any joint's real value.
 MAX_FORCE_N = 1e5
 MAX_THICKNESS_MM = 50.0
@@ -290,7 +290,7 @@ def read_joint(path: str | Path):
         A missing or unreadable file or mesh, an unknown key, a wrong type, a name used twice, a contact
         or ligament naming a missing layer or bone, a ligament end off its bone, a load on no bone.
     """
-    from articular.fe.solid3d.joint import Bone, Contact, Joint, Ligament, LoadInstant, Stratum
+    from articular.fe.solid3d.joint import Bone, Contact, Joint, Ligament, LoadInstant, Region, Stratum
     from articular.io.toml_files import read_toml
     from articular.musculoskeletal.ligament_law import slack_length
 
@@ -457,6 +457,27 @@ def read_joint(path: str | Path):
         raise InputError(f"{src}: needs one or more [[instants]] (name, force_N or displacement_mm)")
     if len({i.name for i in instants}) != len(instants):
         raise InputError(f"{src}: instant names must differ")
+    regions = []
+    slaves = {c.slave for c in contacts}
+    for i, rt in enumerate(data.get("regions", [])):
+        w = f"{src} regions[{i}]"
+        _table(rt, {"name", "layer", "point_mm", "normal"}, ("name", "layer", "point_mm", "normal"), w)
+        if not isinstance(rt["name"], str) or not rt["name"].strip():
+            raise InputError(f"{w}.name: a name for the region, e.g. \"medial\"")
+        if not isinstance(rt["layer"], str) or rt["layer"] not in slaves:
+            raise InputError(f"{w}.layer: one of the contacts' slave layers (their pressure is read out) "
+                             f"{sorted(slaves)}, got {rt['layer']!r}")
+        n = _vector(rt["normal"], f"{w}.normal")
+        if np.linalg.norm(n) == 0:
+            raise InputError(f"{w}.normal: a direction, not [0, 0, 0]")
+        reg = Region(rt["name"], rt["layer"], _vector(rt["point_mm"], f"{w}.point_mm"), n / np.linalg.norm(n))
+        _, lay = (None, layers[reg.layer])
+        if not reg.mask(lay.surface.centroids).any():
+            raise InputError(f"{w}: no face of {reg.layer} lies on the normal's side of the plane; check point_mm and "
+                             "normal (the joint's frame, mm)")
+        regions.append(reg)
+    if len({(r.layer, r.name) for r in regions}) != len(regions):
+        raise InputError(f"{src}: two regions of one layer share a name")
     _check_names(src, list(bones_t), owner, {b: [st.name for st in strata[b]] for b in bones_t},
                  [lg.name for lg in ligaments])
     bones = tuple(Bone(b, tuple(layers[n] for n in layers if owner[n] == b), strata[b], refs[b]) for b in bones_t)
@@ -469,6 +490,7 @@ def read_joint(path: str | Path):
     if not isinstance(nl, bool):
         raise InputError(f"{src} [joint].nlgeom: true or false, got {nl!r}")
     return Joint(str(jt.get("name", path.stem)), bones, tuple(contacts), loaded, tuple(instants), tuple(ligaments),
-                 element_layers=el, nlgeom=nl, load_increments=inc, approach_fraction=af, source=src,
+                 element_layers=el, nlgeom=nl, load_increments=inc, approach_fraction=af, regions=tuple(regions),
+                 source=src,
                  notes={"layers": {n: lay.source for n, lay in layers.items()}, "mesh_units": units,
                         "mesh_files": sorted(set(mesh_files))})

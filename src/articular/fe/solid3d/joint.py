@@ -38,7 +38,7 @@ import numpy as np
 
 from articular.errors import InputError
 
-__all__ = ["APPROACH_FRACTION", "Bone", "Contact", "Joint", "Layer", "Ligament", "LoadInstant", "Stratum",
+__all__ = ["APPROACH_FRACTION", "Bone", "Contact", "Joint", "Layer", "Ligament", "LoadInstant", "Region", "Stratum",
            "blankevoort_table", "confined_modulus_MPa", "ef_layers", "ef_warnings", "joint_ef", "joint_model",
            "reference_point", "refined"]
 
@@ -158,6 +158,20 @@ class LoadInstant:
 
 
 @dataclass(frozen=True)
+class Region:
+    """A named part of a layer: its faces whose centroid lies on the side of the plane through ``point_mm`` that
+    ``normal`` points to (mm, the joint's frame as built), e.g. the medial half of a femoral cartilage."""
+
+    name: str
+    layer: str
+    point_mm: np.ndarray
+    normal: np.ndarray
+
+    def mask(self, centroids_mm: np.ndarray) -> np.ndarray:
+        return (np.asarray(centroids_mm, float) - self.point_mm) @ self.normal >= 0.0
+
+
+@dataclass(frozen=True)
 class Joint:
     """A joint as data (module docstring). ``element_layers`` wedges through each layer; ``nlgeom`` finite
     strains (needs a hyperelastic law to be meaningful: CalculiX's ``*ELASTIC`` with NLGEOM is St
@@ -175,6 +189,7 @@ class Joint:
     nlgeom: bool = False
     load_increments: int = 4
     approach_fraction: float = 0.05
+    regions: tuple[Region, ...] = ()
     source: str = ""
     notes: dict = field(default_factory=dict)
 

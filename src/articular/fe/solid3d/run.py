@@ -132,6 +132,18 @@ class SurfaceResult:
         area = self.contact_area_mm2
         return self.pressure_force_N / area if area > 0 else 0.0
 
+    def restricted(self, face_mask: np.ndarray) -> "SurfaceResult":
+        """The same result on the faces in ``face_mask`` ((m,) bool) only: a region of the surface (its metrics are
+        the region's; the 2 mm² peak averages only faces inside it)."""
+        keep = np.asarray(face_mask, bool)
+        if keep.shape != (len(self.faces),):
+            raise InputError(f"{self.part}.{self.face_set}: a face mask needs {len(self.faces)} entries, got {keep.shape}")
+        faces = self.faces[keep]
+        used, inverse = np.unique(faces, return_inverse=True)
+        return SurfaceResult(self.part, self.face_set, self.nodes[used], self.coordinates_mm[used],
+                             inverse.reshape(faces.shape), self.face_area_mm2[keep], self.normal[used],
+                             self.displacement_mm[used], self.pressure_MPa[used], self.in_contact[used])
+
     def metrics(self) -> dict:
         """What FE is compared with EF by (mm², MPa, mm, N; JSON-ready): contact area and its three rules, peak,
         2 mm² peak and mean pressure, the peak's location, the pressure's resultant."""
