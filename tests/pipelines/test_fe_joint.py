@@ -16,6 +16,15 @@ from articular.errors import InputError
 needs_ccx = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) not installed")
 
 SIDE_MM, N_CELLS = 10.0, 8
+#: 100 N down and M_x = 50 N·mm on the top plate, free along z and to turn about x
+TILT = textwrap.dedent("""
+    [[instants]]
+    name = "tilt"
+    force_N = [0.0, 0.0, -100.0]
+    free = ["z"]
+    moment_Nmm = [50.0, 0.0, 0.0]
+    free_rotations = ["x"]
+""")
 
 
 def _plate(z: float, up: bool):
@@ -270,14 +279,7 @@ def test_a_moment_on_a_free_rotation_tilts_the_plate_as_the_linear_closed_form_s
     from articular.pipelines.fe_joint import run_joint
     from articular.pipelines.fe_joint_file import read_joint
 
-    instants = textwrap.dedent("""
-        [[instants]]
-        name = "tilt"
-        force_N = [0.0, 0.0, -100.0]
-        free = ["z"]
-        moment_Nmm = [50.0, 0.0, 0.0]
-        free_rotations = ["x"]
-    """)
+    instants = TILT
     j = read_joint(write_flat_joint(tmp_path, instants=instants))
     case = run_joint(j, tmp_path / "out")["instants"][0]
     assert case["converged"], case["message"]
@@ -507,14 +509,7 @@ def test_a_region_of_a_layer_reads_out_its_own_share(tmp_path):
     from articular.pipelines.fe_joint import run_joint
     from articular.pipelines.fe_joint_file import read_joint
 
-    instants = textwrap.dedent("""
-        [[instants]]
-        name = "tilt"
-        force_N = [0.0, 0.0, -100.0]
-        free = ["z"]
-        moment_Nmm = [50.0, 0.0, 0.0]
-        free_rotations = ["x"]
-
+    instants = TILT + textwrap.dedent("""
         [[regions]]
         name = "minus_y"
         layer = "bottom_layer"
