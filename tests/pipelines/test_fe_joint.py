@@ -546,3 +546,18 @@ def test_bad_regions_are_refused(tmp_path, region, message):
     path.write_text(path.read_text() + f'\n[[regions]]\nname = "half"\n{region}\n')
     with pytest.raises(InputError, match=message):
         read_joint(path)
+
+
+def test_refined_layers_keep_each_face_thickness_on_its_four_children():
+    from articular.fe.solid3d.joint import Layer, refined
+    from articular.fe.materials import material_from_dict
+
+    plate = _plate(0.0, up=True)
+    h = np.linspace(1.0, 2.0, plate.n_faces)
+    child = refined(Layer("x", plate, h, material_from_dict("linear", {"E": 10.0, "nu": 0.3})), 1)
+    assert child.surface.n_faces == 4 * plate.n_faces
+    np.testing.assert_array_equal(child.thickness_mm, np.repeat(h, 4))
+    # each child lies in its parent: within half an edge of the parent's centroid
+    gap = np.linalg.norm(child.surface.centroids.reshape(-1, 4, 3) - plate.centroids[:, None, :], axis=2)
+    assert gap.max() < 0.5 * SIDE_MM / N_CELLS
+    assert child.surface.area == pytest.approx(plate.area, rel=1e-12)

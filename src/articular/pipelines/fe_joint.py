@@ -94,10 +94,14 @@ def _ef_layer_metrics(joint, state, pose: np.ndarray) -> dict:
     return out
 
 
-def _percent(fe: float, ef: float) -> float:
+def _compared(fe: dict, ef: dict) -> dict:
+    """FE against EF per quantity: both, raw FE − EF and % difference (SPEC §8), and the peaks' distance (mm)."""
     from articular.studies.ef_doe import percent_difference
 
-    return percent_difference(fe, ef)
+    out = {q: {"fe": fe[q], "ef": ef[q], "raw": fe[q] - ef[q], "percent": percent_difference(fe[q], ef[q])}
+           for q in QUANTITIES}
+    out["peak_distance_mm"] = float(np.linalg.norm(np.subtract(fe["peak_location_mm"], ef["peak_location_mm"])))
+    return out
 
 
 def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, folder: Path | None,
@@ -158,15 +162,12 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
                  **surf.metrics()}
             vol = result.volume(bone)
             vm = vol.von_mises_MPa[cart_nodes[c.slave]]
-            m["cartilage_von_mises_peak_MPa"] = float(np.nanmax(vm)) if len(vm) else 0.0
-            m["cartilage_von_mises_location_mm"] = (vol.coordinates_mm[cart_nodes[c.slave][int(np.nanargmax(vm))]].tolist()
-                                                    if len(vm) else None)
+            ok = np.isfinite(vm)
+            m["cartilage_von_mises_peak_MPa"] = float(vm[ok].max()) if ok.any() else None
+            m["cartilage_von_mises_location_mm"] = (vol.coordinates_mm[cart_nodes[c.slave][ok][int(np.argmax(vm[ok]))]]
+                                                    .tolist() if ok.any() else None)
             rec["fe"]["layers"][c.slave] = m
-            e = ef_layers[c.slave]
-            comparison[c.slave] = {q: {"fe": m[q], "ef": e[q], "raw": m[q] - e[q], "percent": _percent(m[q], e[q])}
-                                   for q in QUANTITIES}
-            comparison[c.slave]["peak_distance_mm"] = float(np.linalg.norm(np.subtract(m["peak_location_mm"],
-                                                                                        e["peak_location_mm"])))
+            comparison[c.slave] = _compared(m, ef_layers[c.slave])
             if folder is not None:
                 _layer_files(folder, joint, c.slave, surf, ef_layers[c.slave]["_pressure_MPa"], rec)
         for r in joint.regions:           # a named part of a slave layer: the same read-out on its faces
@@ -176,11 +177,7 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
             key = f"{r.layer}:{r.name}"
             m = {"force_N": float(np.linalg.norm(sub.pressure_resultant_N)), **sub.metrics()}
             rec["fe"]["layers"][key] = m
-            e = ef_layers[key]
-            comparison[key] = {q: {"fe": m[q], "ef": e[q], "raw": m[q] - e[q], "percent": _percent(m[q], e[q])}
-                               for q in QUANTITIES}
-            comparison[key]["peak_distance_mm"] = float(np.linalg.norm(np.subtract(m["peak_location_mm"],
-                                                                                   e["peak_location_mm"])))
+            comparison[key] = _compared(m, ef_layers[key])
         rec["comparison"] = comparison
         if folder is not None:
             for b in joint.bones:

@@ -3,7 +3,7 @@
 A :class:`Joint` is what a researcher brings: two or more bones, each with one or more deformable layers
 (cartilage, menisci, a polyethylene insert — each an articular surface in mm with a thickness per face and
 a constitutive law from :mod:`articular.fe.materials`), rigid or with elastic bone strata beneath, contact
-pairs between layers, ligaments as tension-only Blankevoort springs between bone points, and load instants.
+pairs between layers, ligaments as tension-only springs between bone points, and load instants.
 One bone is loaded (``Joint.loaded``); the others are held.
 
 :func:`joint_model` turns one instant into a :class:`~articular.fe.solid3d.deck.SolidModel`:
@@ -16,10 +16,12 @@ One bone is loaded (``Joint.loaded``); the others are held.
 * a force instant is two steps: an approach that puts the surfaces in contact (the loaded bone driven, along
   its free directions, to the EF's pose at :data:`APPROACH_FRACTION` of the load — a rigid bone without
   contact is free, and CalculiX cannot start from there), then the free directions released and the force
-  applied; held directions stay at the approach's value (zero for the fixed bones); rotations are held. A
+  applied; held directions stay at the approach's value (zero for the fixed bones); rotations are held
+  unless the instant frees some (about the loaded bone's :func:`reference_point`, with a moment). A
   displacement instant is one step;
 * ligaments become CalculiX ``SPRINGA`` elements (:class:`~articular.fe.solid3d.deck.Spring`) whose table is
-  Blankevoort's law (:func:`blankevoort_table`).
+  Blankevoort's law (:func:`blankevoort_table`) or a measured force–elongation curve (:meth:`Ligament.table`);
+* :class:`Region` s name parts of a slave layer (one side of a plane) read out like layers.
 
 :func:`joint_ef` solves the elastic foundation of the same surfaces, thickness and ligaments: the approach,
 and the comparison (SPEC §8). Its layers use each law's small-strain confined modulus along the articular
@@ -79,7 +81,8 @@ class Stratum:
 @dataclass(frozen=True)
 class Bone:
     """A bone: its layers, bone strata beneath them (outermost first; none: rigid) and reference point (mm;
-    default the centroid of the layers' bone-side nodes). Below the strata the bone is rigid."""
+    default the centroid of its layers' articular vertices, :func:`reference_point`). Below the strata the bone
+    is rigid."""
 
     name: str
     layers: tuple[Layer, ...]
