@@ -395,7 +395,7 @@ def mesh_convergence(joint, out: str | Path, *, instant: str | None = None,
         f = finest.get(r["layer"])
         if f and r["converged"]:
             for q in (*QUANTITIES, "cartilage_von_mises_peak_MPa"):
-                if q not in r or q not in f:
+                if r.get(q) is None or f.get(q) is None:
                     continue
                 # relative to a finest value of zero there is no percentage (None), unless both are zero
                 r[f"change_percent_{q.rsplit('_', 1)[0]}"] = (100.0 * (r[q] - f[q]) / f[q] if f[q] else
