@@ -117,6 +117,9 @@ def test_the_joint_file_reads_into_bones_layers_and_instants(tmp_path):
     (("force_N = [0.0, 0.0, -100.0]", "force_N = [50.0, 0.0, -100.0]"), "held translation"),
     (("force_N = [0.0, 0.0, -100.0]", "force_N = [0.0, 0.0, -1e9]"), "beyond any joint's load"),
     (("force_N = [0.0, 0.0, -100.0]", "displacement_mm = [0.0, 0.0, -0.3]"), "leave out free"),
+    (("force_N = [0.0, 0.0, -100.0]\nfree = [\"z\"]", "displacement_mm = [0.0, 0.0, -0.3]\nfree_rotations = [\"x\"]"),
+     "go with force_N"),
+    (("loaded = \"upper\"", "loaded = \"upper\"\napproach_fraction = 1e-9"), "approach_fraction"),
     (("bones.lower.layers", "bones.upper_lower.layers"), "starts with bone 'upper'"),
     (("loaded = \"upper\"", "loaded = [\"upper\"]"), "loaded: the bone the loads move"),
     (("slave = \"bottom_layer\"", "slave = [\"bottom_layer\"]"), "slave: one of the layers"),
@@ -288,7 +291,7 @@ def test_a_moment_on_a_free_rotation_tilts_the_plate_as_the_linear_closed_form_s
     fe, ef = case["fe"], case["ef"]
     assert fe["reference_moment_Nmm"][0] == pytest.approx(50.0, rel=5e-3)       # the applied moment
     # EF's pressure is one value per face: its second moment of area is the faces' centroids', a few % of h²/b²
-    # below I at 1.25 mm faces on 10 mm (1.0 % stiffer-looking turn measured)
+    # below I at 1.25 mm faces on 10 mm (it turns 1.0 % more than Winkler, measured)
     assert ef["rotation_rad"][0] == pytest.approx(theta, rel=0.02)
     # the closed form is Winkler's: it leaves out the bonded layers' shear under a strain gradient, an
     # O((h/b)²) stiffening — (2 mm / 10 mm)² = 4 %; 4.9 % measured
@@ -561,3 +564,53 @@ def test_refined_layers_keep_each_face_thickness_on_its_four_children():
     gap = np.linalg.norm(child.surface.centroids.reshape(-1, 4, 3) - plate.centroids[:, None, :], axis=2)
     assert gap.max() < 0.5 * SIDE_MM / N_CELLS
     assert child.surface.area == pytest.approx(plate.area, rel=1e-12)
+
+
+@needs_ccx
+def test_a_bone_sliding_sideways_turns_the_same_way_in_fe_and_ef(tmp_path):
+    """Two horizontal ligaments of unequal stiffness at the top plate's reference point pull it sideways along y
+    (y, z and the turn about x free, no moment). The FE applies the load at the moving reference node; EF must
+    add the load's moment about the fixed point it solves about, or it turns the other way (a review's case:
+    FE +0.015 rad, EF −0.018 rad before the mend)."""
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    lig = "".join(textwrap.dedent(f"""
+        [[ligaments]]
+        name = "{name}"
+        bone_a = "upper"
+        point_a_mm = [5.0, 5.0, 0.1]
+        bone_b = "lower"
+        point_b_mm = [5.0, {y}, 0.1]
+        stiffness_N = {k}
+        reference_strain = 0.07
+    """) for name, y, k in (("minus", -45.0, 1000.0), ("plus", 55.0, 2000.0)))
+    instants = textwrap.dedent("""
+        [[instants]]
+        name = "slide"
+        force_N = [0.0, 0.0, -100.0]
+        free = ["y", "z"]
+        free_rotations = ["x"]
+    """)
+    case = run_joint(read_joint(write_flat_joint(tmp_path, ligament=lig, instants=instants)), tmp_path / "out",
+                     figures=False)["instants"][0]
+    assert case["converged"], case["message"]
+    fe, ef = case["fe"], case["ef"]
+    assert fe["translation_mm"][1] > 0.3 and ef["translation_mm"][1] > 0.3      # the stiffer ligament wins
+    # the same sense of turn; their sizes differ by the bonded layers' stiffening (4.9 % on the tilt test) and
+    # the rim: 20 % measured
+    assert np.sign(fe["rotation_rad"][0]) == np.sign(ef["rotation_rad"][0]) != 0
+    assert fe["rotation_rad"][0] == pytest.approx(ef["rotation_rad"][0], rel=0.3)
+
+
+def test_a_region_on_a_master_layer_built_in_python_is_refused_before_calculix(tmp_path):
+    from dataclasses import replace
+
+    from articular.fe.solid3d.joint import Region
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    j = read_joint(write_flat_joint(tmp_path))
+    j = replace(j, regions=(Region("half", "top_layer", np.array([5.0, 5.0, 0.0]), np.array([0.0, 1.0, 0.0])),))
+    with pytest.raises(InputError, match="no contact's slave"):
+        run_joint(j, tmp_path / "out")

@@ -94,6 +94,19 @@ def _ef_layer_metrics(joint, state, pose: np.ndarray) -> dict:
     return out
 
 
+#: A turn beyond this (rad) in linear geometry is no longer small: CalculiX linearises the rigid body's rotation.
+LARGE_TURN_RAD = 0.05
+
+
+def _instant_warnings(joint, instant) -> list[str]:
+    out = []
+    if any(instant.free_rotations) and joint.bone(joint.loaded).reference_mm is None:
+        out.append(f"instant {instant.name}: rotations are free about the loaded bone's default reference point (the "
+                   "centroid of its cut layers): with no moment, the contact's resultant passes through that point, so "
+                   "it decides how the load is shared; give [bones.<name>] reference_mm (e.g. the knee centre)")
+    return out
+
+
 def _compared(fe: dict, ef: dict) -> dict:
     """FE against EF per quantity: both, raw FE − EF and % difference (SPEC §8), and the peaks' distance (mm)."""
     from articular.studies.ef_doe import percent_difference
@@ -107,7 +120,7 @@ def _compared(fe: dict, ef: dict) -> dict:
 def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, folder: Path | None,
                    figures: bool = True) -> dict:
     """One instant in EF and FE (module docstring); files into ``folder`` when given."""
-    from articular.fe.solid3d.joint import ef_warnings, joint_ef, joint_model
+    from articular.fe.solid3d.joint import ef_warnings, joint_ef, joint_model, reference_point
     from articular.fe.solid3d.run import run_solid
 
     t0 = time.perf_counter()
@@ -126,7 +139,8 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
                           "free_translations": ["xyz"[i] for i in range(3) if instant.free[i]],
                           "moment_Nmm": list(instant.moment_Nmm),
                           "free_rotations": ["xyz"[i] for i in range(3) if instant.free_rotations[i]]},
-                 "warnings": ef_warnings(joint),
+                 "warnings": ef_warnings(joint) + _instant_warnings(joint, instant),
+                 "reference_point_mm": reference_point(joint.bone(joint.loaded)).tolist(),
                  "regions": [{"name": r.name, "layer": r.layer, "point_mm": r.point_mm.tolist(),
                               "normal": r.normal.tolist()} for r in joint.regions],
                  "ef": {"translation_mm": np.asarray(ef["translation_mm"]).tolist(),
@@ -152,6 +166,11 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
                      "ligament_tension_N": {k: float(v[-1]) for k, v in result.spring_force_N.items()},
                      "ligament_length_mm": {k: float(v[-1]) for k, v in result.spring_length_mm.items()},
                      "layers": {}}
+        turn = float(np.linalg.norm(rec["fe"]["rotation_rad"]))
+        if turn > LARGE_TURN_RAD and not joint.nlgeom:
+            rec["warnings"].append(f"the loaded bone turned {turn:.3f} rad in linear geometry, where CalculiX takes the "
+                                   "turn as small: set nlgeom = true with a hyperelastic law, or check the moment's unit "
+                                   "(N·mm)")
         comparison = {}
         for c in joint.contacts:
             bone = next(b.name for b in joint.bones if any(lay.name == c.slave for lay in b.layers))
@@ -291,6 +310,11 @@ def run_joint(joint, out: str | Path, *, instants: list[str] | None = None, elem
     if element_layers is not None and not 1 <= int(element_layers) <= MAX_ELEMENT_LAYERS:
         raise InputError(f"element layers: 1 to {MAX_ELEMENT_LAYERS} wedges through each layer, got {element_layers}")
     layers_n = int(element_layers if element_layers is not None else joint.element_layers)
+    slaves = {c.slave for c in joint.contacts}
+    for r in joint.regions:
+        if r.layer not in slaves:
+            raise InputError(f"region {r.name!r}: its layer {r.layer!r} is no contact's slave (only a slave's pressure "
+                             f"is read out): one of {sorted(slaves)}")
     chosen = [joint.instant(n) for n in instants] if instants else list(joint.instants)
     slugs: dict[str, str] = {}
     for inst in chosen:
@@ -335,9 +359,11 @@ def run_joint(joint, out: str | Path, *, instants: list[str] | None = None, elem
                "mesh_units_of_files": joint.notes.get("mesh_units", "mm"),
                "method": {"fe": "CalculiX, quadratic wedges (C3D15) through each layer on rigid (or strata over rigid) "
                                 "bones; penalty surface-to-surface contact; pressure recovered from stresses (p = -n.s.n); "
-                                "force from the loaded bone's reference node; rotations held",
-                          "ef": "elastic foundation on the same surfaces and thickness, each law's initial confined "
-                                "modulus (linear law), the same ligaments and free translations",
+                                "force and moment from the loaded bone's reference node; rotations held unless an "
+                                "instant frees them (free_rotations, about the reference point)",
+                          "ef": "elastic foundation on the same surfaces and thickness, each law's small-strain confined "
+                                "modulus along the normal in series with the bone strata (linear law), the same "
+                                "ligaments, free translations and rotations, load and moment",
                           "percent_difference": "100 |FE - EF| / ((FE + EF)/2) (SPEC §8)"},
                "units": {"force": "N", "area": "mm2", "pressure": "MPa", "stress": "MPa", "length": "mm"},
                "instants": done,

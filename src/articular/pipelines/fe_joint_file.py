@@ -118,9 +118,10 @@ def _curve(t, where: str) -> tuple[tuple[float, ...], tuple[float, ...]]:
         raise InputError(f"{where}: elongation_mm and force_N must be lists of the same length, two or more points")
     e = [_number(x, f"{where}.elongation_mm[{i}]") for i, x in enumerate(e)]
     f = [_number(x, f"{where}.force_N[{i}]") for i, x in enumerate(f)]
-    if e[0] != 0.0 or f[0] != 0.0 or np.any(np.diff(e) <= 0) or np.any(np.diff(f) < 0) or f[-1] <= 0:
+    if e[0] != 0.0 or f[0] != 0.0 or np.any(np.diff(e) <= 0) or np.any(np.diff(f) < 0) or not f[-1] > f[-2]:
         raise InputError(f"{where}: the curve must start at (0 mm, 0 N) — elongation is beyond the slack length — with "
-                         "elongations increasing strictly and forces never decreasing (a ligament in tension)")
+                         "elongations increasing strictly, forces never decreasing and its last segment rising (it is "
+                         "continued with that slope)")
     return tuple(e), tuple(f)
 
 
@@ -290,7 +291,7 @@ def read_joint(path: str | Path):
         A missing or unreadable file or mesh, an unknown key, a wrong type, a name used twice, a contact
         or ligament naming a missing layer or bone, a ligament end off its bone, a load on no bone.
     """
-    from articular.fe.solid3d.joint import Bone, Contact, Joint, Ligament, LoadInstant, Region, Stratum
+    from articular.fe.solid3d.joint import APPROACH_FRACTION, Bone, Contact, Joint, Ligament, LoadInstant, Region, Stratum
     from articular.io.toml_files import read_toml
     from articular.musculoskeletal.ligament_law import slack_length
 
@@ -390,6 +391,9 @@ def read_joint(path: str | Path):
         L = float(np.linalg.norm(ends[1][1] - ends[0][1]))
         if not L > 0:
             raise InputError(f"{w}: its two points coincide")
+        if "force_elongation" in lt and "transition_strain" in lt:
+            raise InputError(f"{w}: transition_strain belongs to Blankevoort's law; a force_elongation curve has its own "
+                             "toe — leave it out")
         k = _number(lt["stiffness_N"], f"{w}.stiffness_N", positive=True) if "stiffness_N" in lt else None
         curve = _curve(lt["force_elongation"], f"{w}.force_elongation") if "force_elongation" in lt else (None, None)
         if ("slack_mm" in lt) == ("reference_strain" in lt):
@@ -483,9 +487,10 @@ def read_joint(path: str | Path):
     bones = tuple(Bone(b, tuple(layers[n] for n in layers if owner[n] == b), strata[b], refs[b]) for b in bones_t)
     el = _count(jt.get("element_layers", 3), f"{src} [joint].element_layers")
     inc = int(_number(jt.get("load_increments", 4), f"{src} [joint].load_increments", positive=True, integer=True))
-    af = _number(jt.get("approach_fraction", 0.05), f"{src} [joint].approach_fraction", positive=True)
-    if af > 1.0:
-        raise InputError(f"{src} [joint].approach_fraction: a fraction of the load in (0, 1], got {af}")
+    af = _number(jt.get("approach_fraction", APPROACH_FRACTION), f"{src} [joint].approach_fraction", positive=True)
+    if not 0.01 <= af <= 1.0:
+        raise InputError(f"{src} [joint].approach_fraction: a fraction of the load in [0.01, 1] (below, the approach "
+                         f"stops at the bare touching gap, where CalculiX cannot start), got {af}")
     nl = jt.get("nlgeom", False)
     if not isinstance(nl, bool):
         raise InputError(f"{src} [joint].nlgeom: true or false, got {nl!r}")

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from articular.errors import InputError
+from articular.errors import ArticularError, InputError
 
 __all__ = ["APPROACH_FRACTION", "Bone", "Contact", "Joint", "Layer", "Ligament", "LoadInstant", "Region", "Stratum",
            "blankevoort_table", "confined_modulus_MPa", "ef_layers", "ef_warnings", "joint_ef", "joint_model",
@@ -381,15 +381,24 @@ def ef_layers(joint: Joint) -> dict[str, list]:
     return sides
 
 
-class _LigamentPull:
-    """The ligaments' pull on the loaded bone (the others fixed) for the EF's ``extra_load``."""
+class _PoseLoad:
+    """The pose-dependent loads on the loaded bone for the EF's ``extra_load``, as the FE applies them:
 
-    def __init__(self, ligaments, loaded: str, about_mm: np.ndarray):
+    * the ligaments' pull (the other bones fixed);
+    * the moment of the instant's force about the fixed ``about`` once the bone has moved: the FE applies the
+      force at its reference node, which moves with the bone, whereas ``solve_equilibrium`` takes it through
+      ``about``; the difference is (x_ref − about) × F (zero while the bone only moves along F, as with only the
+      load's direction free, and the review's case of a sideways slide turning the EF the wrong way otherwise).
+    """
+
+    def __init__(self, ligaments, loaded: str, about_mm: np.ndarray, load_N: np.ndarray):
         self.ligs = [lg for lg in ligaments if loaded in (lg.bone_a, lg.bone_b)]
         self.loaded, self.about = loaded, np.asarray(about_mm, float)
+        self.load = np.asarray(load_N, float)
 
     def __call__(self, pose: np.ndarray):
-        F, M = np.zeros(3), np.zeros(3)
+        x_ref = pose[:3, :3] @ self.about + pose[:3, 3]
+        F, M = np.zeros(3), np.cross(x_ref - self.about, self.load)
         for lg in self.ligs:
             mine, other = ((lg.point_a_mm, lg.point_b_mm) if lg.bone_a == self.loaded else (lg.point_b_mm, lg.point_a_mm))
             x = pose[:3, :3] @ np.asarray(mine, float) + pose[:3, 3]
@@ -426,9 +435,9 @@ def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> 
     sb, hb, Eb, nb = _merged(sides["b"], strata_of)
     ef = ElasticFoundation(sa, sb, layer_a=EFLayer(ha, Ea, na), layer_b=EFLayer(hb, Eb, nb))
     about = reference_point(moving)
-    pull = _LigamentPull(joint.ligaments, joint.loaded, about) if joint.ligaments else None
     if instant.force_N is not None:
         load = load_scale * np.asarray(instant.force_N, float)
+        pull = _PoseLoad(joint.ligaments, joint.loaded, about, load)
         axes = np.eye(3)[list(instant.free_rotations)]
         eq = solve_equilibrium(ef, load, moment_Nmm=load_scale * np.asarray(instant.moment_Nmm, float),
                                free_translations=instant.free, rotation_axes=axes if len(axes) else None,
@@ -493,7 +502,13 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
     if instant.force_N is not None:
         r = np.zeros(3)
         if approach_mm is None:
-            ef = joint_ef(joint, instant, load_scale=joint.approach_fraction)
+            try:
+                ef = joint_ef(joint, instant, load_scale=joint.approach_fraction)
+            except ArticularError:
+                # a fraction of the load may not balance what the ligaments pull as built: start from the full
+                # load's EF pose instead (the EF is stiffer than the FE: it still stops short of the FE's pose)
+                ef = joint_ef(joint, instant)
+                info["approach_from"] = "the EF's pose at the full load (the fraction's EF had no equilibrium)"
             approach_mm, r = ef["translation_mm"], ef["rotation_rad"]
         a = np.asarray(approach_mm, float)
         rot = {}
