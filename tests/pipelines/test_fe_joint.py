@@ -614,3 +614,18 @@ def test_a_region_on_a_master_layer_built_in_python_is_refused_before_calculix(t
     j = replace(j, regions=(Region("half", "top_layer", np.array([5.0, 5.0, 0.0]), np.array([0.0, 1.0, 0.0])),))
     with pytest.raises(InputError, match="no contact's slave"):
         run_joint(j, tmp_path / "out")
+
+
+def test_nlgeom_with_a_linear_law_warns():
+    from dataclasses import replace
+
+    from articular.pipelines.fe_joint import _instant_warnings
+    from articular.pipelines.fe_joint_file import read_joint
+    import tempfile
+    from pathlib import Path
+
+    with tempfile.TemporaryDirectory() as d:
+        j = read_joint(write_flat_joint(Path(d)))
+    assert _instant_warnings(j, j.instants[0]) == []
+    (w,) = _instant_warnings(replace(j, nlgeom=True), j.instants[0])
+    assert "St Venant" in w and "top_layer" in w and "bottom_layer" in w

@@ -99,7 +99,15 @@ LARGE_TURN_RAD = 0.05
 
 
 def _instant_warnings(joint, instant) -> list[str]:
+    from articular.fe.materials import StVenantKirchhoff
+
     out = []
+    if joint.nlgeom:
+        linear = [lay.name for b in joint.bones for lay in b.layers if isinstance(lay.law, StVenantKirchhoff)]
+        if linear:
+            out.append(f"nlgeom with a linear law ({', '.join(linear)}): CalculiX then uses St Venant–Kirchhoff, which "
+                       "softens and can collapse in compression (docs/fe3d.md); give those layers a hyperelastic law "
+                       "(neo_hookean …) or set nlgeom = false")
     if any(instant.free_rotations) and joint.bone(joint.loaded).reference_mm is None:
         out.append(f"instant {instant.name}: rotations are free about the loaded bone's default reference point (the "
                    "centroid of its cut layers): with no moment, the contact's resultant passes through that point, so "
