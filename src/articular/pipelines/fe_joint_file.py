@@ -3,8 +3,8 @@
 A joint file names its meshes relative to itself; numbers carry their unit in the key (``_mm``,
 ``_N``, ``_MPa``); material constants are those of :func:`articular.fe.materials.material_from_dict`
 (MPa). Every unknown key is refused (a misspelt key would otherwise fall back to a default without a
-word). The file is data: it is parsed, never executed. A complete example is
-``docs/examples/fe_joint_knee_medial.toml``::
+word). The file is data: it is parsed, never executed. Its keys (whole examples:
+``docs/examples/fe_joint_*.toml``)::
 
     [joint]
     name = "medial tibiofemoral compartment"
@@ -19,8 +19,11 @@ word). The file is data: it is parsed, never executed. A complete example is
     bone_surface = "label5.ply"  # per-face thickness from the bone (or thickness_mm = 2.0, uniform)
     material = { law = "linear", E = 10.0, nu = 0.45 }
 
+    [bones.femur]
+    reference_mm = [0.0, 0.0, 30.0]  # optional: the point loads, moments and rotations refer to
+
     [[bones.femur.strata]]       # optional: elastic bone under every layer of the bone (else rigid)
-    name = "subchondral"
+    name = "subchondral_plate"
     thickness_mm = 0.5
     material = { law = "linear", E = 2000.0, nu = 0.3 }
 
@@ -34,13 +37,21 @@ word). The file is data: it is parsed, never executed. A complete example is
     point_a_mm = [10.0, 40.0, 20.0]
     bone_b = "tibia"
     point_b_mm = [5.0, 42.0, -40.0]
-    stiffness_N = 2750.0         # Blankevoort's k, N per unit strain
-    reference_strain = 0.03      # strain as built (or slack_mm)
+    stiffness_N = 2750.0         # Blankevoort's k, N per unit strain (or force_elongation = { elongation_mm =
+    reference_strain = 0.03      #   [...], force_N = [...] } beyond the slack length); strain as built, or slack_mm
 
     [[instants]]
     name = "1 BW"
     force_N = [0.0, 0.0, -686.5]
-    free = ["z"]                 # free translations (default x, y, z); rotations are held
+    free = ["z"]                 # free translations (default x, y, z)
+    free_rotations = ["y"]       # optional, about the reference point (else rotations are held) …
+    moment_Nmm = [0.0, 5000.0, 0.0]  # … and the moment on them (or displacement_mm = [...] instead of a force)
+
+    [[regions]]                  # optional: a named part of a slave layer, one side of a plane
+    name = "anterior"
+    layer = "tibial_cartilage"
+    point_mm = [0.0, 0.0, 0.0]
+    normal = [0.0, -1.0, 0.0]
 """
 
 from __future__ import annotations
