@@ -374,6 +374,7 @@ def test_ef_uses_the_normal_stiffness_of_an_oriented_law_and_the_strata_in_serie
     assert -ef["translation_mm"][2] == pytest.approx(approach_mm, rel=1e-3)
 
 
+@pytest.mark.slow      # CI keeps the suite under 15 min: the flat closed forms above run there
 @needs_ccx
 @pytest.mark.parametrize("which, approach_mm", [("ti", _closed_form_approach_mm(100.0)),
                                                 ("strata", _closed_form_approach_mm(100.0) + 1.0 * 1.0 / 10.0)])
@@ -421,6 +422,7 @@ def test_instant_names_that_cannot_be_folders_are_refused(tmp_path, names, messa
     assert not (tmp_path / "fe_upper.vtu").exists()
 
 
+@pytest.mark.slow      # CI keeps the suite under 15 min: the flat closed forms above run there
 @needs_ccx
 def test_mesh_convergence_reports_each_level_against_the_finest(tmp_path):
     from typer.testing import CliRunner
@@ -445,6 +447,7 @@ def test_mesh_convergence_reports_each_level_against_the_finest(tmp_path):
     assert bad.exit_code == 2 and "leave out --refine" in text
 
 
+@pytest.mark.slow      # CI keeps the suite under 15 min: the flat closed forms above run there
 @needs_ccx
 def test_a_displacement_instant_meets_the_closed_form_and_refine_keeps_it(tmp_path):
     """The top plate driven 0.5 mm down: 0.4 mm past the 0.1 mm gap, p = 0.4/(h₁/E₁ + h₂/E₂) = 1 MPa, 100 N; the
