@@ -847,7 +847,8 @@ def fe3d_cmd(
                 continue
             typer.echo(f"{r['level']:7s}{r['layer']:>20s}{r['wedges']:9d}{r['force_N']:10.1f}{r['contact_area_mm2']:10.1f}"
                        f"{r['peak_pressure_MPa']:10.3f}{r['peak_pressure_2mm2_MPa']:10.3f}{r['mean_pressure_MPa']:10.3f}"
-                       f"{r.get('change_percent_peak_pressure', float('nan')):9.1f}")
+                       + (f"{r['change_percent_peak_pressure']:9.1f}" if r.get("change_percent_peak_pressure") is not None
+                          else f"{'–':>9s}"))
         _print_files(s["files"])
         return
     typer.echo(f"{s['joint']} ({s['element_layers']} wedges through each layer; loaded bone {s['loaded_bone']})")
