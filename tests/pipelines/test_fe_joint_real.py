@@ -104,15 +104,20 @@ def test_the_tka_in_metres_is_read_in_mm_and_its_ef_lies_in_the_published_range(
     assert info["element_layers"] == {"cocr_component": 1, "uhmwpe_insert": 3}
 
 
-@pytest.mark.slow
-@needs_ccx
-def test_the_mri_knee_compartment_in_calculix_balances_and_is_softer_than_the_confined_ef(knee_joint_file, tmp_path):
+def _solved(joint_file, out) -> dict:
+    """The first instant of a joint file through CalculiX and EF, checked to have converged."""
     from articular.pipelines.fe_joint import run_joint
     from articular.pipelines.fe_joint_file import read_joint
 
-    s = run_joint(read_joint(knee_joint_file), tmp_path / "out")
-    case = s["instants"][0]
+    case = run_joint(read_joint(joint_file), out)["instants"][0]
     assert case["converged"], case["message"]
+    return case
+
+
+@pytest.mark.slow
+@needs_ccx
+def test_the_mri_knee_compartment_in_calculix_balances_and_is_softer_than_the_confined_ef(knee_joint_file, tmp_path):
+    case = _solved(knee_joint_file, tmp_path / "out")
     reaction = np.asarray(case["fe"]["reference_force_N"])
     assert reaction[2] == pytest.approx(-700.0, rel=5e-3)       # the load (RF along a loaded direction), CalculiX's tolerance
     fe = case["fe"]["layers"]["tibial_cartilage"]
@@ -128,12 +133,7 @@ def test_the_mri_knee_compartment_in_calculix_balances_and_is_softer_than_the_co
 @pytest.mark.slow
 @needs_ccx
 def test_the_tka_in_calculix_balances_in_the_published_range(tka_joint_file, tmp_path):
-    from articular.pipelines.fe_joint import run_joint
-    from articular.pipelines.fe_joint_file import read_joint
-
-    s = run_joint(read_joint(tka_joint_file), tmp_path / "out")
-    case = s["instants"][0]
-    assert case["converged"], case["message"]
+    case = _solved(tka_joint_file, tmp_path / "out")
     reaction = np.asarray(case["fe"]["reference_force_N"])
     assert reaction[1] == pytest.approx(-2000.0, rel=5e-3)
     fe = case["fe"]["layers"]["uhmwpe_insert"]
@@ -159,11 +159,7 @@ def test_both_compartments_with_varus_valgus_free_balance_in_ef(knee_both_joint_
 @pytest.mark.slow
 @needs_ccx
 def test_both_compartments_in_calculix_share_the_load_with_varus_valgus_free(knee_both_joint_file, tmp_path):
-    from articular.pipelines.fe_joint import run_joint
-    from articular.pipelines.fe_joint_file import read_joint
-
-    case = run_joint(read_joint(knee_both_joint_file), tmp_path / "out")["instants"][0]
-    assert case["converged"], case["message"]
+    case = _solved(knee_both_joint_file, tmp_path / "out")
     fe = case["fe"]
     assert fe["reference_force_N"][2] == pytest.approx(-1400.0, rel=5e-3)
     assert abs(fe["reference_moment_Nmm"][1]) < 1.0          # the free rotation carries no moment (CalculiX's residual)

@@ -135,7 +135,8 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
     ef = joint_ef(joint, instant)
     ef_s = time.perf_counter() - t0
     ef_layers = _ef_layer_metrics(joint, ef["state"], ef["pose"])
-    model, info = joint_model(joint, instant, element_layers=element_layers, volume_output=True)
+    model, info = joint_model(joint, instant, element_layers=element_layers, volume_output=True,
+                              full_load_ef=ef if instant.force_N is not None else None)
     cart_nodes = info.pop("_cartilage_nodes")
     result = run_solid(model, timeout_s=timeout_s, keep_files=folder is not None,
                        workdir=None if folder is None else folder / "calculix")

@@ -466,11 +466,13 @@ def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> 
 
 
 def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_output: bool = True,
-                element_layers: int | None = None) -> tuple:
+                element_layers: int | None = None, full_load_ef: dict | None = None) -> tuple:
     """The CalculiX model of ``joint`` at ``instant`` and its mesh facts (module docstring).
 
     ``approach_mm`` (3,): the loaded bone's translation before a force is applied (default: the EF's at
-    :data:`APPROACH_FRACTION` of the load). ``element_layers`` overrides ``joint.element_layers``.
+    ``joint.approach_fraction`` of the load). ``full_load_ef``: :func:`joint_ef` at the full load if the caller
+    has it (used, not solved again, when the fraction is 1 or its EF has no equilibrium).
+    ``element_layers`` overrides ``joint.element_layers``.
     The facts (JSON-ready but ``_cartilage_nodes``: per layer, its part's node indices in the cartilage off the
     bone interface, for the cartilage's von Mises stress) hold wedges, nodes, thickness percentiles and the
     SPEC §5.2 quality report per layer, and the approach.
@@ -502,13 +504,19 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
     if instant.force_N is not None:
         r = np.zeros(3)
         if approach_mm is None:
-            try:
-                ef = joint_ef(joint, instant, load_scale=joint.approach_fraction)
-            except ArticularError:
-                # a fraction of the load may not balance what the ligaments pull as built: start from the full
-                # load's EF pose instead (the EF is stiffer than the FE: it still stops short of the FE's pose)
-                ef = joint_ef(joint, instant)
-                info["approach_from"] = "the EF's pose at the full load (the fraction's EF had no equilibrium)"
+            def full():
+                return full_load_ef if full_load_ef is not None else joint_ef(joint, instant)
+
+            if joint.approach_fraction == 1.0:
+                ef = full()
+            else:
+                try:
+                    ef = joint_ef(joint, instant, load_scale=joint.approach_fraction)
+                except ArticularError:
+                    # a fraction of the load may not balance what the ligaments pull as built: start from the full
+                    # load's EF pose instead (the EF is stiffer than the FE: it still stops short of the FE's pose)
+                    ef = full()
+                    info["approach_from"] = "the EF's pose at the full load (the fraction's EF had no equilibrium)"
             approach_mm, r = ef["translation_mm"], ef["rotation_rad"]
         a = np.asarray(approach_mm, float)
         rot = {}
