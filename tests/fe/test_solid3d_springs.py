@@ -77,3 +77,28 @@ def test_blankevoort_table_spans_slack_to_failure_and_matches_the_law():
     L = 28.0 + np.linspace(e[0], e[-1], 2001)
     assert (L[-1] / 27.0 - 1.0) >= 0.5                       # past any ligament's failure strain
     np.testing.assert_allclose(np.interp(L - 28.0, e, f), blankevoort_force(L, 27.0, 2000.0), atol=0.02 * 2000.0 * 1e-3)
+
+
+def test_load_points_join_their_body_and_are_checked(tmp_path):
+    """A tendon's insertion is a node of its body's rigid set, loaded by ``*CLOAD`` in the steps that name it."""
+    from dataclasses import replace
+
+    from articular.fe.solid3d.deck import LoadPoint
+
+    sp = _blankevoort_spring(27.0, 2000.0, 28.0)
+    step = LoadStep("pull", displacement_mm={"a": (0.0, 0.0, 0.0), "b": (None, 0.0, 0.0)},
+                    point_force_N={"tendon": (12.5, 0.0, -3.0)})
+    model = replace(_model(40.0, sp), steps=(step,), load_points=(LoadPoint("tendon", "b", np.array([31.0, 1.0, 5.0])),))
+    numbering = write_deck(model, tmp_path / "a.inp")
+    node = numbering.load_point_nodes["tendon"]
+    text = (tmp_path / "a.inp").read_text()
+    assert f"{node}, 31, 1, 5" in text
+    # in body b's rigid set, and loaded along x and z only (a zero component is not written)
+    b_sets = text.split("*NSET, NSET=B_N")[1:]
+    assert any(str(node) in chunk.split("*")[0].replace(",", " ").split() for chunk in b_sets)
+    assert f"{node}, 1, 12.5" in text and f"{node}, 3, -3" in text and f"{node}, 2," not in text
+    with pytest.raises(InputError, match="not load points"):
+        write_deck(replace(model, load_points=()), tmp_path / "b.inp")
+    with pytest.raises(InputError, match="finite"):
+        write_deck(replace(model, load_points=(LoadPoint("tendon", "b", np.array([np.nan, 1.0, 5.0])),)),
+                   tmp_path / "c.inp")

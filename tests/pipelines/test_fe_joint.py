@@ -632,3 +632,126 @@ def test_nlgeom_with_a_linear_law_warns():
     assert _instant_warnings(j, j.instants[0]) == []
     (w,) = _instant_warnings(replace(j, nlgeom=True), j.instants[0])
     assert "St Venant" in w and "top_layer" in w and "bottom_layer" in w
+
+
+def _tendon(name: str, insertion, toward) -> str:
+    return textwrap.dedent(f"""
+        [[tendons]]
+        name = "{name}"
+        bone = "upper"
+        insertion_mm = {list(map(float, insertion))}
+        toward_mm = {list(map(float, toward))}
+    """)
+
+
+@needs_ccx
+def test_a_tendon_pulling_through_the_reference_point_is_the_force_itself(tmp_path):
+    """A tendon inserted at the top plate's reference point (the centroid of its layer, (5, 5, 0.1)) pulling
+    straight down with 100 N is the instant ``force_N = [0, 0, −100]``: FE and EF must give the same answers to
+    their solvers' round-off (the FE's load node is tied to the reference node's rigid body)."""
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    instants = textwrap.dedent("""
+        [[instants]]
+        name = "force"
+        force_N = [0.0, 0.0, -100.0]
+        free = ["z"]
+
+        [[instants]]
+        name = "tendon"
+        tendon_force_N = { pull = 100.0 }
+        free = ["z"]
+    """)
+    j = read_joint(write_flat_joint(tmp_path, ligament=_tendon("pull", (5, 5, 0.1), (5, 5, -50)), instants=instants))
+    assert j.instant("tendon").force_N == (0.0, 0.0, 0.0)
+    out = run_joint(j, tmp_path / "out", figures=False)
+    force, tendon = out["instants"]
+    assert force["converged"] and tendon["converged"], (force["message"], tendon["message"])
+    # CalculiX's contact iterations stop at its own tolerance: the two decks differ by one node
+    assert tendon["fe"]["translation_mm"][2] == pytest.approx(force["fe"]["translation_mm"][2], rel=1e-6)
+    assert tendon["fe"]["layers"]["bottom_layer"]["force_N"] == pytest.approx(100.0, rel=1e-4)
+    assert tendon["ef"]["translation_mm"][2] == pytest.approx(force["ef"]["translation_mm"][2], rel=1e-9)
+    # plus the penalty's overclosure p/K = 1 MPa / (100 × 10 MPa / 1.25 mm) = 1.25 µm (0.25 %)
+    assert -tendon["fe"]["translation_mm"][2] == pytest.approx(_closed_form_approach_mm(100.0), rel=4e-3)
+    assert tendon["load"]["tendon_force_N"] == {"pull": 100.0}
+    assert tendon["load"]["tendon_direction"]["pull"] == pytest.approx([0.0, 0.0, -1.0])
+    # the insertion moves only along its own line: the line does not turn
+    assert tendon["fe"]["tendon_turn_deg"]["pull"] == pytest.approx(0.0, abs=1e-6)
+
+
+@needs_ccx
+@pytest.mark.parametrize("toward_z", [-50.0, 2.0])
+def test_a_tendon_above_the_plate_tilts_it_with_a_lever_that_follows_the_turn(tmp_path, toward_z):
+    """A 100 N tendon pulling straight down at r = (0, 0.5, 4) mm from the top plate's reference point, the plate
+    free along z and about x. Its moment M_x = −T (r_y cos θ − r_z sin θ) follows the turn, so with the Winkler
+    stiffness of the tilt test (k I = 2.5 MPa/mm × 10⁴/12 mm⁴) θ = −T r_y / (k I − T r_z) = −0.0297 rad, against
+    −0.0240 rad for the moment as built: the tendon's end must move with the bone, in FE and EF. The same pull
+    toward a point 2.1 mm below the insertion (a pulley next to it) turns its line by 3° as the insertion swings:
+    that is warned about (the applied direction stays the line as built)."""
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    instants = textwrap.dedent("""
+        [[instants]]
+        name = "tendon"
+        tendon_force_N = { pull = 100.0 }
+        free = ["z"]
+        free_rotations = ["x"]
+    """)
+    j = read_joint(write_flat_joint(tmp_path, ligament=_tendon("pull", (5, 5.5, 4.1), (5, 5.5, toward_z)),
+                                    instants=instants))
+    case = run_joint(j, tmp_path / "out", figures=False)["instants"][0]
+    assert case["converged"], case["message"]
+    k_inertia = 2.5 * SIDE_MM ** 4 / 12.0
+    theta = -100.0 * 0.5 / (k_inertia - 100.0 * 4.0)
+    fixed_arm = -100.0 * 0.5 / k_inertia
+    # EF turns 1.0 % more than Winkler on these faces (the tilt test); its moment's growth with the turn amplifies
+    # that by k I / (k I − T r_z) = 1.24
+    assert case["ef"]["rotation_rad"][0] == pytest.approx(theta, rel=0.02)
+    # FE: the bonded layers' shear stiffening of the tilt test (4.9 %), amplified likewise: 6 % expected
+    assert case["fe"]["rotation_rad"][0] == pytest.approx(theta, rel=0.08)
+    assert abs(case["fe"]["rotation_rad"][0]) > 1.1 * abs(fixed_arm)
+    # FE against EF: both effects above, 6 % + 1.2 % (8.4 % measured)
+    assert case["fe"]["rotation_rad"][0] == pytest.approx(case["ef"]["rotation_rad"][0], rel=0.1)
+    # the insertion swings 4 mm × 0.03 rad sideways and comes down with the plate: over a 54 mm line a small turn,
+    # no warning; over the 1.6 mm left of 2.1 mm, 4° (its r_y θ drop of 14 µm is left out: 1 %)
+    swing = np.degrees(np.arctan(4.0 * abs(case["fe"]["rotation_rad"][0])
+                                 / (4.1 + case["fe"]["translation_mm"][2] - toward_z)))
+    assert case["fe"]["tendon_turn_deg"]["pull"] == pytest.approx(swing, rel=0.05)
+    assert any("has turned" in w for w in case["warnings"]) == (toward_z > 0)
+    # a tendon acts at its insertion: the default reference point decides nothing here, and is not warned about
+    assert not any("default reference point" in w for w in case["warnings"])
+
+
+@pytest.mark.parametrize("tendon, tension, message", [
+    (("pull", (5, 5, 0.1), (5, 5, -50)), "{ pul = 10.0 }", "no tendon 'pul'"),
+    (("pull", (5, 5, 0.1), (5, 5, -50)), "{ pull = -10.0 }", "tension is ≥ 0"),
+    (("pull", (5, 5, 0.1), (5, 5, -50)), "{ pull = 1e9 }", "beyond any tendon"),
+    (("pull", (5, 5, 0.1), (5, 5, 0.5)), "{ pull = 10.0 }", "within 1 mm of the insertion"),
+    (("pull", (5, 5, 900.0), (5, 5, -50)), "{ pull = 10.0 }", "off the bone"),
+    (("pull", (5, 5, 0.1), (5, 5, -50)), "[10.0]", "a table of tensions"),
+    (("pull", (5, 5, 0.1), (5, 45, 0.1)), "{ pull = 10.0 }", "no component along a free translation"),
+])
+def test_bad_tendons_name_the_field_and_the_fix(tmp_path, tendon, tension, message):
+    from articular.pipelines.fe_joint_file import read_joint
+
+    instants = textwrap.dedent(f"""
+        [[instants]]
+        name = "pull"
+        tendon_force_N = {tension}
+        free = ["z"]
+    """)
+    path = write_flat_joint(tmp_path, ligament=_tendon(*tendon), instants=instants)
+    with pytest.raises(InputError, match=message) as exc:
+        read_joint(path)
+    assert str(path) in str(exc.value)
+
+
+def test_a_tendon_on_a_held_bone_is_refused(tmp_path):
+    from articular.pipelines.fe_joint_file import read_joint
+
+    text = _tendon("pull", (5, 5, 0.0), (5, 5, -50)).replace('bone = "upper"', 'bone = "lower"')
+    path = write_flat_joint(tmp_path, ligament=text)
+    with pytest.raises(InputError, match="pulls the loaded bone 'upper'"):
+        read_joint(path)

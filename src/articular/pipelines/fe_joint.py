@@ -108,11 +108,31 @@ def _instant_warnings(joint, instant) -> list[str]:
             out.append(f"nlgeom with a linear law ({', '.join(linear)}): CalculiX then uses St Venant–Kirchhoff, which "
                        "softens and can collapse in compression (docs/fe3d.md); give those layers a hyperelastic law "
                        "(neo_hookean …) or set nlgeom = false")
-    if any(instant.free_rotations) and joint.bone(joint.loaded).reference_mm is None:
+    # (a tendon's pull acts at its insertion: only force_N goes through the reference point)
+    if (any(instant.free_rotations) and joint.bone(joint.loaded).reference_mm is None
+            and np.any(np.asarray(instant.force_N, float) != 0)):
         out.append(f"instant {instant.name}: rotations are free about the loaded bone's default reference point (the "
                    "centroid of its cut layers): with no moment, the contact's resultant passes through that point, so "
                    "it decides how the load is shared; give [bones.<name>] reference_mm (e.g. the knee centre)")
     return out
+
+
+#: A tendon whose line at the solved pose turned more than this (degrees) from the one applied is warned about.
+TENDON_TURN_DEG = 2.0
+
+
+def _tendon_turns(joint, instant, fe: dict) -> dict[str, float]:
+    """Each tensioned tendon's turn (degrees) at the FE's pose: the reference point moved by ``translation_mm``
+    and the bone turned by ``rotation_rad`` about it."""
+    from scipy.spatial.transform import Rotation
+
+    from articular.fe.solid3d.joint import reference_point
+
+    ref = reference_point(joint.bone(joint.loaded))
+    pose = np.eye(4)
+    pose[:3, :3] = Rotation.from_rotvec(fe["rotation_rad"]).as_matrix()
+    pose[:3, 3] = ref + np.asarray(fe["translation_mm"], float) - pose[:3, :3] @ ref
+    return {t.name: t.turn_deg(pose) for t, _ in joint.tendon_loads(instant)}
 
 
 def _compared(fe: dict, ef: dict) -> dict:
@@ -147,7 +167,9 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
                           "displacement_mm": None if instant.displacement_mm is None else list(instant.displacement_mm),
                           "free_translations": ["xyz"[i] for i in range(3) if instant.free[i]],
                           "moment_Nmm": list(instant.moment_Nmm),
-                          "free_rotations": ["xyz"[i] for i in range(3) if instant.free_rotations[i]]},
+                          "free_rotations": ["xyz"[i] for i in range(3) if instant.free_rotations[i]],
+                          "tendon_force_N": dict(instant.tendon_force_N),
+                          "tendon_direction": {t.name: t.direction.tolist() for t, _ in joint.tendon_loads(instant)}},
                  "warnings": ef_warnings(joint) + _instant_warnings(joint, instant),
                  "reference_point_mm": reference_point(joint.bone(joint.loaded)).tolist(),
                  "regions": [{"name": r.name, "layer": r.layer, "point_mm": r.point_mm.tolist(),
@@ -156,6 +178,7 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
                         "rotation_rad": np.asarray(ef["rotation_rad"]).tolist(),
                         "contact_force_on_loaded_bone_N": ef["contact_force_on_loaded_bone_N"],
                         "ligament_tension_N": ef["ligament_tension_N"], "crushed_faces": ef["crushed_faces"],
+                        "tendon_turn_deg": ef.get("tendon_turn_deg", {}),
                         "layers": {n: {k: v for k, v in m.items() if not k.startswith("_")} for n, m in ef_layers.items()}}}
     if not result.converged:
         rec["hint"] = ("raise --timeout (each instant is tried again on a rerun)" if "timeout" in result.message else
@@ -175,6 +198,14 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
                      "ligament_tension_N": {k: float(v[-1]) for k, v in result.spring_force_N.items()},
                      "ligament_length_mm": {k: float(v[-1]) for k, v in result.spring_length_mm.items()},
                      "layers": {}}
+        if instant.tendon_force_N:
+            rec["fe"]["tendon_turn_deg"] = _tendon_turns(joint, instant, rec["fe"])
+            for name, deg in {**rec["ef"]["tendon_turn_deg"], **rec["fe"]["tendon_turn_deg"]}.items():
+                if deg > TENDON_TURN_DEG:
+                    rec["warnings"].append(f"tendon {name}: at the solved pose its line to toward_mm has turned "
+                                           f"{deg:.1f}° from the direction applied (the line as built, in FE and EF "
+                                           "alike): build the joint nearer the loaded pose")
+                    break
         turn = float(np.linalg.norm(rec["fe"]["rotation_rad"]))
         if turn > LARGE_TURN_RAD and not joint.nlgeom:
             rec["warnings"].append(f"the loaded bone turned {turn:.3f} rad in linear geometry, where CalculiX takes the "
@@ -229,10 +260,13 @@ def _layer_files(folder: Path, joint, layer: str, surf, ef_pressure: np.ndarray,
     files[f"ef_{layer}_vtp"] = str(write_vtp(folder / f"ef_{layer}.vtp", lay.surface, {"pressure_MPa": ef_pressure}))
 
 
-def _view(instant, surf_normal_mean: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Look along the load (or the displacement) — onto the slave surface, from the loaded bone's side."""
-    d = np.asarray(instant.force_N if instant.force_N is not None else
-                   [0.0 if v is None else v for v in instant.displacement_mm], float)
+def _view(joint, instant, surf_normal_mean: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Look along the load (with the tendons' pull; or the displacement) — onto the slave surface, from the loaded
+    bone's side."""
+    if instant.force_N is not None:
+        d = np.asarray(instant.force_N, float) + sum((f for _, f in joint.tendon_loads(instant)), np.zeros(3))
+    else:
+        d = np.asarray([0.0 if v is None else v for v in instant.displacement_mm], float)
     if np.linalg.norm(d) == 0:
         d = -surf_normal_mean
     d = d / np.linalg.norm(d)
@@ -251,7 +285,7 @@ def _maps(path: Path, joint, instant, result, ef_layers: dict, rec: dict) -> Pat
         bone = next(b.name for b in joint.bones if any(lay.name == c.slave for lay in b.layers))
         surf = result.surface(bone, c.slave)
         _, lay = joint.layer(c.slave)
-        view_dir, up = _view(instant, np.mean(lay.surface.face_normals, axis=0))
+        view_dir, up = _view(joint, instant, np.mean(lay.surface.face_normals, axis=0))
         if bone == joint.loaded:
             view_dir = -view_dir
         # the triad names the joint file's own axes: articular cannot know which is anterior in a user's frame

@@ -40,12 +40,18 @@ word). The file is data: it is parsed, never executed. Its keys (whole examples:
     stiffness_N = 2750.0         # Blankevoort's k, N per unit strain (or force_elongation = { elongation_mm =
     reference_strain = 0.03      #   [...], force_N = [...] } beyond the slack length); strain as built, or slack_mm
 
+    [[tendons]]                  # optional: a tendon pulling the loaded bone (tension given per instant)
+    name = "patellar_tendon"
+    insertion_mm = [0.0, 35.0, -30.0]  # on the loaded bone, as built
+    toward_mm = [0.0, 40.0, 20.0]      # its origin or the last pulley it wraps over (fixed)
+
     [[instants]]
     name = "1 BW"
     force_N = [0.0, 0.0, -686.5]
     free = ["z"]                 # free translations (default x, y, z)
     free_rotations = ["y"]       # optional, about the reference point (else rotations are held) …
     moment_Nmm = [0.0, 5000.0, 0.0]  # … and the moment on them (or displacement_mm = [...] instead of a force)
+    tendon_force_N = { patellar_tendon = 300.0 }  # optional tensions (N); force_N may then be left out
 
     [[regions]]                  # optional: a named part of a slave layer, one side of a plane
     name = "anterior"
@@ -71,8 +77,9 @@ _LAYER_KEYS = {"name", "surface", "bone_surface", "thickness_mm", "material", "d
 _STRATUM_KEYS = {"name", "thickness_mm", "material", "elements"}
 _LIGAMENT_KEYS = {"name", "bone_a", "point_a_mm", "bone_b", "point_b_mm", "stiffness_N", "slack_mm",
                   "reference_strain", "transition_strain", "force_elongation"}
-_INSTANT_KEYS = {"name", "force_N", "displacement_mm", "free", "moment_Nmm", "free_rotations"}
-_TOP_KEYS = {"joint", "bones", "contacts", "ligaments", "instants", "regions"}
+_INSTANT_KEYS = {"name", "force_N", "displacement_mm", "free", "moment_Nmm", "free_rotations", "tendon_force_N"}
+_TENDON_KEYS = {"name", "bone", "insertion_mm", "toward_mm"}
+_TOP_KEYS = {"joint", "bones", "contacts", "ligaments", "tendons", "instants", "regions"}
 #: Bounds that catch a wrong unit or a typo rather than any joint's real value.
 MAX_FORCE_N = 1e5
 MAX_THICKNESS_MM = 50.0
@@ -230,6 +237,54 @@ def _layer(t: dict, base: Path, units: str, where: str):
     files = [str(_path(base, t[k], k)) for k in ("surface", "bone_surface") if k in t]
     n = _count(t["element_layers"], f"{where}.element_layers") if "element_layers" in t else None
     return Layer(name, surface, thickness, law, source=f"{t['surface']}: {source}", element_layers=n), files
+
+
+def _tendons(items, loaded: str, bone_points: dict, src: str) -> dict:
+    """The ``[[tendons]]`` tables: each on the loaded bone, its insertion on that bone, its line of some length."""
+    from articular.fe.solid3d.joint import Tendon
+
+    if not isinstance(items, list):
+        raise InputError(f"{src} tendons: write each tendon as a [[tendons]] table")
+    out: dict = {}
+    for i, tt in enumerate(items):
+        w = f"{src} tendons[{i}]"
+        _table(tt, _TENDON_KEYS, ("name", "bone", "insertion_mm", "toward_mm"), w)
+        name = tt["name"]
+        if not isinstance(name, str) or not name.strip():
+            raise InputError(f"{w}.name: a name for the tendon, e.g. \"FDP\"")
+        if name.lower() in {n.lower() for n in out}:
+            raise InputError(f"{w}.name: two tendons are called {name!r} (ignoring case)")
+        if tt["bone"] != loaded:
+            raise InputError(f"{w}.bone: a tendon pulls the loaded bone {loaded!r}, got {tt['bone']!r} (on a held "
+                             "bone its pull would only change that bone's support reaction)")
+        x = _vector(tt["insertion_mm"], f"{w}.insertion_mm")
+        d = float(np.min(np.linalg.norm(np.vstack(bone_points[loaded]) - x, axis=1)))
+        if d > LIGAMENT_REACH_MM:
+            raise InputError(f"{w}.insertion_mm: {d:.0f} mm from bone {loaded!r}'s layers (more than "
+                             f"{LIGAMENT_REACH_MM:g} mm): off the bone — is it in the meshes' frame and units (mm)?")
+        toward = _vector(tt["toward_mm"], f"{w}.toward_mm")
+        if not np.linalg.norm(toward - x) > 1.0:
+            raise InputError(f"{w}.toward_mm: within 1 mm of the insertion; give the tendon's origin or the pulley it "
+                             "leaves the bone toward, which sets its line of pull")
+        out[name] = Tendon(name, x, toward)
+    return out
+
+
+def _tendon_forces(table, tendons: dict, where: str) -> tuple[tuple[str, float], ...]:
+    """An instant's ``tendon_force_N = { name = N, … }``: named tendons, tensions ≥ 0 within :data:`MAX_FORCE_N`."""
+    if not isinstance(table, dict):
+        raise InputError(f"{where}: a table of tensions, e.g. {{ FDP = 30.0 }} (N)")
+    out = []
+    for name, t in table.items():
+        if name not in tendons:
+            raise InputError(f"{where}: no tendon {name!r}; [[tendons]] names {sorted(tendons)}")
+        t = _number(t, f"{where}.{name}")
+        if t < 0:
+            raise InputError(f"{where}.{name}: a tendon pulls: its tension is ≥ 0 N, got {t}")
+        if t > MAX_FORCE_N:
+            raise InputError(f"{where}.{name}: {t:.3g} N is beyond any tendon's tension ({MAX_FORCE_N:g} N); is it in N?")
+        out.append((name, t))
+    return tuple(out)
 
 
 def _check_names(src: str, bones: list[str], owner: dict[str, str], strata: dict[str, list[str]],
@@ -424,6 +479,7 @@ def read_joint(path: str | Path):
             raise InputError(f"{w}.transition_strain: a strain below 0.5 (Blankevoort's toe region ends near 0.06), "
                              f"got {et}")
         ligaments.append(Ligament(name, ends[0][0], ends[0][1], ends[1][0], ends[1][1], k, slack, et, *curve))
+    tendons = _tendons(data.get("tendons", []), loaded, bone_points, src)
     instants = []
     for i, it in enumerate(data.get("instants", [])):
         w = f"{src} instants[{i}]"
@@ -438,14 +494,19 @@ def read_joint(path: str | Path):
         if not isinstance(free, list) or not all(isinstance(a, str) for a in free) or not set(free) <= {"x", "y", "z"}:
             raise InputError(f"{w}.free: a list of the free translations among \"x\", \"y\", \"z\", got {free!r}")
         mask = tuple(a in free for a in "xyz")
-        if ("force_N" in it) == ("displacement_mm" in it):
-            raise InputError(f"{w}: give exactly one of force_N (force control) and displacement_mm")
-        if "force_N" in it:
-            f = _vector(it["force_N"], f"{w}.force_N")
+        forced = "force_N" in it or "tendon_force_N" in it
+        if forced == ("displacement_mm" in it):
+            raise InputError(f"{w}: give exactly one of force_N (force control; with or without tendon_force_N) and "
+                             "displacement_mm")
+        if forced:
+            f = _vector(it["force_N"], f"{w}.force_N") if "force_N" in it else np.zeros(3)
+            pulls = _tendon_forces(it.get("tendon_force_N", {}), tendons, f"{w}.tendon_force_N")
+            total = f + sum((t * tendons[n].direction for n, t in pulls), np.zeros(3))
             if not any(mask):
                 raise InputError(f"{w}.free: a force needs at least one free translation")
-            if np.linalg.norm(f[list(mask)]) == 0:
-                raise InputError(f"{w}.force_N: no component along a free translation ({free}); nothing loads the joint")
+            if np.linalg.norm(total[list(mask)]) == 0:
+                raise InputError(f"{w}: the load (force_N and the tendons) has no component along a free translation "
+                                 f"({free}); nothing loads the joint")
             held = [a for a, m_, v in zip("xyz", mask, f) if not m_ and v != 0]
             if held:
                 raise InputError(f"{w}.force_N: a component along the held translation(s) {held} would go to the support "
@@ -462,7 +523,8 @@ def read_joint(path: str | Path):
             if np.any(m[~np.array(rmask)] != 0):
                 raise InputError(f"{w}.moment_Nmm: a moment about a held rotation does nothing (rotations held but "
                                  f"{rot}); free that rotation in free_rotations or drop the component")
-            instants.append(LoadInstant(name, tuple(float(x) for x in f), None, mask, tuple(float(x) for x in m), rmask))
+            instants.append(LoadInstant(name, tuple(float(x) for x in f), None, mask, tuple(float(x) for x in m), rmask,
+                                        pulls))
         else:
             if "moment_Nmm" in it or "free_rotations" in it:
                 raise InputError(f"{w}: moment_Nmm and free_rotations go with force_N (a force instant)")
@@ -507,6 +569,6 @@ def read_joint(path: str | Path):
         raise InputError(f"{src} [joint].nlgeom: true or false, got {nl!r}")
     return Joint(str(jt.get("name", path.stem)), bones, tuple(contacts), loaded, tuple(instants), tuple(ligaments),
                  element_layers=el, nlgeom=nl, load_increments=inc, approach_fraction=af, regions=tuple(regions),
-                 source=src,
+                 tendons=tuple(tendons.values()), source=src,
                  notes={"layers": {n: lay.source for n, lay in layers.items()}, "mesh_units": units,
                         "mesh_files": sorted(set(mesh_files))})

@@ -21,7 +21,9 @@ Deck layout
 * ``*BOUNDARY`` for supports; each :class:`LoadStep` is one ``*STEP, NLGEOM`` (or linear
   geometry) ``*STATIC``: per rigid part and direction either a prescribed displacement of the
   reference node (``*BOUNDARY, OP=NEW`` so a later step can release it) or a force
-  (``*CLOAD``); the rotation node is held unless ``free_rotation``.
+  (``*CLOAD``); the rotation node is held unless ``free_rotation``. A :class:`LoadPoint` is a node
+  tied to a body's rigid set where a step's ``point_force_N`` is applied (a tendon's pull at its
+  insertion: the point moves with the body, the force keeps its direction).
 * Output: the reference nodes' RF and U (``*NODE PRINT``, .dat), and U and S at the nodes of
   every deformable contact surface — of every deformable part with ``SolidModel.volume_output``
   (``*NODE FILE``, .frd; the slaves' are read), contact COPEN/CPRESS
@@ -49,6 +51,7 @@ __all__ = [
     "DeckNumbering",
     "corner_volumes",
     "layer_penalty_MPa_per_mm",
+    "LoadPoint",
     "LoadStep",
     "Part",
     "Section",
@@ -269,6 +272,18 @@ class Spring:
 
 
 @dataclass(frozen=True)
+class LoadPoint:
+    """A node at ``point_mm`` (as built) tied to the rigid body of ``part`` (a rigid part, or a bone set's
+    reference node), where a step's ``point_force_N[name]`` acts: a tendon's insertion. The node moves with the
+    body (so the force's moment about the reference node follows the body's turn); the force keeps its direction
+    in space (a ``*CLOAD``). ``name``: letters, digits and ``_``."""
+
+    name: str
+    part: str
+    point_mm: np.ndarray
+
+
+@dataclass(frozen=True)
 class LoadStep:
     """One static step.
 
@@ -278,6 +293,7 @@ class LoadStep:
     (its rotation node's degrees of freedom; only with ``SolidModel.free_rotation``, where a rotation
     given in neither is free). ``increments`` is
     (initial, minimum) as fractions of the step; ``max_increments`` its ``INC=``.
+    ``point_force_N[name]``: (3,) N on the :class:`LoadPoint` ``name`` (absent: no load there in this step).
     """
 
     name: str
@@ -288,6 +304,7 @@ class LoadStep:
     increments: tuple[float, float] = (1.0, 1e-4)
     max_increments: int = 100
     nlgeom: bool = False
+    point_force_N: dict[str, tuple] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -301,6 +318,7 @@ class SolidModel:
     free_rotation: bool = False
     title: str = "articular 3-D contact"
     springs: tuple[Spring, ...] = ()
+    load_points: tuple[LoadPoint, ...] = ()
     volume_output: bool = False     # U and S at every node of the deformable parts, not only the contact nodes
 
     def part(self, name: str) -> Part:
@@ -320,6 +338,7 @@ class DeckNumbering:
     reference_node: dict[str, int]
     rotation_node: dict[str, int]
     spring_nodes: dict[str, tuple[int, int]] = field(default_factory=dict)
+    load_point_nodes: dict[str, int] = field(default_factory=dict)
 
 
 def layer_penalty_MPa_per_mm(material, element_mm: float) -> float:
@@ -507,6 +526,15 @@ def _check_model(model: SolidModel) -> None:
             raise InputError(f"spring {sp.name!r}: elongations must increase strictly")
         if not sp.length_mm > 0:
             raise InputError(f"spring {sp.name!r}: its ends coincide")
+    point_names = [lp.name for lp in model.load_points]
+    if len(set(n.upper() for n in point_names)) != len(point_names):
+        raise InputError(f"load point names must be unique, ignoring case: {point_names}")
+    for lp in model.load_points:
+        if not model.part(lp.part).has_reference:
+            raise InputError(f"load point {lp.name!r}: {lp.part!r} needs a rigid part or a bone set to tie it to")
+        x = np.asarray(lp.point_mm, float)
+        if x.shape != (3,) or not np.all(np.isfinite(x)):
+            raise InputError(f"load point {lp.name!r}: point_mm must be 3 finite numbers (mm)")
     _check_set_names(model)
     if not model.steps:
         raise InputError("the model has no load step")
@@ -515,6 +543,9 @@ def _check_model(model: SolidModel) -> None:
             if not model.part(part).has_reference:
                 raise InputError(f"step {st.name!r}: loads go on reference nodes (rigid parts, bone sets); {part!r} "
                                  "has none")
+        unknown = sorted(set(st.point_force_N) - set(point_names))
+        if unknown:
+            raise InputError(f"step {st.name!r}: point forces on {unknown}, which are not load points {point_names}")
         if (st.rotation_rad or st.moment_Nmm) and not model.free_rotation:
             raise InputError(f"step {st.name!r}: rotations and moments need SolidModel(free_rotation=True) (rotations "
                              "are held otherwise)")
@@ -584,6 +615,10 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
     for sp in model.springs:
         spring_nodes[sp.name] = (extra + 1, extra + 2)
         extra += 2
+    point_nodes = {}
+    for lp in model.load_points:
+        point_nodes[lp.name] = extra + 1
+        extra += 1
     L.append("*NODE, NSET=NALL")
     for p in model.parts:
         o = node_offset[p.name]
@@ -597,6 +632,9 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
         for node, x in zip(spring_nodes[sp.name], (sp.point_a_mm, sp.point_b_mm)):
             x = np.asarray(x, float)
             L.append(f"{node}, {_g(x[0])}, {_g(x[1])}, {_g(x[2])}")
+    for lp in model.load_points:
+        x = np.asarray(lp.point_mm, float)
+        L.append(f"{point_nodes[lp.name]}, {_g(x[0])}, {_g(x[1])}, {_g(x[2])}")
     for p in model.parts:
         L.append(f"*ELEMENT, TYPE={p.element_type}, ELSET={p.name.upper()}")
         o, e0 = node_offset[p.name], elem_offset[p.name]
@@ -613,12 +651,14 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
     for sp in model.springs:
         ends.setdefault(sp.part_a, []).append(spring_nodes[sp.name][0])
         ends.setdefault(sp.part_b, []).append(spring_nodes[sp.name][1])
+    for lp in model.load_points:
+        ends.setdefault(lp.part, []).append(point_nodes[lp.name])
     for p in model.parts:
         o = node_offset[p.name]
         L += [f"*NSET, NSET={p.name.upper()}_N"] + _ids(np.arange(len(p.nodes_mm)) + o + 1)
         for name, ids in p.node_sets.items():
             L += [f"*NSET, NSET={p.name.upper()}_{name.upper()}"] + _ids(np.asarray(ids) + o + 1)
-        if p.name in ends:            # the springs' ends on this body join its rigid body's node set
+        if p.name in ends:            # the springs' ends and load points on this body join its rigid body's set
             tied = "N" if p.rigid else p.bone_set.upper()
             L += [f"*NSET, NSET={p.name.upper()}_{tied}"] + _ids(ends[p.name])
     for sp in model.springs:
@@ -679,6 +719,8 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
                         bc.append(f"{node}, {d + 1}, {d + 1}, {_g(dv)}")
                     elif fv is not None and np.isfinite(fv):
                         loads.append(f"{node}, {d + 1}, {_g(fv)}")
+        for name, f in st.point_force_N.items():
+            loads += [f"{point_nodes[name]}, {d + 1}, {_g(float(f[d]))}" for d in range(3) if float(f[d]) != 0.0]
         # OP=NEW replaces every earlier boundary: the supports and held rotations are repeated
         L.append("*BOUNDARY, OP=NEW")
         for s in model.supports:
@@ -698,4 +740,4 @@ def write_deck(model: SolidModel, path: str | os.PathLike) -> DeckNumbering:
                 L += ["*NODE FILE, NSET=CONTACT_NODES", "U, S", "*CONTACT FILE", "CDIS, CSTR"]
         L.append("*END STEP")
     Path(path).write_text("\n".join(L) + "\n")
-    return DeckNumbering(node_offset, {k: v for k, v in elem_offset.items()}, ref, rot, spring_nodes)
+    return DeckNumbering(node_offset, {k: v for k, v in elem_offset.items()}, ref, rot, spring_nodes, point_nodes)

@@ -19,6 +19,10 @@ One bone is loaded (``Joint.loaded``); the others are held.
   applied; held directions stay at the approach's value (zero for the fixed bones); rotations are held
   unless the instant frees some (about the loaded bone's :func:`reference_point`, with a moment). A
   displacement instant is one step;
+* a tendon (:class:`Tendon`) pulls the loaded bone at its insertion toward its origin or last pulley with the
+  instant's tension (``LoadInstant.tendon_force_N``): in FE a node tied to the bone's rigid body carries the
+  force (:class:`~articular.fe.solid3d.deck.LoadPoint`), so its moment follows the bone's turn; the direction is
+  the line as built, in FE and EF alike (the solved pose's turn of that line is reported);
 * ligaments become CalculiX ``SPRINGA`` elements (:class:`~articular.fe.solid3d.deck.Spring`) whose table is
   Blankevoort's law (:func:`blankevoort_table`) or a measured force–elongation curve (:meth:`Ligament.table`);
 * :class:`Region` s name parts of a slave layer (one side of a plane) read out like layers.
@@ -41,7 +45,7 @@ import numpy as np
 from articular.errors import ArticularError, InputError
 
 __all__ = ["APPROACH_FRACTION", "Bone", "Contact", "Joint", "Layer", "Ligament", "LoadInstant", "Region", "Stratum",
-           "blankevoort_table", "confined_modulus_MPa", "ef_layers", "ef_warnings", "joint_ef", "joint_model",
+           "Tendon", "blankevoort_table", "confined_modulus_MPa", "ef_layers", "ef_warnings", "joint_ef", "joint_model",
            "reference_point", "refined"]
 
 #: The approach step drives the loaded bone to the EF's pose at this fraction of the instant's load (the default
@@ -146,11 +150,39 @@ class Ligament:
 
 
 @dataclass(frozen=True)
+class Tendon:
+    """A tendon's pull on the loaded bone: at ``insertion_mm`` (on the bone, as built) along the line toward
+    ``toward_mm`` (its origin or the last pulley it wraps over, fixed in the joint's frame; mm). An instant gives
+    its tension (``LoadInstant.tendon_force_N``). The direction is that line as built, kept while the bone moves
+    (FE's ``*CLOAD``); the point moves with the bone."""
+
+    name: str
+    insertion_mm: np.ndarray
+    toward_mm: np.ndarray
+
+    @property
+    def direction(self) -> np.ndarray:
+        d = np.asarray(self.toward_mm, float) - np.asarray(self.insertion_mm, float)
+        return d / np.linalg.norm(d)
+
+    def turn_deg(self, pose: np.ndarray) -> float:
+        """The angle (degrees) between the applied direction and the line from the insertion at ``pose`` (4 × 4,
+        the loaded bone's) to ``toward_mm``: how far a follower tendon would have turned."""
+        x = pose[:3, :3] @ np.asarray(self.insertion_mm, float) + pose[:3, 3]
+        d = np.asarray(self.toward_mm, float) - x
+        c = float(np.clip(d @ self.direction / np.linalg.norm(d), -1.0, 1.0))
+        return float(np.degrees(np.arccos(c)))
+
+
+@dataclass(frozen=True)
 class LoadInstant:
     """One load case of the loaded bone: a force (N; ``free`` its free translations, the others held) or a
     displacement (mm; ``None`` for a free direction). Rotations about x, y, z through the bone's reference
     point (:func:`reference_point`) are held but those in ``free_rotations``, which carry ``moment_Nmm``
-    (N·mm about that point; zero where not given)."""
+    (N·mm about that point; zero where not given). A force instant may add tendon tensions
+    (``tendon_force_N``: (tendon name, N) pairs of the joint's :class:`Tendon` s), alone (``force_N`` zero) or
+    with the force; a tendon's component along a held translation or its moment about a held rotation goes to
+    the support."""
 
     name: str
     force_N: tuple[float, float, float] | None = None
@@ -158,6 +190,7 @@ class LoadInstant:
     free: tuple[bool, bool, bool] = (True, True, True)
     moment_Nmm: tuple[float, float, float] = (0.0, 0.0, 0.0)
     free_rotations: tuple[bool, bool, bool] = (False, False, False)
+    tendon_force_N: tuple[tuple[str, float], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -193,6 +226,7 @@ class Joint:
     load_increments: int = 4
     approach_fraction: float = 0.05
     regions: tuple[Region, ...] = ()
+    tendons: tuple[Tendon, ...] = ()
     source: str = ""
     notes: dict = field(default_factory=dict)
 
@@ -209,6 +243,16 @@ class Joint:
                     return b, lay
         raise InputError(f"{self.source or 'joint'}: no layer {name!r}; layers: "
                          f"{[lay.name for b in self.bones for lay in b.layers]}")
+
+    def tendon(self, name: str) -> Tendon:
+        for t in self.tendons:
+            if t.name == name:
+                return t
+        raise InputError(f"{self.source or 'joint'}: no tendon {name!r}; tendons: {[t.name for t in self.tendons]}")
+
+    def tendon_loads(self, instant: LoadInstant) -> list[tuple[Tendon, np.ndarray]]:
+        """Each tendon the instant tensions with its force vector (N, along its direction as built)."""
+        return [(self.tendon(n), float(f) * self.tendon(n).direction) for n, f in instant.tendon_force_N]
 
     def instant(self, name: str) -> LoadInstant:
         for i in self.instants:
@@ -388,17 +432,22 @@ class _PoseLoad:
     * the moment of the instant's force about the fixed ``about`` once the bone has moved: the FE applies the
       force at its reference node, which moves with the bone, whereas ``solve_equilibrium`` takes it through
       ``about``; the difference is (x_ref − about) × F (zero while the bone only moves along F, as with only the
-      load's direction free, and the review's case of a sideways slide turning the EF the wrong way otherwise).
+      load's direction free, and the review's case of a sideways slide turning the EF the wrong way otherwise);
+    * likewise each tendon's ``(x, f)`` in ``point_loads``: its force and its moment as built are in the solve's
+      load and moment; the FE's load node moves with the bone, which adds (R x + t − x) × f.
     """
 
-    def __init__(self, ligaments, loaded: str, about_mm: np.ndarray, load_N: np.ndarray):
+    def __init__(self, ligaments, loaded: str, about_mm: np.ndarray, load_N: np.ndarray, point_loads=()):
         self.ligs = [lg for lg in ligaments if loaded in (lg.bone_a, lg.bone_b)]
         self.loaded, self.about = loaded, np.asarray(about_mm, float)
         self.load = np.asarray(load_N, float)
+        self.point_loads = [(np.asarray(x, float), np.asarray(f, float)) for x, f in point_loads]
 
     def __call__(self, pose: np.ndarray):
         x_ref = pose[:3, :3] @ self.about + pose[:3, 3]
         F, M = np.zeros(3), np.cross(x_ref - self.about, self.load)
+        for x, f in self.point_loads:        # tendons: their force is in load_N, their moment as built in the moment
+            M += np.cross(pose[:3, :3] @ x + pose[:3, 3] - x, f)
         for lg in self.ligs:
             mine, other = ((lg.point_a_mm, lg.point_b_mm) if lg.bone_a == self.loaded else (lg.point_b_mm, lg.point_a_mm))
             x = pose[:3, :3] @ np.asarray(mine, float) + pose[:3, 3]
@@ -436,14 +485,28 @@ def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> 
     ef = ElasticFoundation(sa, sb, layer_a=EFLayer(ha, Ea, na), layer_b=EFLayer(hb, Eb, nb))
     about = reference_point(moving)
     if instant.force_N is not None:
+        import warnings
+
+        from articular.contact.equilibrium import HeldLoadWarning
+
         load = load_scale * np.asarray(instant.force_N, float)
-        pull = _PoseLoad(joint.ligaments, joint.loaded, about, load)
+        tendons = [(t, load_scale * f) for t, f in joint.tendon_loads(instant)]
+        total = load + sum((f for _, f in tendons), np.zeros(3))
+        moment = load_scale * np.asarray(instant.moment_Nmm, float)
+        for t, f in tendons:
+            moment = moment + np.cross(np.asarray(t.insertion_mm, float) - about, f)
+        pull = _PoseLoad(joint.ligaments, joint.loaded, about, load,
+                         [(t.insertion_mm, f) for t, f in tendons])
         axes = np.eye(3)[list(instant.free_rotations)]
-        eq = solve_equilibrium(ef, load, moment_Nmm=load_scale * np.asarray(instant.moment_Nmm, float),
-                               free_translations=instant.free, rotation_axes=axes if len(axes) else None,
-                               about_mm=about, extra_load=pull)
+        with warnings.catch_warnings():
+            # a tendon's component along a held translation goes to the support, as in the FE: reported below
+            warnings.simplefilter("ignore", HeldLoadWarning)
+            eq = solve_equilibrium(ef, total, moment_Nmm=moment, free_translations=instant.free,
+                                   rotation_axes=axes if len(axes) else None, about_mm=about, extra_load=pull)
         state, pose = eq.state, eq.pose_a
         info = {"residual_N": float(eq.residual_N), "residual_Nmm": float(eq.residual_Nmm)}
+        if tendons:
+            info["tendon_turn_deg"] = {t.name: t.turn_deg(pose) for t, _ in tendons}
     else:
         pose = np.eye(4)
         pose[:3, 3] = [0.0 if v is None else load_scale * float(v) for v in instant.displacement_mm]
@@ -477,7 +540,8 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
     bone interface, for the cartilage's von Mises stress) hold wedges, nodes, thickness percentiles and the
     SPEC §5.2 quality report per layer, and the approach.
     """
-    from articular.fe.solid3d.deck import ContactPair, LoadStep, SolidModel, Spring, layer_penalty_MPa_per_mm
+    from articular.fe.solid3d.deck import (ContactPair, LoadPoint, LoadStep, SolidModel, Spring,
+                                           layer_penalty_MPa_per_mm)
     from articular.fe.solid3d.quality import quality_report
 
     n_layers = int(element_layers or joint.element_layers)
@@ -496,6 +560,8 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
                                     penalty_MPa_per_mm=layer_penalty_MPa_per_mm(ls.law, edge), friction=float(c.friction)))
     springs = tuple(Spring(lg.name, lg.bone_a, np.asarray(lg.point_a_mm, float), lg.bone_b,
                            np.asarray(lg.point_b_mm, float), *lg.table()) for lg in joint.ligaments)
+    tendon_loads = joint.tendon_loads(instant) if instant.force_N is not None else []
+    points = tuple(LoadPoint(f"TENDON_{t.name}", joint.loaded, np.asarray(t.insertion_mm, float)) for t, _ in tendon_loads)
     held = {b.name: (0.0, 0.0, 0.0) for b in joint.bones if b.name != joint.loaded}
     info: dict = {}
     turns = any(instant.free_rotations)
@@ -532,6 +598,7 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
                           force_N={joint.loaded: tuple(float(v) if f else None
                                                        for f, v in zip(instant.free, instant.force_N))},
                           rotation_rad=rot.get("load", {}), moment_Nmm=moment,
+                          point_force_N={f"TENDON_{t.name}": tuple(float(v) for v in f) for t, f in tendon_loads},
                           nlgeom=joint.nlgeom, increments=(1.0 / max(1, joint.load_increments), 1e-4)))
         info["approach_mm"] = a.tolist()
         if turns:
@@ -543,7 +610,7 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
         steps = (LoadStep("displacement", displacement_mm={joint.loaded: d, **held}, nlgeom=joint.nlgeom,
                           increments=(1.0 / max(1, joint.load_increments), 1e-4)),)
     model = SolidModel(tuple(parts), tuple(contacts), (), steps, title=f"{joint.name}: {instant.name}",
-                       volume_output=volume_output, springs=springs, free_rotation=turns)
+                       volume_output=volume_output, springs=springs, free_rotation=turns, load_points=points)
     info.update({"element_layers": {lay.name: lay.element_layers or n_layers for b in joint.bones for lay in b.layers},
                  "wedges": {n: len(m.elements) for n, m in meshes.items()},
                  "nodes": int(sum(len(p.nodes_mm) for p in parts)),
