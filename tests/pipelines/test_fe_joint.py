@@ -755,3 +755,53 @@ def test_a_tendon_on_a_held_bone_is_refused(tmp_path):
     path = write_flat_joint(tmp_path, ligament=text)
     with pytest.raises(InputError, match="pulls the loaded bone 'upper'"):
         read_joint(path)
+
+
+def _closed_bottom_block(folder) -> None:
+    """The bottom plate as a closed 10 × 10 × 2 mm block (top at z = 0), its faces about 1.25 mm."""
+    import trimesh
+
+    box = trimesh.creation.box(extents=(SIDE_MM, SIDE_MM, 2.0))
+    box.apply_translation((SIDE_MM / 2, SIDE_MM / 2, -1.0))
+    v, f = trimesh.remesh.subdivide_to_size(box.vertices, box.faces, max_edge=1.3)
+    trimesh.Trimesh(v, f).export(folder / "block.stl")
+
+
+@needs_ccx
+def test_a_closed_layer_facing_its_partner_is_its_top_with_its_height_as_thickness(tmp_path):
+    """``articular_facing`` (a meniscus' femoral side): the bottom plate given as a closed 2 mm block facing +z
+    is the 2 mm layer of the closed form — the same approach and pressure in FE and EF."""
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    _closed_bottom_block(tmp_path)
+    path = write_flat_joint(tmp_path)
+    path.write_text(path.read_text().replace('surface = "bottom.stl"\nthickness_mm = 2.0',
+                                             'surface = "block.stl"\narticular_facing = [0.0, 0.0, 1.0]'))
+    j = read_joint(path)
+    _, lay = j.layer("bottom_layer")
+    # only the top faces (the sides are 90° from +z, beyond the 70° of a meniscus' femoral side)
+    assert np.allclose(lay.surface.vertices[:, 2], 0.0) and lay.surface.area == pytest.approx(SIDE_MM ** 2)
+    assert lay.thickness_mm == pytest.approx(2.0, abs=1e-9)
+    case = run_joint(j, tmp_path / "out", figures=False)["instants"][0]
+    assert case["converged"], case["message"]
+    assert -case["fe"]["translation_mm"][2] == pytest.approx(_closed_form_approach_mm(100.0), rel=0.02)
+    assert -case["ef"]["translation_mm"][2] == pytest.approx(_closed_form_approach_mm(100.0), rel=1e-3)
+    assert case["fe"]["layers"]["bottom_layer"]["mean_pressure_MPa"] == pytest.approx(1.0, rel=0.02)
+
+
+@pytest.mark.parametrize("replacement, message", [
+    ('surface = "bottom.stl"\narticular_facing = [0.0, 0.0, 1.0]', "must be a closed volume"),
+    ('surface = "block.stl"\narticular_facing = [0.0, 0.0, 0.0]', "not \\[0, 0, 0\\]"),
+    ('surface = "block.stl"\narticular_facing = [0.0, 0.0, 1.0]\nthickness_mm = 2.0', "exactly one of"),
+    ('surface = "block.stl"\narticular_facing = "up"', "three numbers"),
+])
+def test_bad_articular_facing_is_refused(tmp_path, replacement, message):
+    from articular.pipelines.fe_joint_file import read_joint
+
+    _closed_bottom_block(tmp_path)
+    path = write_flat_joint(tmp_path)
+    path.write_text(path.read_text().replace('surface = "bottom.stl"\nthickness_mm = 2.0', replacement))
+    with pytest.raises(InputError, match=message) as exc:
+        read_joint(path)
+    assert str(path) in str(exc.value)

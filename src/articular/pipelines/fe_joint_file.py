@@ -73,7 +73,8 @@ log = logging.getLogger(__name__)
 
 _JOINT_KEYS = {"name", "mesh_units", "loaded", "element_layers", "nlgeom", "load_increments", "reach_mm",
                "approach_fraction"}
-_LAYER_KEYS = {"name", "surface", "bone_surface", "thickness_mm", "material", "decimate_to_faces", "element_layers"}
+_LAYER_KEYS = {"name", "surface", "bone_surface", "thickness_mm", "articular_facing", "material", "decimate_to_faces",
+               "element_layers"}
 _STRATUM_KEYS = {"name", "thickness_mm", "material", "elements"}
 _LIGAMENT_KEYS = {"name", "bone_a", "point_a_mm", "bone_b", "point_b_mm", "stiffness_N", "slack_mm",
                   "reference_strain", "transition_strain", "force_elongation"}
@@ -210,10 +211,31 @@ def _layer(t: dict, base: Path, units: str, where: str):
                              "an open surface — decimate it before")
         v, f = decimate_closed(surface.vertices, surface.faces, n, name=str(t["surface"]))
         surface = Surface(v, f, name=name)
-    if ("bone_surface" in t) == ("thickness_mm" in t):
-        raise InputError(f"{where}: give exactly one of thickness_mm (uniform, mm) and bone_surface (per-face "
-                         "thickness from the bone under it)")
-    if "bone_surface" in t:
+    given = [k for k in ("thickness_mm", "bone_surface", "articular_facing") if k in t]
+    if len(given) != 1:
+        raise InputError(f"{where}: give exactly one of thickness_mm (uniform, mm), bone_surface (per-face thickness "
+                         "from the bone under it) and articular_facing (a closed meniscus: its faces facing that "
+                         f"direction, its height below them as thickness){'; got ' + ', '.join(given) if given else ''}")
+    if "articular_facing" in t:
+        from articular.geometry.knee import MENISCUS_TOP_MAX_ANGLE_DEG, meniscus_top
+
+        up = _vector(t["articular_facing"], f"{where}.articular_facing")
+        if not np.linalg.norm(up) > 0:
+            raise InputError(f"{where}.articular_facing: a direction (toward the partner bone), not [0, 0, 0]")
+        if not surface.is_closed:
+            raise InputError(f"{where}.articular_facing: {t['surface']} must be a closed volume (a meniscus), whose "
+                             "faces facing the partner are split off its base")
+        try:
+            surface, th = meniscus_top(surface, up / np.linalg.norm(up))
+        except InputError as exc:
+            raise InputError(f"{where}.articular_facing: {exc}") from None
+        thickness = np.asarray(th.thickness_mm, float)
+        source = (f"the closed volume's faces within {MENISCUS_TOP_MAX_ANGLE_DEG:g}° of {up.tolist()}, their height "
+                  "above its other faces as thickness")
+        missing = int(np.count_nonzero(th.missing))
+        if missing:
+            source += f"; {missing} faces without a base below took their neighbours' thickness"
+    elif "bone_surface" in t:
         bone = _read(_path(base, t["bone_surface"], f"{where}.bone_surface"), units, where)
         source = f"thickness from {t['bone_surface']}"
         if surface.is_closed:
