@@ -732,6 +732,7 @@ def test_a_tendon_above_the_plate_tilts_it_with_a_lever_that_follows_the_turn(tm
     (("pull", (5, 5, 900.0), (5, 5, -50)), "{ pull = 10.0 }", "off the bone"),
     (("pull", (5, 5, 0.1), (5, 5, -50)), "[10.0]", "a table of tensions"),
     (("pull", (5, 5, 0.1), (5, 45, 0.1)), "{ pull = 10.0 }", "no component along a free translation"),
+    (("pull", (5, 5, 0.1), (5, 5, -1e160)), "{ pull = 10.0 }", "longer than any tendon"),
 ])
 def test_bad_tendons_name_the_field_and_the_fix(tmp_path, tendon, tension, message):
     from articular.pipelines.fe_joint_file import read_joint
@@ -805,3 +806,62 @@ def test_bad_articular_facing_is_refused(tmp_path, replacement, message):
     with pytest.raises(InputError, match=message) as exc:
         read_joint(path)
     assert str(path) in str(exc.value)
+
+
+@needs_ccx
+def test_a_tendon_pulling_along_a_held_translation_turns_the_plate_about_its_moving_reference_node(tmp_path):
+    """The review's case: 100 N down at the reference point plus a tendon at r = (0, 2, 0) mm from it pulling
+    f = (0, 100, −10) N, z and the turn about x free, y held. The support that holds y acts at the moving reference
+    node, so the moment about it is M_x = r_y cos θ f_z − r_y sin θ f_y: θ = r_y f_z / (k I + r_y f_y)
+    = −0.00876 rad (a balance about the fixed point gave −0.0027 in EF). The support carries −f_y in FE and EF."""
+    from articular.pipelines.fe_joint import run_joint
+    from articular.pipelines.fe_joint_file import read_joint
+
+    T = float(np.hypot(100.0, 10.0))
+    instants = textwrap.dedent(f"""
+        [[instants]]
+        name = "held pull"
+        force_N = [0.0, 0.0, -100.0]
+        tendon_force_N = {{ pull = {T!r} }}
+        free = ["z"]
+        free_rotations = ["x"]
+    """)
+    j = read_joint(write_flat_joint(tmp_path, ligament=_tendon("pull", (5, 7, 0.1), (5, 47, -3.9)), instants=instants))
+    case = run_joint(j, tmp_path / "out", figures=False)["instants"][0]
+    assert case["converged"], case["message"]
+    k_inertia = 2.5 * SIDE_MM ** 4 / 12.0
+    theta = 2.0 * -10.0 / (k_inertia + 2.0 * 100.0)
+    # EF: the face centroids' 1 % of the tilt test; FE: its bonded layers' stiffening (4.9 %) — 8 % as there
+    assert case["ef"]["rotation_rad"][0] == pytest.approx(theta, rel=0.02)
+    assert case["fe"]["rotation_rad"][0] == pytest.approx(theta, rel=0.08)
+    # the held y: the support pulls back the tendon's 100 N (EF exact; FE from CalculiX's RF, its 5e-3 tolerance)
+    assert case["ef"]["support_force_N"] == pytest.approx([0.0, -100.0, 0.0], abs=1e-6)
+    assert case["fe"]["support_force_N"][1] == pytest.approx(-100.0, rel=5e-3)
+    assert case["fe"]["support_force_N"][2] == 0.0
+    # the supports act at the default reference point: warned about
+    assert any("default reference point" in w for w in case["warnings"])
+
+
+def test_the_approach_scales_a_tendon_like_a_force(tmp_path):
+    """The FE's approach goes to the EF pose at a fraction of the instant's load: the tendons' tensions scale with
+    it. A tendon through the reference point at 5 % is the force instant at 5 %, to the EF solver's round-off."""
+    from articular.fe.solid3d.joint import joint_ef
+    from articular.pipelines.fe_joint_file import read_joint
+
+    instants = textwrap.dedent("""
+        [[instants]]
+        name = "force"
+        force_N = [0.0, 0.0, -100.0]
+        free = ["z"]
+
+        [[instants]]
+        name = "tendon"
+        tendon_force_N = { pull = 100.0 }
+        free = ["z"]
+    """)
+    j = read_joint(write_flat_joint(tmp_path, ligament=_tendon("pull", (5, 5, 0.1), (5, 5, -50)), instants=instants))
+    force = joint_ef(j, j.instant("force"), load_scale=0.05)
+    tendon = joint_ef(j, j.instant("tendon"), load_scale=0.05)
+    assert tendon["translation_mm"][2] == pytest.approx(force["translation_mm"][2], rel=1e-9)
+    # and it is 5 N's approach, not 100 N's
+    assert -tendon["translation_mm"][2] == pytest.approx(_closed_form_approach_mm(5.0), rel=1e-3)

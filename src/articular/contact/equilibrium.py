@@ -111,8 +111,9 @@ _EXTRA_FD_STEP = (1e-4, 1e-6)
 
 
 class _Problem:
-    def __init__(self, model, load, moment, pose_a, pose_b, free, axes, about, primary, extra=None):
+    def __init__(self, model, load, moment, pose_a, pose_b, free, axes, about, primary, extra=None, about_moves=False):
         self.extra = extra
+        self.about_moves = about_moves
         self.model = model
         self.pose_a0 = pose_a
         self.pose_b = pose_b
@@ -138,6 +139,12 @@ class _Problem:
             T[:3, 3] = self.about - R @ self.about
         T[:3, 3] += t
         return T @ self.pose_a0
+
+    def translation(self, q: np.ndarray) -> np.ndarray:
+        """A's translation (3,) at ``q``: where ``about`` (rotated about itself) has moved."""
+        t = np.zeros(3)
+        t[self.free] = q[: self.n_t]
+        return t
 
     def side(self, q: np.ndarray) -> FaceResults:
         self.evals += 1
@@ -196,6 +203,8 @@ class _Problem:
         p = res.pressure_MPa[on]
         k = res.stiffness_MPa_per_mm[on]
         r = surf.centroids[on] @ R.T + t - self.about
+        if self.about_moves and q is not None:
+            r = r - self.translation(q)          # moments about where ``about`` has moved with A
         m = res.target_surface.face_normals[res.target_face[on]] @ res.target_pose[:3, :3].T
         if self.primary == "b":
             sign = 1.0  # force on A = +p a n_B
@@ -252,6 +261,7 @@ def solve_equilibrium(
     stall_rtol: float = 2e-3,
     max_iter: int = 60,
     extra_load=None,
+    about_moves: bool = False,
 ) -> EquilibriumResult:
     """Find A's pose at which the EF contact force balances an external load on A.
 
@@ -296,6 +306,11 @@ def solve_equilibrium(
         to a small rigid motion of A (translation mm, then rotation rad about ``about_mm``) —
         and forward differences (``_EXTRA_FD_STEP``) otherwise.
         ``EquilibriumResult.force_on_a_N`` stays the contact's force alone.
+    about_moves : bool
+        ``False`` (default): moments are balanced about the fixed point ``about_mm``. ``True``: about where that
+        point of A has moved (``about_mm`` plus A's translation) — the balance of a rigid body whose held
+        translations are supports acting at its reference point (a reference node in FE): the supports then add
+        no moment, and ``load_N`` acts at that moving point. ``extra_load``'s moment must be about it as well.
 
     Returns
     -------
@@ -331,7 +346,7 @@ def solve_equilibrium(
         about = about @ Ta[:3, :3].T + Ta[:3, 3]
     else:
         about = as_array(about_mm, name="about_mm", shape=(3,))
-    prob = _Problem(model, load, moment, Ta, Tb, free, axes, about, primary, extra_load)
+    prob = _Problem(model, load, moment, Ta, Tb, free, axes, about, primary, extra_load, about_moves=bool(about_moves))
     n_dof = prob.n_t + len(axes)
     tol_f = rtol * float(np.linalg.norm(load)) + atol_N
     history: list[float] = []

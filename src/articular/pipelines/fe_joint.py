@@ -108,9 +108,11 @@ def _instant_warnings(joint, instant) -> list[str]:
             out.append(f"nlgeom with a linear law ({', '.join(linear)}): CalculiX then uses St Venant–Kirchhoff, which "
                        "softens and can collapse in compression (docs/fe3d.md); give those layers a hyperelastic law "
                        "(neo_hookean …) or set nlgeom = false")
-    # (a tendon's pull acts at its insertion: only force_N goes through the reference point)
+    # (a tendon's pull acts at its insertion: only force_N and the held translations' supports act at the reference
+    # point — the supports carry a tendon's held components)
+    pull = sum((f for _, f in joint.tendon_loads(instant)), np.zeros(3)) if instant.force_N is not None else np.zeros(3)
     if (any(instant.free_rotations) and joint.bone(joint.loaded).reference_mm is None
-            and np.any(np.asarray(instant.force_N, float) != 0)):
+            and (np.any(np.asarray(instant.force_N, float) != 0) or np.any(pull[~np.asarray(instant.free, bool)] != 0))):
         out.append(f"instant {instant.name}: rotations are free about the loaded bone's default reference point (the "
                    "centroid of its cut layers): with no moment, the contact's resultant passes through that point, so "
                    "it decides how the load is shared; give [bones.<name>] reference_mm (e.g. the knee centre)")
@@ -179,6 +181,7 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
                         "contact_force_on_loaded_bone_N": ef["contact_force_on_loaded_bone_N"],
                         "ligament_tension_N": ef["ligament_tension_N"], "crushed_faces": ef["crushed_faces"],
                         "tendon_turn_deg": ef.get("tendon_turn_deg", {}),
+                        "support_force_N": ef.get("support_force_N"),
                         "layers": {n: {k: v for k, v in m.items() if not k.startswith("_")} for n, m in ef_layers.items()}}}
     if not result.converged:
         rec["hint"] = ("raise --timeout (each instant is tried again on a rerun)" if "timeout" in result.message else
@@ -198,14 +201,24 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
                      "ligament_tension_N": {k: float(v[-1]) for k, v in result.spring_force_N.items()},
                      "ligament_length_mm": {k: float(v[-1]) for k, v in result.spring_length_mm.items()},
                      "layers": {}}
+        if instant.force_N is not None:
+            # RF is the bone's elements' and springs' force reversed (joint_ef's notes): the held translations'
+            # supports exert what the loads applied at the reference node and at the tendons' nodes leave
+            applied = np.asarray(instant.force_N, float) * np.asarray(instant.free, float)
+            applied = applied + sum((f for _, f in joint.tendon_loads(instant)), np.zeros(3))
+            support = np.asarray(ref_f, float) - applied
+            support[np.asarray(instant.free, bool)] = 0.0
+            rec["fe"]["support_force_N"] = support.tolist()
         if instant.tendon_force_N:
             rec["fe"]["tendon_turn_deg"] = _tendon_turns(joint, instant, rec["fe"])
-            for name, deg in {**rec["ef"]["tendon_turn_deg"], **rec["fe"]["tendon_turn_deg"]}.items():
-                if deg > TENDON_TURN_DEG:
-                    rec["warnings"].append(f"tendon {name}: at the solved pose its line to toward_mm has turned "
-                                           f"{deg:.1f}° from the direction applied (the line as built, in FE and EF "
-                                           "alike): build the joint nearer the loaded pose")
-                    break
+            ef_turns = rec["ef"]["tendon_turn_deg"]
+            turned = {n: max(d, ef_turns.get(n, 0.0)) for n, d in rec["fe"]["tendon_turn_deg"].items()}
+            turned = {n: d for n, d in turned.items() if d > TENDON_TURN_DEG}
+            if turned:
+                rec["warnings"].append("tendon(s) " + ", ".join(f"{n} ({d:.1f}°)" for n, d in turned.items())
+                                       + ": at the solved pose the line to toward_mm has turned that far from the "
+                                       "direction applied (the line as built, in FE and EF alike): build the joint "
+                                       "nearer the loaded pose")
         turn = float(np.linalg.norm(rec["fe"]["rotation_rad"]))
         if turn > LARGE_TURN_RAD and not joint.nlgeom:
             rec["warnings"].append(f"the loaded bone turned {turn:.3f} rad in linear geometry, where CalculiX takes the "

@@ -16,7 +16,9 @@ word). The file is data: it is parsed, never executed. Its keys (whole examples:
     [[bones.femur.layers]]
     name = "femoral_cartilage"
     surface = "label1.ply"       # an open articular surface, or a closed cartilage volume with bone_surface
-    bone_surface = "label5.ply"  # per-face thickness from the bone (or thickness_mm = 2.0, uniform)
+    bone_surface = "label5.ply"  # per-face thickness from the bone (or thickness_mm = 2.0, uniform; or, for a
+                                 # closed meniscus, articular_facing = [0, 0, 1]: its faces within 70° of that
+                                 # direction, their height above its other faces as thickness)
     material = { law = "linear", E = 10.0, nu = 0.45 }
 
     [bones.femur]
@@ -92,6 +94,8 @@ RESERVED_NAMES = {"n", "rest", "bone", "articular", "subchondral", "cartilage", 
 ISLAND_FRACTION = 0.1
 #: A ligament end farther than this from its bone's layers (as cut by reach_mm) is "off the bone".
 LIGAMENT_REACH_MM = 150.0
+#: A tendon's line from its insertion to its origin or pulley is shorter than this (mm).
+TENDON_REACH_MM = 1000.0
 
 
 def _unknown(table: dict, allowed: set, where: str) -> None:
@@ -274,7 +278,7 @@ def _tendons(items, loaded: str, bone_points: dict, src: str) -> dict:
         name = tt["name"]
         if not isinstance(name, str) or not name.strip():
             raise InputError(f"{w}.name: a name for the tendon, e.g. \"FDP\"")
-        if name.lower() in {n.lower() for n in out}:
+        if name.casefold() in {n.casefold() for n in out}:
             raise InputError(f"{w}.name: two tendons are called {name!r} (ignoring case)")
         if tt["bone"] != loaded:
             raise InputError(f"{w}.bone: a tendon pulls the loaded bone {loaded!r}, got {tt['bone']!r} (on a held "
@@ -285,9 +289,14 @@ def _tendons(items, loaded: str, bone_points: dict, src: str) -> dict:
             raise InputError(f"{w}.insertion_mm: {d:.0f} mm from bone {loaded!r}'s layers (more than "
                              f"{LIGAMENT_REACH_MM:g} mm): off the bone — is it in the meshes' frame and units (mm)?")
         toward = _vector(tt["toward_mm"], f"{w}.toward_mm")
-        if not np.linalg.norm(toward - x) > 1.0:
+        with np.errstate(over="ignore"):          # a point far out of any frame: refused below, not warned
+            length = float(np.linalg.norm(toward - x))
+        if not length > 1.0:
             raise InputError(f"{w}.toward_mm: within 1 mm of the insertion; give the tendon's origin or the pulley it "
                              "leaves the bone toward, which sets its line of pull")
+        if not length <= TENDON_REACH_MM:
+            raise InputError(f"{w}.toward_mm: {length:.3g} mm from the insertion (more than {TENDON_REACH_MM:g} mm, "
+                             "longer than any tendon's line): is it in the meshes' frame and in mm?")
         out[name] = Tendon(name, x, toward)
     return out
 

@@ -426,28 +426,30 @@ def ef_layers(joint: Joint) -> dict[str, list]:
 
 
 class _PoseLoad:
-    """The pose-dependent loads on the loaded bone for the EF's ``extra_load``, as the FE applies them:
+    """The pose-dependent loads on the loaded bone for the EF's ``extra_load``, as the FE applies them, with
+    moments about the bone's moved reference point ``x_ref`` (the solve runs with ``about_moves``: the FE's
+    reference node carries the instant's force and the held translations' supports, which then add no moment):
 
-    * the ligaments' pull (the other bones fixed);
-    * the moment of the instant's force about the fixed ``about`` once the bone has moved: the FE applies the
-      force at its reference node, which moves with the bone, whereas ``solve_equilibrium`` takes it through
-      ``about``; the difference is (x_ref − about) × F (zero while the bone only moves along F, as with only the
-      load's direction free, and the review's case of a sideways slide turning the EF the wrong way otherwise);
-    * likewise each tendon's ``(x, f)`` in ``point_loads``: its force and its moment as built are in the solve's
-      load and moment; the FE's load node moves with the bone, which adds (R x + t − x) × f.
+    * the ligaments' pull (the other bones fixed), at the ligaments' moved ends;
+    * each tendon's ``(x, f)`` in ``point_loads``: its force and its moment as built, (x − about) × f, are in the
+      solve's load and moment; the FE's load node moves with the bone, so the lever becomes R (x − about): this
+      adds (R (x − about) − (x − about)) × f.
+
+    (A first version took moments about the fixed ``about`` and added (x_ref − about) × F for the instant's
+    force; it left out the supports' moment (x_ref − about) × R_support, which a tendon pulling along a held
+    translation made visible: the EF turned 3.3 × too little, a review's case, now a test.)
     """
 
-    def __init__(self, ligaments, loaded: str, about_mm: np.ndarray, load_N: np.ndarray, point_loads=()):
+    def __init__(self, ligaments, loaded: str, about_mm: np.ndarray, point_loads=()):
         self.ligs = [lg for lg in ligaments if loaded in (lg.bone_a, lg.bone_b)]
         self.loaded, self.about = loaded, np.asarray(about_mm, float)
-        self.load = np.asarray(load_N, float)
         self.point_loads = [(np.asarray(x, float), np.asarray(f, float)) for x, f in point_loads]
 
     def __call__(self, pose: np.ndarray):
         x_ref = pose[:3, :3] @ self.about + pose[:3, 3]
-        F, M = np.zeros(3), np.cross(x_ref - self.about, self.load)
+        F, M = np.zeros(3), np.zeros(3)
         for x, f in self.point_loads:        # tendons: their force is in load_N, their moment as built in the moment
-            M += np.cross(pose[:3, :3] @ x + pose[:3, 3] - x, f)
+            M += np.cross(pose[:3, :3] @ (x - self.about) - (x - self.about), f)
         for lg in self.ligs:
             mine, other = ((lg.point_a_mm, lg.point_b_mm) if lg.bone_a == self.loaded else (lg.point_b_mm, lg.point_a_mm))
             x = pose[:3, :3] @ np.asarray(mine, float) + pose[:3, 3]
@@ -455,7 +457,7 @@ class _PoseLoad:
             L = float(np.linalg.norm(d))
             f = float(lg.tension_N(L)) * d / L
             F += f
-            M += np.cross(x - self.about, f)
+            M += np.cross(x - x_ref, f)
         return F, M
 
 
@@ -464,10 +466,16 @@ def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> 
     partners (:func:`ef_layers`), bone strata in series with each layer (:func:`_ef_constants`).
 
     Returns the loaded bone's reference point's translation (mm, ``translation_mm``), its rotation vector (rad),
-    the pose (4 × 4), ``contact_force_on_loaded_bone_N`` (what the contact pushes the loaded bone with; the FE's
-    ``reference_force_N`` is the load, its opposite at equilibrium along free directions), the contact metrics on
+    the pose (4 × 4), ``contact_force_on_loaded_bone_N`` (what the contact pushes the loaded bone with), for a
+    force instant ``support_force_N`` (what the held translations' supports exert at the reference point: the
+    part of the load, tendons included, that neither the contact nor the ligaments carry), the contact metrics on
     side b (area mm², peak, 2 mm² peak and mean pressure MPa), every ligament's tension (N; those between held
     bones keep their tension as built) and the state.
+
+    (The FE's ``reference_force_N`` is CalculiX's RF at the reference node, the force of the bone's elements and
+    springs on it reversed: along free directions the load applied there — with tendons, which load their own
+    nodes, the whole load — and along held ones the support's reaction less what enters at the tendons' nodes;
+    :func:`~articular.pipelines.fe_joint.run_joint` reports the FE's support force from it.)
     """
     from scipy.spatial.transform import Rotation
 
@@ -495,16 +503,21 @@ def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> 
         moment = load_scale * np.asarray(instant.moment_Nmm, float)
         for t, f in tendons:
             moment = moment + np.cross(np.asarray(t.insertion_mm, float) - about, f)
-        pull = _PoseLoad(joint.ligaments, joint.loaded, about, load,
-                         [(t.insertion_mm, f) for t, f in tendons])
+        pull = _PoseLoad(joint.ligaments, joint.loaded, about, [(t.insertion_mm, f) for t, f in tendons])
         axes = np.eye(3)[list(instant.free_rotations)]
         with warnings.catch_warnings():
-            # a tendon's component along a held translation goes to the support, as in the FE: reported below
-            warnings.simplefilter("ignore", HeldLoadWarning)
+            if tendons:   # a tendon's component along a held translation goes to the support (support_force_N)
+                warnings.simplefilter("ignore", HeldLoadWarning)
             eq = solve_equilibrium(ef, total, moment_Nmm=moment, free_translations=instant.free,
-                                   rotation_axes=axes if len(axes) else None, about_mm=about, extra_load=pull)
+                                   rotation_axes=axes if len(axes) else None, about_mm=about, extra_load=pull,
+                                   about_moves=True)
         state, pose = eq.state, eq.pose_a
-        info = {"residual_N": float(eq.residual_N), "residual_Nmm": float(eq.residual_Nmm)}
+        lig_force, _ = pull(pose)
+        # what the held translations' supports exert at the reference point: the rest of the balance
+        support = -(total + eq.force_on_a_N + lig_force)
+        support[np.asarray(instant.free, bool)] = 0.0
+        info = {"residual_N": float(eq.residual_N), "residual_Nmm": float(eq.residual_Nmm),
+                "support_force_N": support.tolist()}
         if tendons:
             info["tendon_turn_deg"] = {t.name: t.turn_deg(pose) for t, _ in tendons}
     else:
@@ -561,7 +574,9 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
     springs = tuple(Spring(lg.name, lg.bone_a, np.asarray(lg.point_a_mm, float), lg.bone_b,
                            np.asarray(lg.point_b_mm, float), *lg.table()) for lg in joint.ligaments)
     tendon_loads = joint.tendon_loads(instant) if instant.force_N is not None else []
-    points = tuple(LoadPoint(f"TENDON_{t.name}", joint.loaded, np.asarray(t.insertion_mm, float)) for t, _ in tendon_loads)
+    # numbered, not named: a tendon's name is free text (it never names a CalculiX set)
+    points = tuple(LoadPoint(f"TENDON_{k}", joint.loaded, np.asarray(t.insertion_mm, float))
+                   for k, (t, _) in enumerate(tendon_loads))
     held = {b.name: (0.0, 0.0, 0.0) for b in joint.bones if b.name != joint.loaded}
     info: dict = {}
     turns = any(instant.free_rotations)
@@ -598,7 +613,8 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
                           force_N={joint.loaded: tuple(float(v) if f else None
                                                        for f, v in zip(instant.free, instant.force_N))},
                           rotation_rad=rot.get("load", {}), moment_Nmm=moment,
-                          point_force_N={f"TENDON_{t.name}": tuple(float(v) for v in f) for t, f in tendon_loads},
+                          point_force_N={f"TENDON_{k}": tuple(float(v) for v in f)
+                                         for k, (_, f) in enumerate(tendon_loads)},
                           nlgeom=joint.nlgeom, increments=(1.0 / max(1, joint.load_increments), 1e-4)))
         info["approach_mm"] = a.tolist()
         if turns:
