@@ -808,6 +808,104 @@ def test_bad_articular_facing_is_refused(tmp_path, replacement, message):
     assert str(path) in str(exc.value)
 
 
+def _calibration(tmp_path, value: float, engine: str = "", extra: str = "") -> object:
+    (tmp_path / "cal.toml").write_text(textwrap.dedent(f"""
+        model = "joint.toml"
+        {engine}
+        [[free]]
+        name = "E_bottom"
+        keys = ["bones.lower.layers.bottom_layer.material.E"]
+        lower = 2.0
+        upper = 80.0
+        unit = "MPa"
+
+        [[measurement]]
+        instant = "100 N"
+        quantity = "approach_mm"
+        value = {value!r}
+    """) + textwrap.dedent(extra))
+    return tmp_path / "cal.toml"
+
+
+def test_calibrate_a_joint_layer_from_its_approach_in_ef(tmp_path):
+    """``articular calibrate`` on a joint file: the bottom layer's E from the plates' approach at 100 N. The EF is
+    the closed form, 0.1 + p (h₁/E₁ + h₂/E₂): 0.4 mm is E₂ = 20 MPa exactly (the solver's tolerance)."""
+    from articular.pipelines.calibration import run_calibration
+    from articular.pipelines.fe_joint_file import read_joint
+
+    write_flat_joint(tmp_path)
+    result, summary = run_calibration(_calibration(tmp_path, 0.4, 'engine = "articular"'), out_dir=tmp_path / "o")
+    assert summary["model_kind"] == "3-D FE joint" and summary["engine"] == "articular (EF)"
+    assert result.values["E_bottom"] == pytest.approx(20.0, rel=1e-4)
+    assert result.solves <= 10
+    # the calibrated joint file runs from the output folder: its meshes named from there, E set, the rest kept
+    j = read_joint(tmp_path / "o" / "calibrated_model.toml")
+    assert j.layer("bottom_layer")[1].law.E == pytest.approx(20.0, rel=1e-4)
+    assert j.layer("top_layer")[1].law.E == 5.0 and j.instants[0].force_N == (0.0, 0.0, -100.0)
+    # and from the command line, the FE's engine swapped for the EF's
+    import json
+
+    from typer.testing import CliRunner
+
+    from articular.cli.main import app
+
+    _calibration(tmp_path, 0.4)
+    r = CliRunner().invoke(app, ["calibrate", str(tmp_path / "cal.toml"), "--engine", "articular", "--json"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(r.stdout)["free"][0]["value"] == pytest.approx(20.0, rel=1e-4)
+
+
+@needs_ccx
+def test_calibrate_a_joint_layer_in_fe_recovers_the_constant_of_a_synthetic_measurement(tmp_path):
+    """The FE's own approach at E₂ = 20 MPa as the measurement: the calibration by CalculiX finds E₂ again to 1 %
+    (#13: constants recovered from synthetic data made by the solver)."""
+    from dataclasses import replace
+
+    from articular.fe.materials import material_from_dict
+    from articular.pipelines.calibration import run_calibration
+    from articular.pipelines.fe_joint import instant_measures
+    from articular.pipelines.fe_joint_file import read_joint
+
+    j = read_joint(write_flat_joint(tmp_path))
+    bone, lay = j.layer("bottom_layer")
+    stiff = replace(lay, law=material_from_dict("linear", {"E": 20.0, "nu": 0.0}))
+    j20 = replace(j, bones=tuple(replace(b, layers=(stiff,)) if b is bone else b for b in j.bones))
+    measured = instant_measures(j20, j20.instants[0])["approach_mm"]
+    # the penalty's overclosure makes it a little more than the closed form's 0.4 mm
+    assert measured == pytest.approx(0.4, rel=0.01) and measured > 0.4
+    result, summary = run_calibration(_calibration(tmp_path, measured))
+    assert summary["engine"] == "calculix"
+    assert result.values["E_bottom"] == pytest.approx(20.0, rel=0.01)
+    assert result.solves <= 10
+
+
+@pytest.mark.parametrize("extra, words", [
+    ('[[measurement]]\ninstant = "200 N"\nquantity = "approach_mm"\nvalue = 0.3\n', "no instant '200 N'"),
+    ('[[measurement]]\ninstant = "100 N"\nquantity = "contact_area_mm2"\nvalue = 90.0\n', "is a layer's"),
+    ('[[measurement]]\ninstant = "100 N"\nquantity = "contact_area_mm2"\nlayer = "top_layer"\nvalue = 90.0\n',
+     "read out by no contact"),
+    ('[[measurement]]\ninstant = "100 N"\nquantity = "force_N"\nvalue = 90.0\n', "prescribes the force"),
+    ('[[measurement]]\ninstant = "100 N"\nquantity = "approach_mm"\nvalue = 0.3\n', "measured twice"),
+    ('[[measurement]]\ninstant = "100 N"\nquantity = "stiffness"\nvalue = 0.3\n', "quantity must be one of"),
+])
+def test_bad_joint_calibrations_name_the_measurement(tmp_path, extra, words):
+    from articular.pipelines.calibration import load_calibration
+
+    write_flat_joint(tmp_path)
+    with pytest.raises(InputError, match=words):
+        load_calibration(_calibration(tmp_path, 0.4, extra=extra))
+
+
+def test_a_joint_calibration_key_must_name_a_constant(tmp_path):
+    from articular.pipelines.calibration import load_calibration
+
+    write_flat_joint(tmp_path)
+    path = _calibration(tmp_path, 0.4)
+    path.write_text(path.read_text().replace("bottom_layer.material.E", "bottom_layr.material.E"))
+    with pytest.raises(InputError, match="is not a number"):
+        load_calibration(path)
+
+
 @needs_ccx
 def test_a_tendon_pulling_along_a_held_translation_turns_the_plate_about_its_moving_reference_node(tmp_path):
     """The review's case: 100 N down at the reference point plus a tendon at r = (0, 2, 0) mm from it pulling

@@ -1294,9 +1294,9 @@ def knee_load(
 
 @app.command()
 def calibrate(
-    spec: Path = typer.Argument(..., help="Calibration TOML: model (an indentation study, a biphasic sample or an [ef] contact case), [[free]] constants, measurements."),
+    spec: Path = typer.Argument(..., help="Calibration TOML: model (an indentation study, a biphasic sample, an [ef] contact case or an fe3d joint file), [[free]] constants, measurements."),
     out: Optional[Path] = typer.Option(None, "--out", help="Folder for calibration.json, calibration.png, calibrated_model.toml."),
-    engine: Optional[EngineOpt] = typer.Option(None, "--engine", help="Solve the model with this engine instead of the file's."),
+    engine: Optional[EngineOpt] = typer.Option(None, "--engine", help="Solve the model with this engine instead of the file's (a joint file: calculix = its FE, articular = its EF)."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON on stdout (nothing else goes to stdout)."),
 ) -> None:
     """Calibrate material constants so that a model reproduces measurements (e.g. the SPEC knee's E at 511 N).

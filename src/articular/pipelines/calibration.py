@@ -5,7 +5,12 @@ indentation study (``articular indent``'s input, measured by ``depth_mm`` and ``
 biphasic sample (``articular biphasic``'s input, measured by ``time_s`` with ``displacement_mm``
 or ``force_N`` for the cylinders, ``depth_mm`` or ``force_N`` for the sphere), or an elastic-
 foundation contact case (an ``[ef]`` table of ``articular contact``'s options, measured by named
-quantities such as ``contact_area_mm2``; free keys ``ef.modulus_b`` …)::
+quantities such as ``contact_area_mm2``; free keys ``ef.modulus_b`` …), or a joint in 3-D FE (``articular
+fe3d``'s joint file, measured per instant: ``[[measurement]]`` with ``instant``, ``quantity`` — ``approach_mm``
+of a force instant, ``force_N`` of a displacement instant, or with ``layer`` a slave layer's (or region's)
+``contact_area_mm2``, ``peak_pressure_MPa`` … — and ``value``; free keys run through the file's arrays of tables
+by name, e.g. ``bones.femur.layers.femoral_cartilage.material.E``; solved by CalculiX, or by the joint's EF with
+``engine = "articular"``)::
 
     model = "knee_indent.toml"          # relative to this file
 
@@ -83,6 +88,9 @@ EF_QUANTITIES = ("contact_area_mm2", "peak_pressure_MPa", "peak_pressure_2mm2_MP
                  "max_depth_mm")
 #: The EF case's Jacobian step in ln c: its contact area counts faces and its equilibrium has a tolerance.
 EF_JACOBIAN_STEP = 1e-2
+#: A joint file in 3-D FE (articular fe3d), measured per instant by named quantities.
+JOINT = MeasurementKind("3-D FE joint", "quantity", "value", "uncertainty")
+_JOINT_MEASUREMENT_KEYS = {"instant", "quantity", "layer", "value", "uncertainty"}
 #: [ef] keys → analyse_contact's arguments (paths relative to the model file).
 _EF_KEYS = {"surface_a": "path_a", "surface_b": "path_b", "units": "units", "rigid_a": "rigid_a", "rigid_b": "rigid_b",
             "thickness_a": "thickness_a_mm", "thickness_b": "thickness_b_mm", "bone_a": "bone_a", "bone_b": "bone_b",
@@ -105,6 +113,7 @@ class CalibrationSpec:
     uncertainty: np.ndarray | None
     engine: str | None
     quantities: tuple[str, ...] = ()  # an EF case: what each measurement is
+    targets: tuple[tuple[str, str | None], ...] = ()  # a joint: each measurement's (instant, layer or None)
 
 
 def _num(where: str, key: str, v: Any, positive: bool = False) -> float:
@@ -146,11 +155,56 @@ def _model_spec(raw: dict, model_path: Path, overrides: dict, x_max: float):
         return biphasic_spec(apply_overrides(raw, overrides), source=str(model_path), base=model_path.parent)
     if _is_ef(raw):
         return _ef_arguments(apply_overrides(raw, overrides), model_path)
+    if _is_joint(raw):
+        from articular.pipelines.fe_joint_file import read_joint
+
+        return read_joint(model_path, data=_set_paths(raw, overrides))
     return spec_from_dict(apply_overrides(raw, {**overrides, "loading.depth": x_max}), source=str(model_path))
 
 
 def _is_ef(raw: dict) -> bool:
     return isinstance(raw.get("ef"), dict)
+
+
+def _is_joint(raw: dict) -> bool:
+    return isinstance(raw.get("joint"), dict)
+
+
+def _step(node: Any, part: str) -> Any:
+    """One segment of a key path: a table's key, or in an array of tables the one whose ``name`` it is (or its
+    index)."""
+    if isinstance(node, dict):
+        return node.get(part)
+    if isinstance(node, list):
+        named = [x for x in node if isinstance(x, dict) and x.get("name") == part]
+        if named:
+            return named[0]
+        if part.isdigit() and int(part) < len(node):
+            return node[int(part)]
+    return None
+
+
+def _lookup(raw: dict, key: str) -> Any:
+    node: Any = raw
+    for part in key.split("."):
+        node = _step(node, part)
+    return node
+
+
+def _set_paths(raw: dict, overrides: dict) -> dict:
+    """A deep copy of ``raw`` with each key path (through arrays of tables by name) set; each must exist."""
+    import copy
+
+    out = copy.deepcopy(raw)
+    for key, value in overrides.items():
+        *head, last = key.split(".")
+        node: Any = out
+        for part in head:
+            node = _step(node, part)
+        if not isinstance(node, dict) or last not in node:
+            raise InputError(f"{key}: no such constant in the model")
+        node[last] = value
+    return out
 
 
 def _ef_arguments(raw: dict, model_path: Path) -> dict:
@@ -184,6 +238,62 @@ def _ef_arguments(raw: dict, model_path: Path) -> dict:
     return args
 
 
+def _joint_measurements(path: Path, data: dict, points, quantities: list, targets: list, xs: list, ys: list,
+                        us: list) -> list:
+    """A joint's ``[[measurement]]`` tables (instant, quantity[, layer], value[, uncertainty]), appended to the
+    lists; returns no points left for the curve readers."""
+    from articular.pipelines.fe_joint import MEASURABLE, QUANTITIES
+
+    if "measurements" in data:
+        raise InputError(f"{path}: a joint is measured by [[measurement]] tables (instant, quantity[, layer], value"
+                         "[, uncertainty]), not a CSV")
+    seen = set()
+    for i, t in enumerate(points if isinstance(points, list) else [], start=1):
+        where = f"{path} [[measurement]] #{i}"
+        if not isinstance(t, dict) or (unknown := sorted(set(t) - _JOINT_MEASUREMENT_KEYS)):
+            raise InputError(f"{where}: a joint is measured by instant, quantity[, layer], value[, uncertainty]"
+                             + (f"; unknown key(s) {unknown}" if isinstance(t, dict) else ""))
+        instant, q, layer = t.get("instant"), t.get("quantity"), t.get("layer")
+        if not isinstance(instant, str) or not instant:
+            raise InputError(f"{where}: instant = \"NAME\" (one of the joint file's [[instants]])")
+        if q not in MEASURABLE:
+            raise InputError(f"{where}: quantity must be one of {list(MEASURABLE)}, got {q!r}")
+        if layer is not None and not isinstance(layer, str):
+            raise InputError(f"{where}: layer = \"NAME\" (a contact's slave layer, or LAYER:REGION)")
+        if layer is None and q not in ("approach_mm", "force_N"):
+            raise InputError(f"{where}: {q} is a layer's: give layer = \"NAME\" (a contact's slave layer)")
+        if layer is not None and q not in QUANTITIES:
+            raise InputError(f"{where}: {q} is the joint's, not a layer's; leave out layer")
+        if (instant, q, layer) in seen:
+            raise InputError(f"{where}: {q} of instant {instant!r}{' on ' + layer if layer else ''} is measured twice")
+        seen.add((instant, q, layer))
+        quantities.append(q)
+        targets.append((instant, layer))
+        xs.append(float(len(xs) + 1))  # the measurement's number
+        ys.append(_num(where, "value", t.get("value"), positive=True))
+        if "uncertainty" in t:
+            us.append(_num(where, "uncertainty", t["uncertainty"], positive=True))
+    return []
+
+
+def _check_joint_targets(path: Path, joint, quantities: list, targets: list) -> None:
+    """Each measurement names an instant of the joint, a read-out layer, and a quantity that instant has."""
+    readable = {c.slave for c in joint.contacts} | {f"{r.layer}:{r.name}" for r in joint.regions}
+    for i, (q, (name, layer)) in enumerate(zip(quantities, targets), start=1):
+        where = f"{path} [[measurement]] #{i}"
+        try:
+            instant = joint.instant(name)
+        except InputError as exc:
+            raise InputError(f"{where}: {exc}") from None
+        if layer is not None and layer not in readable:
+            raise InputError(f"{where}: layer {layer!r} is read out by no contact; one of {sorted(readable)}")
+        if layer is None and q == "approach_mm" and instant.force_N is None:
+            raise InputError(f"{where}: instant {name!r} prescribes the displacement; measure its force_N instead")
+        if layer is None and q == "force_N" and instant.force_N is not None:
+            raise InputError(f"{where}: instant {name!r} prescribes the force; measure its approach_mm instead (or "
+                             "a layer's force_N)")
+
+
 def load_calibration(path: str | Path) -> CalibrationSpec:
     """Parse and check a calibration TOML (data only: nothing in it is executed)."""
     from articular.fe.biphasic_spec import is_biphasic_sample
@@ -194,7 +304,7 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
     if unknown := sorted(set(data) - _TOP_KEYS):
         raise InputError(f"{path}: unknown key(s) {unknown}; expected {sorted(_TOP_KEYS)}")
     if not isinstance(data.get("model"), str):
-        raise InputError(f"{path}: model = \"MODEL.toml\" (an indentation study or a biphasic sample) is required")
+        raise InputError(f"{path}: model = \"MODEL.toml\" (an indentation study, a biphasic sample, an [ef] case or an fe3d joint file) is required")
     model_path = (path.parent / data["model"]).resolve()
     if not model_path.is_file():
         raise InputError(f"{path}: model {data['model']!r}: no such file {model_path}")
@@ -210,6 +320,8 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
             kind = BIPHASIC_CREEP if parsed.control == "force" else BIPHASIC_RELAXATION
     elif _is_ef(raw):
         kind = EF
+    elif _is_joint(raw):
+        kind = JOINT
     else:
         kind = INDENTATION
     free_tables = data.get("free")
@@ -226,9 +338,7 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
         if not (isinstance(keys, list) and keys and all(isinstance(k, str) and k for k in keys)):
             raise InputError(f"{where}: keys = [\"materials.tibial_cartilage.E\", …] (the model's TOML key paths it sets)")
         for k in keys:
-            node: Any = raw
-            for part in k.split("."):
-                node = node.get(part) if isinstance(node, dict) else None
+            node = _lookup(raw, k)
             if isinstance(node, bool) or not isinstance(node, (int, float)):
                 raise InputError(f"{where}: {k!r} is not a number in {model_path.name} "
                                  f"({'absent' if node is None else repr(node)}); name a constant the model sets")
@@ -245,7 +355,10 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
             raise InputError(f"{where}: {exc}") from None
     xs, ys, us = [], [], []
     quantities: list[str] = []
+    targets: list[tuple[str, str | None]] = []
     points = data.get("measurement", [])
+    if kind is JOINT:
+        points = _joint_measurements(path, data, points, quantities, targets, xs, ys, us)
     if kind is EF:
         if "measurements" in data:
             raise InputError(f"{path}: an EF case is measured by [[measurement]] tables (quantity, value"
@@ -294,9 +407,11 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
     x = np.asarray(xs)
     if np.any(x <= 0) or np.any(np.asarray(ys) <= 0):
         raise InputError(f"{path}: {kind.x} and {kind.y} must be > 0")
-    if kind is not EF and np.unique(x).size != x.size:
+    if kind not in (EF, JOINT) and np.unique(x).size != x.size:
         raise InputError(f"{path}: a {kind.x} is measured twice; give each once (average repeated tests)")
     engine = data.get("engine")
+    if engine is None and kind is JOINT:
+        engine = "calculix"
     if engine is not None and engine not in ("articular", "calculix"):
         raise InputError(f"{path}: engine must be \"articular\" or \"calculix\", got {engine!r}")
     shared = sorted({k for c in free for k in c.keys if sum(k in d.keys for d in free) > 1})
@@ -320,6 +435,8 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
     if kind in (BIPHASIC_CREEP, BIPHASIC_RELAXATION, SPHERE_CREEP, SPHERE_DEPTH) and x.max() > probe.end_s:
         raise InputError(f"{path}: a measurement at {x.max():g} s lies past the model's [loading] end = "
                          f"{probe.end_s:g} s; extend end")
+    if kind is JOINT:
+        _check_joint_targets(path, probe, quantities, targets)
     if kind is EF:
         for key in (p for c in free for p in c.keys):
             if not key.startswith("ef."):
@@ -327,7 +444,7 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
     order = np.argsort(x)
     return CalibrationSpec(source=path, model_path=model_path, model_raw=raw, kind=kind, free=tuple(free),
                            x=x[order], y=np.asarray(ys)[order], uncertainty=np.asarray(us)[order] if us else None,
-                           engine=engine, quantities=tuple(quantities))
+                           engine=engine, quantities=tuple(quantities), targets=tuple(targets))
 
 
 def _force_at(curve, depths: np.ndarray) -> np.ndarray:
@@ -355,6 +472,18 @@ def _force_at(curve, depths: np.ndarray) -> np.ndarray:
     return out
 
 
+def _relocate_meshes(joint_data: dict, base: Path, out: Path) -> None:
+    """The joint file's mesh paths (relative to ``base``) made relative to ``out``, in place."""
+    import os
+
+    for bone in (joint_data.get("bones") or {}).values():
+        for layer in (bone.get("layers") or []) if isinstance(bone, dict) else []:
+            for key in ("surface", "bone_surface"):
+                if isinstance(layer.get(key), str):
+                    target = Path(layer[key]) if Path(layer[key]).is_absolute() else base / layer[key]
+                    layer[key] = os.path.relpath(target.resolve(), Path(out).resolve())
+
+
 def toml_text(data: dict, _prefix: str = "") -> str:
     """A nested dict of tables, numbers, strings, booleans and lists of them as TOML text."""
     def value(v: Any) -> str:
@@ -368,14 +497,22 @@ def toml_text(data: dict, _prefix: str = "") -> str:
             return "[" + ", ".join(value(x) for x in v) + "]"
         raise InputError(f"cannot write {v!r} as TOML")
 
-    lines = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    def tables(v: Any) -> bool:           # an array of tables ([[name]])
+        return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
+
+    lines = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict) and not tables(v)]
     for k, v in data.items():
         if isinstance(v, dict):
             name = f"{_prefix}{k}"
             body = toml_text(v, name + ".")
-            if any(not isinstance(x, dict) for x in v.values()):
+            if any(not isinstance(x, dict) and not tables(x) for x in v.values()):
                 lines.append(f"\n[{name}]")
             lines.append(body)
+    for k, v in data.items():
+        if tables(v):
+            name = f"{_prefix}{k}"
+            for item in v:
+                lines += [f"\n[[{name}]]", toml_text(item, name + ".")]
     return "\n".join(line for line in lines if line != "")
 
 
@@ -404,6 +541,22 @@ def _evaluate(spec: CalibrationSpec, values: dict[str, float], engine: str | Non
         values = np.array([float(report[q]) for q in spec.quantities])
         return _Evaluation(np.arange(1, values.size + 1, dtype=float), values, values, "articular (EF)",
                            time.perf_counter() - t0)
+    if spec.kind is JOINT:
+        from articular.errors import ArticularError
+        from articular.pipelines.fe_joint import instant_measures
+
+        measured: dict[str, dict] = {}
+        for name, _ in spec.targets:
+            if name not in measured:
+                try:
+                    measured[name] = instant_measures(model, model.instant(name), engine=engine or "calculix")
+                except ArticularError as exc:
+                    raise InputError(f"the joint could not be solved with {shown}: {exc}; narrow the bounds to "
+                                     "values it can solve") from None
+        values = np.array([float(measured[n]["layers"][lay][q] if lay else measured[n][q])
+                           for q, (n, lay) in zip(spec.quantities, spec.targets)])
+        label = next(iter(measured.values()))["engine"]
+        return _Evaluation(np.arange(1, values.size + 1, dtype=float), values, values, label, time.perf_counter() - t0)
     if spec.kind is INDENTATION:
         from articular.fe.spec import run_spec
 
@@ -433,7 +586,7 @@ def run_calibration(path: str | Path, *, out_dir: str | Path | None = None, engi
     spec = load_calibration(path)
     out = check_output_dir(out_dir) if out_dir is not None else None
     engine = engine or spec.engine
-    if engine is not None and spec.kind is not INDENTATION:
+    if engine is not None and spec.kind not in (INDENTATION, JOINT):
         raise InputError(f"--engine {engine}: the {spec.kind.model} model {spec.model_path.name} runs on articular's "
                          "own solver only; drop --engine")
     runs: dict[tuple, _Evaluation] = {}
@@ -451,13 +604,16 @@ def run_calibration(path: str | Path, *, out_dir: str | Path | None = None, engi
 
     try:
         result = calibrate(lambda v: evaluate(v).predictions, spec.free, spec.y, uncertainty=spec.uncertainty,
-                           jacobian_step=EF_JACOBIAN_STEP if spec.kind is EF else 1e-4)
+                           jacobian_step=EF_JACOBIAN_STEP if spec.kind in (EF, JOINT) else 1e-4)
     except InputError as exc:
         raise InputError(f"{spec.source}: {exc}") from None
     best = evaluate(result.values)
     from articular.fe.spec import apply_overrides
 
-    calibrated = apply_overrides(spec.model_raw, tie(result.values, spec.free))
+    if spec.kind is JOINT:
+        calibrated = _set_paths(spec.model_raw, tie(result.values, spec.free))
+    else:
+        calibrated = apply_overrides(spec.model_raw, tie(result.values, spec.free))
     summary = {
         "calibration": str(spec.source), "model": str(spec.model_path), "model_kind": spec.kind.model,
         "engine": best.engine,
@@ -466,8 +622,10 @@ def run_calibration(path: str | Path, *, out_dir: str | Path | None = None, engi
                   "ci95": None if result.ci95 is None else list(result.ci95[c.name])} for c in spec.free],
         "measurements": ({spec.kind.x: spec.x.tolist(), spec.kind.y: spec.y.tolist(),
                           spec.kind.uncertainty: None if spec.uncertainty is None else spec.uncertainty.tolist()}
-                         if spec.kind is not EF else
+                         if spec.kind not in (EF, JOINT) else
                          {"quantity": list(spec.quantities), "value": spec.y.tolist(),
+                          **({"instant": [n for n, _ in spec.targets], "layer": [lay for _, lay in spec.targets]}
+                             if spec.kind is JOINT else {}),
                           "uncertainty": None if spec.uncertainty is None else spec.uncertainty.tolist(),
                           "model": best.predictions.tolist()}),
         "result": result.summary(),
@@ -480,6 +638,9 @@ def run_calibration(path: str | Path, *, out_dir: str | Path | None = None, engi
     if out is not None:
         prepare_output_dir(out)
         from articular.reports.fe_figures import calibration_png
+
+        if spec.kind is JOINT:          # the calibrated joint file lives in out: its meshes named from there
+            _relocate_meshes(calibrated, spec.model_path.parent, out)
 
         labels = {"quantity": "measured quantity", "value": "value",
                   "depth_mm": "indentation (mm)" if spec.kind is INDENTATION else "sphere depth (mm)",

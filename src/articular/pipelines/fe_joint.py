@@ -27,7 +27,7 @@ import numpy as np
 
 from articular.errors import ArticularError, InputError
 
-__all__ = ["QUANTITIES", "mesh_convergence", "run_joint"]
+__all__ = ["MEASURABLE", "QUANTITIES", "instant_measures", "mesh_convergence", "run_joint"]
 
 #: Bounds of the mesh options (each subdivision multiplies the elements by four).
 MAX_REFINE = 3
@@ -432,6 +432,55 @@ def run_joint(joint, out: str | Path, *, instants: list[str] | None = None, elem
     summary["files"] = {"json": str(folder / "fe_joint.json"), "csv": str(folder / "instants.csv"),
                         "store": str(store_path)}
     return summary
+
+
+#: What :func:`instant_measures` reads out: of the joint (``approach_mm`` of a force instant, ``force_N`` of a
+#: displacement instant) and per slave layer (the :data:`QUANTITIES`).
+MEASURABLE = ("approach_mm", *QUANTITIES)
+
+
+def _load_direction(joint, instant) -> np.ndarray:
+    if instant.force_N is not None:
+        d = np.asarray(instant.force_N, float) + sum((f for _, f in joint.tendon_loads(instant)), np.zeros(3))
+    else:
+        d = np.asarray([0.0 if v is None else v for v in instant.displacement_mm], float)
+    return d / np.linalg.norm(d)
+
+
+def instant_measures(joint, instant, *, engine: str = "calculix", timeout_s: float = 1800.0) -> dict:
+    """What a measurement of ``instant`` can be compared with, from the FE (``engine="calculix"``) or the joint's EF
+    (``"articular"``): the loaded bone's ``approach_mm`` along the load (a force instant: its reference point's
+    displacement along the force, tendons included), the joint's ``force_N`` along a displacement instant's
+    direction (the reference node's reaction; EF: the contact force), and ``layers[slave][q]`` for ``q`` in
+    :data:`QUANTITIES`. No files are written.
+
+    Raises
+    ------
+    ArticularError
+        The FE did not finish (its message), or the EF found no equilibrium.
+    """
+    from articular.fe.solid3d.joint import joint_ef
+
+    d = _load_direction(joint, instant)
+    if engine == "articular":
+        ef = joint_ef(joint, instant)
+        layers = {k: {q: v for q, v in m.items() if q in QUANTITIES}
+                  for k, m in _ef_layer_metrics(joint, ef["state"], ef["pose"]).items()}
+        force = -float(np.asarray(ef["contact_force_on_loaded_bone_N"], float) @ d)
+        return {"approach_mm": float(np.asarray(ef["translation_mm"], float) @ d), "force_N": force, "layers": layers,
+                "engine": "articular (EF)"}
+    if engine != "calculix":
+        raise InputError(f"engine: \"calculix\" (FE) or \"articular\" (the joint's EF), got {engine!r}")
+    rec = _solve_instant(joint, instant, element_layers=joint.element_layers, timeout_s=timeout_s, folder=None,
+                         figures=False)
+    if not rec["converged"]:
+        raise ArticularError(f"instant {instant.name!r}: the FE did not finish ({rec['message']}); {rec.get('hint', '')}")
+    fe = rec["fe"]
+    return {"approach_mm": float(np.asarray(fe["translation_mm"], float) @ d),
+            # RF along the load: the force applied, or the one that holds the bone where it is driven
+            "force_N": float(np.asarray(fe["reference_force_N"], float) @ d),
+            "layers": {k: {q: v for q, v in m.items() if q in QUANTITIES} for k, m in fe["layers"].items()},
+            "engine": "calculix", "wall_s": rec["fe_wall_s"]}
 
 
 def mesh_convergence(joint, out: str | Path, *, instant: str | None = None,

@@ -379,8 +379,11 @@ def _crop(layers: dict, contacts, reach_mm: float, source: str) -> dict:
     return out
 
 
-def read_joint(path: str | Path):
+def read_joint(path: str | Path, data: dict | None = None):
     """The :class:`~articular.fe.solid3d.joint.Joint` of a joint file (module docstring).
+
+    ``data``: the file's tables as already parsed (and edited: a calibration's trial constants) instead of the
+    file's own; meshes are still found relative to ``path`` and messages name it.
 
     Raises
     ------
@@ -393,7 +396,7 @@ def read_joint(path: str | Path):
     from articular.musculoskeletal.ligament_law import slack_length
 
     path = Path(path)
-    data = read_toml(path, "joint file")
+    data = read_toml(path, "joint file") if data is None else data
     src = str(path)
     base = path.parent
     _unknown(data, _TOP_KEYS, src)
