@@ -780,10 +780,6 @@ def test_a_closed_layer_facing_its_partner_is_its_top_with_its_height_as_thickne
     path.write_text(path.read_text().replace('surface = "bottom.stl"\nthickness_mm = 2.0',
                                              'surface = "block.stl"\narticular_facing = [0.0, 0.0, 1.0]'))
     j = read_joint(path)
-    _, lay = j.layer("bottom_layer")
-    # only the top faces (the sides are 90° from +z, beyond the 70° of a meniscus' femoral side)
-    assert np.allclose(lay.surface.vertices[:, 2], 0.0) and lay.surface.area == pytest.approx(SIDE_MM ** 2)
-    assert lay.thickness_mm == pytest.approx(2.0, abs=1e-9)
     case = run_joint(j, tmp_path / "out", figures=False)["instants"][0]
     assert case["converged"], case["message"]
     assert -case["fe"]["translation_mm"][2] == pytest.approx(_closed_form_approach_mm(100.0), rel=0.02)
@@ -791,7 +787,22 @@ def test_a_closed_layer_facing_its_partner_is_its_top_with_its_height_as_thickne
     assert case["fe"]["layers"]["bottom_layer"]["mean_pressure_MPa"] == pytest.approx(1.0, rel=0.02)
 
 
+def test_a_closed_layer_facing_its_partner_reads_as_its_top_faces(tmp_path):
+    from articular.pipelines.fe_joint_file import read_joint
+
+    _closed_bottom_block(tmp_path)
+    path = write_flat_joint(tmp_path)
+    path.write_text(path.read_text().replace('surface = "bottom.stl"\nthickness_mm = 2.0',
+                                             'surface = "block.stl"\narticular_facing = [0.0, 0.0, 1.0]'))
+    _, lay = read_joint(path).layer("bottom_layer")
+    # only the top faces (the sides are 90° from +z, beyond the 70° of a meniscus' femoral side), 2 mm high
+    assert np.allclose(lay.surface.vertices[:, 2], 0.0) and lay.surface.area == pytest.approx(SIDE_MM ** 2)
+    assert np.all(lay.surface.face_normals[:, 2] > 0.99)
+    assert lay.thickness_mm == pytest.approx(2.0, abs=1e-9)
+
+
 @pytest.mark.parametrize("replacement, message", [
+    ('surface = "block.stl"\narticular_facing = [0.0, 0.0, -1.0]', "points away from its contact partner"),
     ('surface = "bottom.stl"\narticular_facing = [0.0, 0.0, 1.0]', "must be a closed volume"),
     ('surface = "block.stl"\narticular_facing = [0.0, 0.0, 0.0]', "not \\[0, 0, 0\\]"),
     ('surface = "block.stl"\narticular_facing = [0.0, 0.0, 1.0]\nthickness_mm = 2.0', "exactly one of"),
@@ -963,3 +974,103 @@ def test_the_approach_scales_a_tendon_like_a_force(tmp_path):
     assert tendon["translation_mm"][2] == pytest.approx(force["translation_mm"][2], rel=1e-9)
     # and it is 5 N's approach, not 100 N's
     assert -tendon["translation_mm"][2] == pytest.approx(_closed_form_approach_mm(5.0), rel=1e-3)
+
+
+def test_calibrate_from_the_force_that_holds_a_displaced_bone_counts_its_ligaments(tmp_path):
+    """A displacement instant measured by the force that holds the top plate 0.5 mm down: the contact's closed
+    form p A = 0.4 mm / (h₁/E₁ + h₂/E₂) A (133.3 N at E₂ = 20 MPa) less a vertical ligament's tension at its new
+    length, which pulls the plate down too (the joint's EF: the force on the bone is contact and ligaments). E₂
+    comes back to 1e-4."""
+    from articular.pipelines.calibration import run_calibration
+    from articular.pipelines.fe_joint_file import read_joint
+
+    lig = vertical_ligament("lig", """
+        stiffness_N = 2000.0
+        reference_strain = 0.08
+    """)
+    instants = textwrap.dedent("""
+        [[instants]]
+        name = "0.5 mm"
+        displacement_mm = [0.0, 0.0, -0.5]
+    """)
+    j = read_joint(write_flat_joint(tmp_path, ligament=lig, instants=instants))
+    lg = j.ligaments[0]
+    tension = float(lg.tension_N(lg.length_mm - 0.5))       # the top end moves 0.5 mm toward the bottom one
+    assert tension > 50.0
+    contact = 0.4 / (1.0 / 5.0 + 2.0 / 20.0) * SIDE_MM ** 2
+    (tmp_path / "cal.toml").write_text(textwrap.dedent(f"""
+        model = "joint.toml"
+        engine = "articular"
+        [[free]]
+        name = "E_bottom"
+        keys = ["bones.lower.layers.0.material.E"]
+        lower = 2.0
+        upper = 80.0
+        [[measurement]]
+        instant = "0.5 mm"
+        quantity = "force_N"
+        value = {contact - tension!r}
+    """))
+    result, _ = run_calibration(tmp_path / "cal.toml")
+    assert result.values["E_bottom"] == pytest.approx(20.0, rel=1e-4)
+    # the displaced instant has no approach to measure
+    text = (tmp_path / "cal.toml").read_text().replace('quantity = "force_N"', 'quantity = "approach_mm"')
+    (tmp_path / "cal.toml").write_text(text)
+    from articular.pipelines.calibration import load_calibration
+
+    with pytest.raises(InputError, match="prescribes the displacement"):
+        load_calibration(tmp_path / "cal.toml")
+
+
+def test_one_constant_freed_by_name_and_by_index_is_caught(tmp_path):
+    from articular.pipelines.calibration import load_calibration
+
+    write_flat_joint(tmp_path)
+    path = _calibration(tmp_path, 0.4, extra="""
+        [[free]]
+        name = "E_again"
+        keys = ["bones.lower.layers.0.material.E"]
+        lower = 2.0
+        upper = 80.0
+    """)
+    with pytest.raises(InputError, match="freed by more than one"):
+        load_calibration(path)
+    # a digit that is not ASCII is no index (a clean error, not a traceback)
+    path.write_text(path.read_text().replace("layers.0.material", "layers.\u00b2.material"))
+    with pytest.raises(InputError, match="is not a number"):
+        load_calibration(path)
+
+
+def test_a_calibrated_joint_with_a_quoted_tendon_name_reads_back(tmp_path):
+    """TOML needs quotes around a key like "patellar tendon" (its tension in tendon_force_N): the calibrated file
+    must still read, with the tendon, its tension and the calibrated E."""
+    from articular.pipelines.calibration import run_calibration
+    from articular.pipelines.fe_joint_file import read_joint
+
+    instants = textwrap.dedent("""
+        [[instants]]
+        name = "100 N"
+        tendon_force_N = { "patellar tendon" = 100.0 }
+        free = ["z"]
+    """)
+    write_flat_joint(tmp_path, ligament=_tendon("patellar tendon", (5, 5, 0.1), (5, 5, -50)), instants=instants)
+    result, _ = run_calibration(_calibration(tmp_path, 0.4, 'engine = "articular"'), out_dir=tmp_path / "o")
+    j = read_joint(tmp_path / "o" / "calibrated_model.toml")
+    assert j.tendons[0].name == "patellar tendon"
+    assert j.instants[0].tendon_force_N == (("patellar tendon", 100.0),)
+    assert j.layer("bottom_layer")[1].law.E == pytest.approx(result.values["E_bottom"]) == pytest.approx(20.0, rel=1e-4)
+
+
+def test_a_tendon_instant_frees_every_translation_by_default_and_a_null_displacement_is_refused(tmp_path):
+    from articular.pipelines.fe_joint_file import read_joint
+
+    instants = textwrap.dedent("""
+        [[instants]]
+        name = "pull"
+        tendon_force_N = { pull = 10.0 }
+    """)
+    j = read_joint(write_flat_joint(tmp_path, ligament=_tendon("pull", (5, 5, 0.1), (5, 5, -50)), instants=instants))
+    assert j.instants[0].free == (True, True, True)
+    path = write_flat_joint(tmp_path, instants='[[instants]]\nname = "none"\ndisplacement_mm = [0.0, 0.0, 0.0]\n')
+    with pytest.raises(InputError, match="moves nothing"):
+        read_joint(path)

@@ -42,6 +42,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -170,18 +171,23 @@ def _is_joint(raw: dict) -> bool:
     return isinstance(raw.get("joint"), dict)
 
 
-def _step(node: Any, part: str) -> Any:
-    """One segment of a key path: a table's key, or in an array of tables the one whose ``name`` it is (or its
-    index)."""
+def _index(node: Any, part: str) -> Any:
+    """One segment of a key path: a table's key, or in an array of tables the index of the element whose ``name``
+    it is (else the segment read as an index, ASCII digits only); ``None`` where it leads nowhere."""
     if isinstance(node, dict):
-        return node.get(part)
+        return part if part in node else None
     if isinstance(node, list):
-        named = [x for x in node if isinstance(x, dict) and x.get("name") == part]
+        named = [i for i, x in enumerate(node) if isinstance(x, dict) and x.get("name") == part]
         if named:
             return named[0]
-        if part.isdigit() and int(part) < len(node):
-            return node[int(part)]
+        if re.fullmatch(r"[0-9]+", part) and int(part) < len(node):
+            return int(part)
     return None
+
+
+def _step(node: Any, part: str) -> Any:
+    i = _index(node, part)
+    return None if i is None else node[i]
 
 
 def _lookup(raw: dict, key: str) -> Any:
@@ -189,6 +195,20 @@ def _lookup(raw: dict, key: str) -> Any:
     for part in key.split("."):
         node = _step(node, part)
     return node
+
+
+def _canonical(raw: dict, key: str) -> tuple:
+    """The key path as the tables and indices it reaches: two spellings of one constant (by name and by index)
+    compare equal."""
+    node: Any = raw
+    out = []
+    for part in key.split("."):
+        i = _index(node, part)
+        if i is None:
+            return tuple(key.split("."))
+        out.append(i)
+        node = node[i]
+    return tuple(out)
 
 
 def _set_paths(raw: dict, overrides: dict) -> dict:
@@ -401,6 +421,9 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
         ys += y
         us += u or []
     if not xs:
+        if kind is JOINT:
+            raise InputError(f"{path}: no measurements; give [[measurement]] tables (instant, quantity[, layer], value"
+                             "[, uncertainty])")
         raise InputError(f"{path}: no measurements; give [[measurement]] tables ({keys_text}) or [measurements] csv")
     if us and len(us) != len(xs):
         raise InputError(f"{path}: give {kind.uncertainty} for every measurement or for none ({len(us)} of {len(xs)})")
@@ -414,7 +437,9 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
         engine = "calculix"
     if engine is not None and engine not in ("articular", "calculix"):
         raise InputError(f"{path}: engine must be \"articular\" or \"calculix\", got {engine!r}")
-    shared = sorted({k for c in free for k in c.keys if sum(k in d.keys for d in free) > 1})
+    canon = {k: _canonical(raw, k) for c in free for k in c.keys}
+    shared = sorted({k for c in free for k in c.keys
+                     if sum(canon[k] in {canon[x] for x in d.keys} for d in free) > 1})
     if shared:
         raise InputError(f"{path}: the key(s) {shared} are freed by more than one [[free]] table; free each model key "
                          "once (list several keys in one table to tie them)")
@@ -484,8 +509,14 @@ def _relocate_meshes(joint_data: dict, base: Path, out: Path) -> None:
                     layer[key] = os.path.relpath(target.resolve(), Path(out).resolve())
 
 
+def _toml_key(k: str) -> str:
+    """A key as TOML writes it: bare where it may be (letters, digits, _ and -), else quoted."""
+    return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else json.dumps(k, ensure_ascii=False)
+
+
 def toml_text(data: dict, _prefix: str = "") -> str:
-    """A nested dict of tables, numbers, strings, booleans and lists of them as TOML text."""
+    """A nested dict of tables, numbers, strings, booleans and lists of them (arrays of tables too) as TOML text;
+    keys quoted where TOML needs it (a tendon called "patellar tendon")."""
     def value(v: Any) -> str:
         if isinstance(v, bool):
             return "true" if v else "false"
@@ -495,22 +526,27 @@ def toml_text(data: dict, _prefix: str = "") -> str:
             return json.dumps(v, ensure_ascii=False)
         if isinstance(v, list):
             return "[" + ", ".join(value(x) for x in v) + "]"
+        if isinstance(v, dict) and not v:
+            return "{}"
         raise InputError(f"cannot write {v!r} as TOML")
 
     def tables(v: Any) -> bool:           # an array of tables ([[name]])
         return isinstance(v, list) and bool(v) and all(isinstance(x, dict) for x in v)
 
-    lines = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict) and not tables(v)]
+    def inline(v: Any) -> bool:
+        return (not isinstance(v, dict) or not v) and not tables(v)
+
+    lines = [f"{_toml_key(k)} = {value(v)}" for k, v in data.items() if inline(v)]
     for k, v in data.items():
-        if isinstance(v, dict):
-            name = f"{_prefix}{k}"
+        if isinstance(v, dict) and v:
+            name = f"{_prefix}{_toml_key(k)}"
             body = toml_text(v, name + ".")
-            if any(not isinstance(x, dict) and not tables(x) for x in v.values()):
+            if any(inline(x) for x in v.values()):
                 lines.append(f"\n[{name}]")
             lines.append(body)
     for k, v in data.items():
         if tables(v):
-            name = f"{_prefix}{k}"
+            name = f"{_prefix}{_toml_key(k)}"
             for item in v:
                 lines += [f"\n[[{name}]]", toml_text(item, name + ".")]
     return "\n".join(line for line in lines if line != "")
@@ -583,6 +619,8 @@ def _evaluate(spec: CalibrationSpec, values: dict[str, float], engine: str | Non
 def run_calibration(path: str | Path, *, out_dir: str | Path | None = None, engine: str | None = None,
                     progress: Callable[[str], None] | None = None) -> tuple[CalibrationResult, dict]:
     """Calibrate the constants of ``path`` (a calibration TOML); returns the result and the summary."""
+    if engine is not None and engine not in ("articular", "calculix"):
+        raise InputError(f"engine: \"articular\" or \"calculix\", got {engine!r}")
     spec = load_calibration(path)
     out = check_output_dir(out_dir) if out_dir is not None else None
     engine = engine or spec.engine

@@ -440,8 +440,11 @@ MEASURABLE = ("approach_mm", *QUANTITIES)
 
 
 def _load_direction(joint, instant) -> np.ndarray:
+    """The unit direction the instant moves the bone along: its load (tendons included) on the free translations
+    (a held translation does not move), or its displacement."""
     if instant.force_N is not None:
         d = np.asarray(instant.force_N, float) + sum((f for _, f in joint.tendon_loads(instant)), np.zeros(3))
+        d[~np.asarray(instant.free, bool)] = 0.0
     else:
         d = np.asarray([0.0 if v is None else v for v in instant.displacement_mm], float)
     return d / np.linalg.norm(d)
@@ -450,8 +453,8 @@ def _load_direction(joint, instant) -> np.ndarray:
 def instant_measures(joint, instant, *, engine: str = "calculix", timeout_s: float = 1800.0) -> dict:
     """What a measurement of ``instant`` can be compared with, from the FE (``engine="calculix"``) or the joint's EF
     (``"articular"``): the loaded bone's ``approach_mm`` along the load (a force instant: its reference point's
-    displacement along the force, tendons included), the joint's ``force_N`` along a displacement instant's
-    direction (the reference node's reaction; EF: the contact force), and ``layers[slave][q]`` for ``q`` in
+    displacement along the force, tendons included, on its free translations), the joint's ``force_N`` along a
+    displacement instant's direction (the reference node's reaction; EF: the contact's and ligaments' force), and ``layers[slave][q]`` for ``q`` in
     :data:`QUANTITIES`. No files are written.
 
     Raises
@@ -466,7 +469,8 @@ def instant_measures(joint, instant, *, engine: str = "calculix", timeout_s: flo
         ef = joint_ef(joint, instant)
         layers = {k: {q: v for q, v in m.items() if q in QUANTITIES}
                   for k, m in _ef_layer_metrics(joint, ef["state"], ef["pose"]).items()}
-        force = -float(np.asarray(ef["contact_force_on_loaded_bone_N"], float) @ d)
+        force = -float((np.asarray(ef["contact_force_on_loaded_bone_N"], float)
+                        + np.asarray(ef["ligament_force_on_loaded_bone_N"], float)) @ d)
         return {"approach_mm": float(np.asarray(ef["translation_mm"], float) @ d), "force_N": force, "layers": layers,
                 "engine": "articular (EF)"}
     if engine != "calculix":

@@ -230,12 +230,14 @@ def _layer(t: dict, base: Path, units: str, where: str):
             raise InputError(f"{where}.articular_facing: {t['surface']} must be a closed volume (a meniscus), whose "
                              "faces facing the partner are split off its base")
         try:
-            surface, th = meniscus_top(surface, up / np.linalg.norm(up))
+            surface, th = meniscus_top(surface, up / np.linalg.norm(up), max_mm=MAX_THICKNESS_MM)
         except InputError as exc:
             raise InputError(f"{where}.articular_facing: {exc}") from None
         thickness = np.asarray(th.thickness_mm, float)
         source = (f"the closed volume's faces within {MENISCUS_TOP_MAX_ANGLE_DEG:g}° of {up.tolist()}, their height "
                   "above its other faces as thickness")
+        if th.n_clamped:
+            source += f"; {th.n_clamped} faces' heights clamped to [{th.min_mm:g}, {th.max_mm:g}] mm"
         missing = int(np.count_nonzero(th.missing))
         if missing:
             source += f"; {missing} faces without a base below took their neighbours' thickness"
@@ -247,6 +249,8 @@ def _layer(t: dict, base: Path, units: str, where: str):
             source += " (articular side split from the closed volume)"
         th = thickness_from_surface(surface, bone)
         thickness = np.asarray(th.thickness_mm, float)
+        if th.n_clamped:
+            source += f"; {th.n_clamped} faces' thickness clamped to [{th.min_mm:g}, {th.max_mm:g}] mm"
         missing = int(np.count_nonzero(th.missing))
         if missing:
             source += f"; {missing} faces without a bone below took their neighbours' thickness"
@@ -411,6 +415,7 @@ def read_joint(path: str | Path, data: dict | None = None):
     if not isinstance(bones_t, dict) or len(bones_t) < 2:
         raise InputError(f"{src}: needs two or more [bones.<name>] tables, each with [[bones.<name>.layers]]")
     layers: dict = {}
+    facing: dict = {}
     mesh_files: list[str] = []
     owner: dict[str, str] = {}
     strata: dict[str, tuple] = {}
@@ -430,6 +435,8 @@ def read_joint(path: str | Path, data: dict | None = None):
                 raise InputError(f"{where}: layer name {lay.name!r} is used twice")
             layers[lay.name] = lay
             owner[lay.name] = bname
+            if "articular_facing" in lt:
+                facing[lay.name] = (np.asarray(lt["articular_facing"], float), f"{where} layers[{i}] ({lay.name})")
         st = []
         for i, s in enumerate(bt.get("strata", [])):
             w = f"{where} strata[{i}]"
@@ -460,6 +467,14 @@ def read_joint(path: str | Path, data: dict | None = None):
         contacts.append(Contact(ct["slave"], ct["master"], mu))
     if not contacts:
         raise InputError(f"{src}: needs one or more [[contacts]] (slave = layer, master = layer)")
+    for name, (up, where) in facing.items():        # a meniscus' femoral side faces its partners
+        for c in contacts:
+            if name in (c.slave, c.master):
+                other = layers[c.master if name == c.slave else c.slave].surface
+                if (other.vertices.mean(axis=0) - layers[name].surface.vertices.mean(axis=0)) @ up < 0:
+                    raise InputError(f"{where}.articular_facing: {up.tolist()} points away from its contact partner "
+                                     f"{other.name or 'layer'}: give the direction toward it (e.g. superior for a "
+                                     "meniscus under the femur)")
     if not any(loaded in (owner[c.slave], owner[c.master]) for c in contacts):
         raise InputError(f"{src}: no contact involves the loaded bone {loaded!r}; nothing can carry its load")
     if "reach_mm" in jt:
@@ -524,7 +539,7 @@ def read_joint(path: str | Path, data: dict | None = None):
         if "displacement_mm" in it and "free" in it:
             raise InputError(f"{w}: a displacement instant prescribes every translation; leave out free (its EF and "
                              "FE would treat a free direction differently)")
-        free = it.get("free", ["x", "y", "z"] if "force_N" in it else [])
+        free = it.get("free", ["x", "y", "z"] if "force_N" in it or "tendon_force_N" in it else [])
         if not isinstance(free, list) or not all(isinstance(a, str) for a in free) or not set(free) <= {"x", "y", "z"}:
             raise InputError(f"{w}.free: a list of the free translations among \"x\", \"y\", \"z\", got {free!r}")
         mask = tuple(a in free for a in "xyz")
@@ -563,6 +578,9 @@ def read_joint(path: str | Path, data: dict | None = None):
             if "moment_Nmm" in it or "free_rotations" in it:
                 raise InputError(f"{w}: moment_Nmm and free_rotations go with force_N (a force instant)")
             d = _vector(it["displacement_mm"], f"{w}.displacement_mm")
+            if not np.any(d != 0):
+                raise InputError(f"{w}.displacement_mm: [0, 0, 0] moves nothing; give the displacement that presses "
+                                 "the loaded bone into its partner (mm)")
             instants.append(LoadInstant(name, None, tuple(None if m else float(x) for m, x in zip(mask, d)), mask))
     if not instants:
         raise InputError(f"{src}: needs one or more [[instants]] (name, force_N or displacement_mm)")

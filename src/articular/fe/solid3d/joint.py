@@ -466,7 +466,8 @@ def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> 
     partners (:func:`ef_layers`), bone strata in series with each layer (:func:`_ef_constants`).
 
     Returns the loaded bone's reference point's translation (mm, ``translation_mm``), its rotation vector (rad),
-    the pose (4 × 4), ``contact_force_on_loaded_bone_N`` (what the contact pushes the loaded bone with), for a
+    the pose (4 × 4), ``contact_force_on_loaded_bone_N`` (what the contact pushes the loaded bone with),
+    ``ligament_force_on_loaded_bone_N`` (what its ligaments pull it with), for a
     force instant ``support_force_N`` (what the held translations' supports exert at the reference point: the
     part of the load, tendons included, that neither the contact nor the ligaments carry), the contact metrics on
     side b (area mm², peak, 2 mm² peak and mean pressure MPa), every ligament's tension (N; those between held
@@ -534,10 +535,12 @@ def joint_ef(joint: Joint, instant: LoadInstant, *, load_scale: float = 1.0) -> 
             b = pose[:3, :3] @ b + pose[:3, 3]
         tensions[lg.name] = float(lg.tension_N(np.linalg.norm(b - a)))
     b_side = state.side("b")
+    ligament_force, _ = _PoseLoad(joint.ligaments, joint.loaded, about)(pose)
     # the pose's translation is of the frame's origin: the reference point's own is what the FE reports
     moved = pose[:3, :3] @ about + pose[:3, 3] - about
     return {"translation_mm": moved, "rotation_rad": Rotation.from_matrix(pose[:3, :3]).as_rotvec(), "pose": pose,
             "contact_force_on_loaded_bone_N": (-np.asarray(b_side.force_N, float)).tolist(),
+            "ligament_force_on_loaded_bone_N": np.asarray(ligament_force, float).tolist(),
             **comparison_metrics(state), "ligament_tension_N": tensions, "state": state, **info}
 
 
