@@ -293,6 +293,31 @@ def test_a_yeoh_layer_in_3d_matches_the_axisymmetric_solver():
     assert abs(np.sqrt(4 * s.contact_area_mm2 / np.pi) - ref["contact_radius_mm"]) < 0.5 * case.element_size_mm
 
 
+def test_parallel_columns_under_a_steep_face_of_unequal_heights_are_not_a_fold():
+    """A meniscus-like wedge: a top sloping 60° over a flat base, extruded straight down to the base (one direction
+    for every column). Its bone-side triangles lie flat while the top is steep: their normals differ by 60°, and
+    by more with unequal heights, but seen along the columns nothing turns over and every corner volume is
+    positive. Nothing may be thinned or dropped, and the wedges fill the solid exactly."""
+    from articular.fe.solid3d.bonded_layer import grid_triangles
+    from articular.fe.solid3d.layer_mesh import _folded, extrude_layer
+
+    v, f = grid_triangles(np.linspace(0, 2, 9), np.linspace(0, 4, 9))
+    slope = np.tan(np.radians(60.0))
+    v[:, 2] = 0.5 + slope * (2.0 - v[:, 0])                     # 0.5 mm at x = 2 rising to 3.96 mm at x = 0
+    down = np.tile([0.0, 0.0, -1.0], (len(v), 1))
+    m = extrude_layer(v, f, v[:, 2].copy(), layers=3, direction=down, smoothing_iterations=0)
+    check_elements(m.nodes_mm, m.elements, "C3D15")
+    assert m.thinned == 0 and m.dropped_faces == 0
+    assert np.allclose(m.nodes_mm[m.node_sets["bone"], 2], 0.0, atol=1e-12)
+    # the solid: a trapezoid 2 mm wide, 0.5 … 3.96 mm high, 4 mm long
+    assert _wedge_volume(m.nodes_mm, m.elements).sum() == pytest.approx(0.5 * (0.5 + 0.5 + 2 * slope) * 2.0 * 4.0,
+                                                                         rel=1e-12)
+    # the test across normals would have called a tilted bone side a fold
+    bottom = v.copy()
+    bottom[:, 2] = -2.0 + 0.8 * v[:, 0]                         # a base rising the other way (its normal 99° off)
+    assert _folded(v, bottom, f).any() and not _folded(v, bottom, f, np.array([0.0, 0.0, -1.0])).any()
+
+
 def test_a_rough_surface_is_extruded_without_folds():
     """A jagged surface (z noise of 0.3 mm on 0.5 mm triangles, as decimated marching cubes) under
     2 mm of cartilage folds along its raw vertex normals; smoothing the directions and thinning

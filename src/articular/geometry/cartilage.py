@@ -351,8 +351,9 @@ def thickness_from_surface(
     max_mm: float = MAX_THICKNESS_MM,
     search_mm: float | None = None,
     fill: Fill = "nearest",
+    direction=None,
 ) -> ThicknessResult:
-    """Per-face thickness: ray from each articular centroid along −n to the other surface.
+    """Per-face thickness: ray from each articular centroid along −n (or ``direction``) to the other surface.
 
     Parameters
     ----------
@@ -369,6 +370,9 @@ def thickness_from_surface(
     fill : {"nearest", "mean"}
         Missing faces take the value of the nearest face (by centroid) that has one, or the
         area-weighted mean of the measured faces.
+    direction : (3,) float, optional
+        One ray direction for every face (into the bone; normalised): a column's length along it,
+        e.g. a meniscus's height straight down to its base, instead of the depth along −n.
 
     Returns
     -------
@@ -402,7 +406,13 @@ def thickness_from_surface(
     if fill not in ("nearest", "mean"):
         raise InputError(f"fill: expected 'nearest' or 'mean', got {fill!r}")
 
-    directions = -articular.face_normals
+    if direction is None:
+        directions = -articular.face_normals
+    else:
+        d = np.asarray(direction, float)
+        if d.shape != (3,) or not np.all(np.isfinite(d)) or not np.linalg.norm(d) > 0:
+            raise InputError(f"direction: a non-zero vector of 3 finite numbers, got {direction!r}")
+        directions = np.tile(d / np.linalg.norm(d), (articular.n_faces, 1))
     face, dist = RayCaster(subchondral_or_bone).cast(articular.centroids, directions, search)
     hit = face >= 0
     front = np.zeros_like(hit)

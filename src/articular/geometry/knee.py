@@ -293,7 +293,8 @@ def knee_from_label_map(
     )
 
 
-def meniscus_top(closed: Surface, superior: np.ndarray, **clamp) -> tuple[Surface, ThicknessResult]:
+def meniscus_top(closed: Surface, superior: np.ndarray, *, vertical: bool = False, **clamp
+                 ) -> tuple[Surface, ThicknessResult]:
     """A meniscus's femoral surface and its wedge height (mm) per face.
 
     Parameters
@@ -302,6 +303,9 @@ def meniscus_top(closed: Surface, superior: np.ndarray, **clamp) -> tuple[Surfac
         The meniscus's closed surface (outward normals).
     superior : (3,) float
         The knee's superior direction.
+    vertical : bool
+        ``False``: the height along each face's −n (an EF layer's thickness); ``True``: straight down,
+        along −superior (the columns of a 3-D mesh of the same solid, which do not cross).
     **clamp
         ``min_mm`` / ``max_mm`` of :func:`thickness_from_surface`.
     """
@@ -313,7 +317,8 @@ def meniscus_top(closed: Surface, superior: np.ndarray, **clamp) -> tuple[Surfac
                          "meniscus label?")
     surface = closed.submesh(top, name=f"{closed.name}:femoral-side")
     base = closed.submesh(~top, name=f"{closed.name}:base").flipped()
-    return surface, thickness_from_surface(surface, base, **clamp)
+    down = -np.asarray(superior, float) if vertical else None
+    return surface, thickness_from_surface(surface, base, direction=down, **clamp)
 
 
 #: What each label of a knee label map is (for messages).

@@ -229,15 +229,21 @@ def _layer(t: dict, base: Path, units: str, where: str):
         if not surface.is_closed:
             raise InputError(f"{where}.articular_facing: {t['surface']} must be a closed volume (a meniscus), whose "
                              "faces facing the partner are split off its base")
+        up = up / np.linalg.norm(up)
         try:
-            surface, th = meniscus_top(surface, up / np.linalg.norm(up), max_mm=MAX_THICKNESS_MM)
+            top, th = meniscus_top(surface, up, max_mm=MAX_THICKNESS_MM)
+            # the FE's columns run straight down to the base (along the normals of a sloped, rough top they cross)
+            _, column = meniscus_top(surface, up, vertical=True, max_mm=MAX_THICKNESS_MM)
         except InputError as exc:
             raise InputError(f"{where}.articular_facing: {exc}") from None
+        surface = top
         thickness = np.asarray(th.thickness_mm, float)
+        extrusion = (-up, np.asarray(column.thickness_mm, float))
         source = (f"the closed volume's faces within {MENISCUS_TOP_MAX_ANGLE_DEG:g}° of {up.tolist()}, their height "
                   "above its other faces as thickness")
         if th.n_clamped:
             source += f"; {th.n_clamped} faces' heights clamped to [{th.min_mm:g}, {th.max_mm:g}] mm"
+        source += "; the FE's columns straight down, along −articular_facing"
         missing = int(np.count_nonzero(th.missing))
         if missing:
             source += f"; {missing} faces without a base below took their neighbours' thickness"
@@ -266,7 +272,9 @@ def _layer(t: dict, base: Path, units: str, where: str):
         source = f"uniform {float(thickness[0]):g} mm"
     files = [str(_path(base, t[k], k)) for k in ("surface", "bone_surface") if k in t]
     n = _count(t["element_layers"], f"{where}.element_layers") if "element_layers" in t else None
-    return Layer(name, surface, thickness, law, source=f"{t['surface']}: {source}", element_layers=n), files
+    direction, column = extrusion if "articular_facing" in t else (None, None)
+    return Layer(name, surface, thickness, law, source=f"{t['surface']}: {source}", element_layers=n,
+                 extrusion_direction=direction, column_mm=column), files
 
 
 def _tendons(items, loaded: str, bone_points: dict, src: str) -> dict:
@@ -378,6 +386,7 @@ def _crop(layers: dict, contacts, reach_mm: float, source: str) -> dict:
         sizes = np.bincount(comp)
         keep = sizes[comp] >= ISLAND_FRACTION * sizes.max()       # both condyles of an implant, not crumbs
         out[name] = replace(lay, surface=sub.submesh(keep, name=name), thickness_mm=lay.thickness_mm[near][keep],
+                            column_mm=None if lay.column_mm is None else np.asarray(lay.column_mm)[near][keep],
                             source=lay.source + f"; cut to {int(keep.sum())} of {lay.surface.n_faces} faces within "
                                                 f"{reach_mm:g} mm of {'/'.join(sorted(partners[name]))}")
     return out

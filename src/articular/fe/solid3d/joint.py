@@ -62,7 +62,12 @@ TABLE_TOE_STEP = 5e-4
 class Layer:
     """A deformable layer on a bone: its articular surface (normals into the joint, mm), thickness per face
     (mm) and law (an :mod:`articular.fe.materials` law with a CalculiX card); ``element_layers`` its own wedges
-    through the thickness (default: the joint's; one suffices for a metal component)."""
+    through the thickness (default: the joint's; one suffices for a metal component).
+
+    The FE extrudes each vertex along its smoothed −normal by the thickness, unless ``extrusion_direction`` (a
+    unit vector into the bone) is given: then every column runs along it, ``column_mm`` long per face (a
+    meniscus: straight down to its base, where columns along the normals of its sloped, rough top cross). The EF
+    uses ``thickness_mm``, the depth along each face's normal, of the same solid."""
 
     name: str
     surface: object
@@ -70,6 +75,8 @@ class Layer:
     law: object
     source: str = ""
     element_layers: int | None = None
+    extrusion_direction: np.ndarray | None = None
+    column_mm: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -301,7 +308,8 @@ def refined(layer: Layer, times: int = 1) -> Layer:
     for _ in range(int(times)):
         v, f = trimesh.remesh.subdivide(v, f)
         h = np.repeat(h, 4)                 # trimesh puts face i's four children at 4i … 4i + 3
-    return replace(layer, surface=Surface(v, f, name=layer.surface.name), thickness_mm=h)
+    column = None if layer.column_mm is None else np.repeat(np.asarray(layer.column_mm), 4 ** int(times))
+    return replace(layer, surface=Surface(v, f, name=layer.surface.name), thickness_mm=h, column_mm=column)
 
 
 def _oriented(law) -> bool:
@@ -318,8 +326,12 @@ def _bone_part(bone: Bone, element_layers: int):
     n_off = e_off = 0
     for lay in bone.layers:
         try:
-            m = extrude_surface(lay.surface, lay.thickness_mm, layers=lay.element_layers or element_layers,
-                                name=lay.name, strata=strata)
+            if lay.extrusion_direction is None:
+                m = extrude_surface(lay.surface, lay.thickness_mm, layers=lay.element_layers or element_layers,
+                                    name=lay.name, strata=strata)
+            else:
+                m = extrude_surface(lay.surface, lay.column_mm, layers=lay.element_layers or element_layers,
+                                    name=lay.name, strata=strata, direction=lay.extrusion_direction)
         except InputError as exc:
             raise InputError(f"layer {lay.name!r} of bone {bone.name!r}: {exc}") from None
         meshes[lay.name] = m

@@ -89,11 +89,14 @@ class LayerMesh:
 
 
 def extrude_surface(surface, face_thickness_mm: np.ndarray, *, layers: int = 3, name: str = "cartilage",
-                    strata: tuple = ()) -> "LayerMesh":
+                    strata: tuple = (), direction=None) -> "LayerMesh":
     """:func:`extrude_layer` of a :class:`~articular.geometry.surface.Surface` whose thickness is given per face
-    (as ``geometry`` gives it; taken to the vertices by :func:`vertex_thickness`)."""
+    (as ``geometry`` gives it; taken to the vertices by :func:`vertex_thickness`); ``direction`` (3,): one
+    extrusion direction into the bone for every vertex (default: each vertex's −normal, smoothed)."""
     tv = vertex_thickness(surface.faces, len(surface.vertices), face_thickness_mm, surface.areas)
-    return extrude_layer(surface.vertices, surface.faces, tv, layers=layers, name=name, strata=strata)
+    d = None if direction is None else np.tile(np.asarray(direction, float) / np.linalg.norm(direction),
+                                               (len(surface.vertices), 1))
+    return extrude_layer(surface.vertices, surface.faces, tv, layers=layers, name=name, strata=strata, direction=d)
 
 
 def articular_normals(mesh: "LayerMesh") -> np.ndarray:
@@ -136,11 +139,17 @@ def _vertex_average(faces: np.ndarray, n: int):
     return sparse.diags(1.0 / np.asarray(A.sum(axis=1)).ravel()) @ A
 
 
-def _folded(top: np.ndarray, bottom: np.ndarray, f: np.ndarray) -> np.ndarray:
+def _folded(top: np.ndarray, bottom: np.ndarray, f: np.ndarray, along: np.ndarray | None = None) -> np.ndarray:
     """Faces whose bone-side triangle has turned over relative to the articular one, or whose
-    wedge's corner volumes are not all positive."""
+    wedge's corner volumes are not all positive. With ``along`` (one extrusion direction for every column)
+    "turned over" is seen along it: a steep face over columns of unequal height has a bone-side triangle
+    tilted the other way, yet the same orientation seen along the columns."""
     n_top = np.cross(top[f[:, 1]] - top[f[:, 0]], top[f[:, 2]] - top[f[:, 0]])
-    bad = np.einsum("ij,ij->i", n_top, np.cross(bottom[f[:, 1]] - bottom[f[:, 0]], bottom[f[:, 2]] - bottom[f[:, 0]])) <= 0
+    n_bottom = np.cross(bottom[f[:, 1]] - bottom[f[:, 0]], bottom[f[:, 2]] - bottom[f[:, 0]])
+    if along is None:
+        bad = np.einsum("ij,ij->i", n_top, n_bottom) <= 0
+    else:
+        bad = (n_top @ along) * (n_bottom @ along) <= 0
     from articular.fe.solid3d.deck import corner_volumes
 
     wedge = np.concatenate([bottom[f], top[f]], axis=1)          # (m, 6, 3): corners 1–3 below, 4–6 above
@@ -234,6 +243,8 @@ def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.n
     else:
         d = np.asarray(direction, float)
     d_raw = d / np.maximum(np.linalg.norm(d, axis=1), 1e-300)[:, None]
+    # parallel columns (one direction for every vertex, e.g. a meniscus straight down): folds seen along it
+    along = d_raw[0] if len(d_raw) and np.allclose(d_raw, d_raw[0], atol=1e-12) else None
     if smoothing_iterations:
         avg = _vertex_average(f, nv)
         for _ in range(int(smoothing_iterations)):
@@ -245,7 +256,7 @@ def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.n
     t = np.maximum(t, min_thickness_mm)
     thinned = np.zeros(nv, bool)
     for _ in range(int(untangle_rounds)):
-        bad = _folded(v, v + t[:, None] * d, f)
+        bad = _folded(v, v + t[:, None] * d, f, along)
         if not bad.any():
             break
         corners = np.unique(f[bad])
@@ -256,7 +267,7 @@ def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.n
         d[corners] /= np.maximum(np.linalg.norm(d[corners], axis=1), 1e-300)[:, None]
     # a face still folded at the least thickness and its vertices' own normals sits on a crease of
     # the surface (a rim folding over): no per-vertex direction extrudes it; it is left out
-    dropped = np.flatnonzero(_folded(v, v + t[:, None] * d, f))
+    dropped = np.flatnonzero(_folded(v, v + t[:, None] * d, f, along))
     if len(dropped) > MAX_DROPPED_FRACTION * len(f):
         raise InputError(f"{name}: {len(dropped)} of {len(f)} wedges fold after {untangle_rounds} rounds of thinning. "
                          "The extruded layer folds where the surface curves more sharply than its thickness (the "
@@ -286,7 +297,7 @@ def extrude_layer(vertices_mm: np.ndarray, faces: np.ndarray, thickness_mm: np.n
             back |= np.einsum("ij,ij->i", deep[f[:, j]] - deep[f[:, i]], v[f[:, j]] - v[f[:, i]]) <= 0
         # and short of it the deep triangle shrinks to a sliver of a wedge (scaled Jacobian → 0)
         deep_area = np.linalg.norm(np.cross(deep[f[:, 1]] - deep[f[:, 0]], deep[f[:, 2]] - deep[f[:, 0]]), axis=1)
-        return _folded(v, deep, f) | back | (deep_area < STRATA_MIN_AREA_RATIO * top_area)
+        return _folded(v, deep, f, along) | back | (deep_area < STRATA_MIN_AREA_RATIO * top_area)
 
     if stack:
         for _ in range(int(untangle_rounds)):
