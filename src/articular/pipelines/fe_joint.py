@@ -111,8 +111,9 @@ def _instant_warnings(joint, instant) -> list[str]:
     # (a tendon's pull acts at its insertion: only force_N and the held translations' supports act at the reference
     # point — the supports carry a tendon's held components)
     pull = sum((f for _, f in joint.tendon_loads(instant)), np.zeros(3)) if instant.force_N is not None else np.zeros(3)
+    held_pull = np.any(pull[~np.asarray(instant.free, bool)] != 0)
     if (any(instant.free_rotations) and joint.bone(joint.loaded).reference_mm is None
-            and (np.any(np.asarray(instant.force_N, float) != 0) or np.any(pull[~np.asarray(instant.free, bool)] != 0))):
+            and (np.any(np.asarray(instant.force_N, float) != 0) or held_pull)):
         out.append(f"instant {instant.name}: rotations are free about the loaded bone's default reference point (the "
                    "centroid of its cut layers): with no moment, the contact's resultant passes through that point, so "
                    "it decides how the load is shared; give [bones.<name>] reference_mm (e.g. the knee centre)")
@@ -453,9 +454,10 @@ def _load_direction(joint, instant) -> np.ndarray:
 def instant_measures(joint, instant, *, engine: str = "calculix", timeout_s: float = 1800.0) -> dict:
     """What a measurement of ``instant`` can be compared with, from the FE (``engine="calculix"``) or the joint's EF
     (``"articular"``): the loaded bone's ``approach_mm`` along the load (a force instant: its reference point's
-    displacement along the force, tendons included, on its free translations), the joint's ``force_N`` along a
-    displacement instant's direction (the reference node's reaction; EF: the contact's and ligaments' force), and ``layers[slave][q]`` for ``q`` in
-    :data:`QUANTITIES`. No files are written.
+    displacement along the force, tendons included, on its free translations; from the pose as built), the
+    joint's ``force_N`` along a displacement instant's direction (the reference node's reaction; EF: the
+    contact's and ligaments' force), and ``layers[slave][q]`` for ``q`` in :data:`QUANTITIES`. No files are
+    written.
 
     Raises
     ------
