@@ -16,14 +16,14 @@ EXAMPLES = Path(__file__).resolve().parents[2] / "docs" / "examples"
 
 @pytest.fixture(scope="module")
 def knee_joint_file(knee_labels, tmp_path_factory):
-    """The docs examples next to the surfaces `articular segment -l 1 -l 2 -l 3 -l 5 -l 6` writes."""
+    """The docs examples next to the surfaces `articular segment -l 1 -l 2 -l 3 -l 5 -l 6 -l 10` writes."""
     from articular.geometry.segmentation import extract_label
     from articular.io.labelmap import read_label_map
 
     d = tmp_path_factory.mktemp("knee_joint")
     (d / "surf").mkdir()
     lm = read_label_map(knee_labels)
-    for lab in (1, 2, 3, 5, 6):
+    for lab in (1, 2, 3, 5, 6, 10):
         extract_label(lm, lab).surface.to_trimesh().export(d / "surf" / f"label{lab}.ply")
     shutil.copy(EXAMPLES / "fe_joint_knee_medial.toml", d / "joint.toml")
     return d / "joint.toml"
@@ -34,6 +34,13 @@ def knee_both_joint_file(knee_joint_file):
     """Both compartments (labels 2 and 3 beside the same femoral cartilage), varus–valgus free."""
     shutil.copy(EXAMPLES / "fe_joint_knee_both.toml", knee_joint_file.parent / "both.toml")
     return knee_joint_file.parent / "both.toml"
+
+
+@pytest.fixture(scope="module")
+def knee_menisci_joint_file(knee_joint_file):
+    """One compartment with its meniscus (label 10 over label 2) as a layer of the tibia."""
+    shutil.copy(EXAMPLES / "fe_joint_knee_medial_menisci.toml", knee_joint_file.parent / "menisci.toml")
+    return knee_joint_file.parent / "menisci.toml"
 
 
 @pytest.fixture(scope="module")
@@ -166,3 +173,45 @@ def test_both_compartments_in_calculix_share_the_load_with_varus_valgus_free(kne
     a = fe["layers"]["tibial_cartilage_a"]["force_N"]
     b = fe["layers"]["tibial_cartilage_b"]["force_N"]
     assert 0.3 < a / (a + b) < 0.8
+
+
+def test_the_mri_knee_meniscus_is_a_tibial_layer_of_straight_columns_that_carries_most_of_the_ef_load(
+        knee_menisci_joint_file):
+    from articular.fe.solid3d.joint import joint_ef, joint_model
+    from articular.pipelines.fe_joint import _ef_layer_metrics
+    from articular.pipelines.fe_joint_file import read_joint
+
+    j = read_joint(knee_menisci_joint_file)
+    _, men = j.layer("meniscus")
+    # its femoral side, and its wedge height: a knee meniscus, clamped at cartilage's 10 mm where a ray leaves the
+    # rim obliquely (the count is in the layer's source)
+    assert 1000 < men.surface.n_faces < 5000 and np.all(men.surface.face_normals[:, 2] > np.cos(np.radians(70.0)))
+    assert 3.0 < np.median(men.thickness_mm) < 8.0 and np.max(men.thickness_mm) <= 10.0
+    assert "clamped to [0.1, 10] mm" in men.source
+    assert men.extrusion_direction.tolist() == [0.0, 0.0, -1.0]
+    # straight down it is no longer than along the sloped top's normals
+    assert np.median(men.column_mm) <= np.median(men.thickness_mm)
+    _, info = joint_model(j, j.instants[0])
+    # the columns straight down neither fold nor need thinning (along the normals 942 vertices were thinned)
+    assert info["thinned_vertices"]["meniscus"] == 0 and info["dropped_faces"]["meniscus"] == 0
+    assert info["quality"]["meniscus"]["summary"]["scaled_jacobian"]["min"] > 0.01
+    ef = joint_ef(j, j.instants[0])
+    layers = _ef_layer_metrics(j, ef["state"], ef["pose"])
+    m, c = layers["meniscus"]["force_N"], layers["tibial_cartilage"]["force_N"]
+    # the meniscus takes most of the compartment's load: 0.80 measured (in vivo 0.5–0.7 in extension; its base
+    # is tied to the tibia here)
+    assert 0.6 < m / (m + c) < 0.95
+
+
+@pytest.mark.slow
+@needs_ccx
+def test_the_mri_knee_with_its_meniscus_in_calculix_agrees_with_its_ef_on_the_meniscus(knee_menisci_joint_file,
+                                                                                          tmp_path):
+    case = _solved(knee_menisci_joint_file, tmp_path / "out")     # ≈ 9 min
+    assert case["fe"]["reference_force_N"][2] == pytest.approx(-700.0, rel=5e-3)
+    fe, comp = case["fe"]["layers"], case["comparison"]["meniscus"]
+    share = fe["meniscus"]["force_N"] / (fe["meniscus"]["force_N"] + fe["tibial_cartilage"]["force_N"])
+    assert 0.6 < share < 0.9                                        # 0.74 measured
+    # on the meniscus FE and EF agree in force, area and mean pressure (7, 5, 2 % measured)
+    for q in ("force_N", "contact_area_mm2", "mean_pressure_MPa"):
+        assert comp[q]["percent"] < 15.0, q

@@ -231,9 +231,11 @@ def _layer(t: dict, base: Path, units: str, where: str):
                              "faces facing the partner are split off its base")
         up = up / np.linalg.norm(up)
         try:
-            top, th = meniscus_top(surface, up, max_mm=MAX_THICKNESS_MM)
+            # heights clamped as cartilage's (geometry.cartilage: 0.1–10 mm; a ray leaving the rim obliquely runs
+            # along the meniscus, 19 mm on the MRI knee's) and counted in the source below, as `articular gait` does
+            top, th = meniscus_top(surface, up)
             # the FE's columns run straight down to the base (along the normals of a sloped, rough top they cross)
-            _, column = meniscus_top(surface, up, vertical=True, max_mm=MAX_THICKNESS_MM)
+            _, column = meniscus_top(surface, up, vertical=True)
         except InputError as exc:
             raise InputError(f"{where}.articular_facing: {exc}") from None
         surface = top
