@@ -1035,6 +1035,12 @@ def test_one_constant_freed_by_name_and_by_index_is_caught(tmp_path):
     """)
     with pytest.raises(InputError, match="freed by more than one"):
         load_calibration(path)
+    # two unnamed tables both called after their keys' last segment, E
+    unnamed = path.read_text().replace('name = "E_bottom"\n', "").replace('name = "E_again"\n', "")
+    path.write_text(unnamed.replace("bones.lower.layers.0.material.E", "bones.upper.layers.top_layer.material.E"))
+    with pytest.raises(InputError, match="already called 'E'"):
+        load_calibration(path)
+    path.write_text(unnamed)
     # a digit that is not ASCII is no index (a clean error, not a traceback)
     path.write_text(path.read_text().replace("layers.0.material", "layers.\u00b2.material"))
     with pytest.raises(InputError, match="is not a number"):

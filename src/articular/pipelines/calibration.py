@@ -365,6 +365,9 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
         name = t.get("name", keys[0].split(".")[-1])
         if not isinstance(name, str) or not name:
             raise InputError(f"{where}: name must be a non-empty string")
+        if name in {c.name for c in free}:
+            raise InputError(f"{where}: another [[free]] table is already called {name!r} (without a name, the last "
+                             "segment of the first key names it): give each a name")
         lower = _num(where, "lower", t.get("lower"))
         upper = _num(where, "upper", t.get("upper"))
         initial = None if t.get("initial") is None else _num(where, "initial", t["initial"])
