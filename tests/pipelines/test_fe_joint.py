@@ -866,6 +866,7 @@ def test_calibrate_a_joint_layer_from_its_approach_in_ef(tmp_path):
     assert json.loads(r.stdout)["free"][0]["value"] == pytest.approx(20.0, rel=1e-4)
 
 
+@pytest.mark.slow      # ≈ 25 s of CalculiX solves; CI keeps the suite under 15 min with the EF twin above
 @needs_ccx
 def test_calibrate_a_joint_layer_in_fe_recovers_the_constant_of_a_synthetic_measurement(tmp_path):
     """The FE's own approach at E₂ = 20 MPa as the measurement: the calibration by CalculiX finds E₂ again to 1 %
