@@ -68,7 +68,7 @@ def test_the_3d_model_has_the_axisymmetric_geometry_and_penalty():
     assert {s.name for s in tibia.sections} == {"cartilage", "bone_block"}
 
 
-@pytest.mark.slow      # ≈ 8 min on 2 cores: the 3-D check of the axisymmetric solver (docs/fe3d.md)
+@pytest.mark.slow      # ≈ 10 min on 2 cores: the 3-D check of the axisymmetric solver (docs/fe3d.md)
 @needs_ccx
 def test_spec_53_in_3d_meets_the_axisymmetric_force_curve():
     """The SPEC §5.3 Yeoh case (docs/indent_example.toml) at 0.8 mm in-plane elements in 3-D against the own

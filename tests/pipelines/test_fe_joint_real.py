@@ -207,7 +207,7 @@ def test_the_mri_knee_meniscus_is_a_tibial_layer_of_straight_columns_that_carrie
 @needs_ccx
 def test_the_mri_knee_with_its_meniscus_in_calculix_agrees_with_its_ef_on_the_meniscus(knee_menisci_joint_file,
                                                                                           tmp_path):
-    case = _solved(knee_menisci_joint_file, tmp_path / "out")     # ≈ 9 min
+    case = _solved(knee_menisci_joint_file, tmp_path / "out")     # ≈ 11 min
     assert case["fe"]["reference_force_N"][2] == pytest.approx(-700.0, rel=5e-3)
     fe, comp = case["fe"]["layers"], case["comparison"]["meniscus"]
     share = fe["meniscus"]["force_N"] / (fe["meniscus"]["force_N"] + fe["tibial_cartilage"]["force_N"])
