@@ -276,7 +276,7 @@ class LoadPoint:
     """A node at ``point_mm`` (as built) tied to the rigid body of ``part`` (a rigid part, or a bone set's
     reference node), where a step's ``point_force_N[name]`` acts: a tendon's insertion. The node moves with the
     body (so the force's moment about the reference node follows the body's turn); the force keeps its direction
-    in space (a ``*CLOAD``). ``name``: letters, digits and ``_``."""
+    in space (a ``*CLOAD``). ``name``: the key of the steps' ``point_force_N`` (it names no CalculiX set)."""
 
     name: str
     part: str
