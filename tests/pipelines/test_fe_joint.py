@@ -644,12 +644,9 @@ def _tendon(name: str, insertion, toward) -> str:
     """)
 
 
-@needs_ccx
-def test_a_tendon_pulling_through_the_reference_point_is_the_force_itself(tmp_path):
-    """A tendon inserted at the top plate's reference point (the centroid of its layer, (5, 5, 0.1)) pulling
-    straight down with 100 N is the instant ``force_N = [0, 0, −100]``: FE and EF must give the same answers to
-    their solvers' round-off (the FE's load node is tied to the reference node's rigid body)."""
-    from articular.pipelines.fe_joint import run_joint
+def _force_and_tendon_joint(tmp_path):
+    """The flat plates with two instants: 100 N down at the top plate's reference point (5, 5, 0.1), and a 100 N
+    tendon inserted there pulling straight down."""
     from articular.pipelines.fe_joint_file import read_joint
 
     instants = textwrap.dedent("""
@@ -663,7 +660,17 @@ def test_a_tendon_pulling_through_the_reference_point_is_the_force_itself(tmp_pa
         tendon_force_N = { pull = 100.0 }
         free = ["z"]
     """)
-    j = read_joint(write_flat_joint(tmp_path, ligament=_tendon("pull", (5, 5, 0.1), (5, 5, -50)), instants=instants))
+    return read_joint(write_flat_joint(tmp_path, ligament=_tendon("pull", (5, 5, 0.1), (5, 5, -50)), instants=instants))
+
+
+@needs_ccx
+def test_a_tendon_pulling_through_the_reference_point_is_the_force_itself(tmp_path):
+    """A tendon inserted at the top plate's reference point (the centroid of its layer, (5, 5, 0.1)) pulling
+    straight down with 100 N is the instant ``force_N = [0, 0, −100]``: FE and EF must give the same answers to
+    their solvers' round-off (the FE's load node is tied to the reference node's rigid body)."""
+    from articular.pipelines.fe_joint import run_joint
+
+    j = _force_and_tendon_joint(tmp_path)
     assert j.instant("tendon").force_N == (0.0, 0.0, 0.0)
     out = run_joint(j, tmp_path / "out", figures=False)
     force, tendon = out["instants"]
@@ -956,20 +963,8 @@ def test_the_approach_scales_a_tendon_like_a_force(tmp_path):
     """The FE's approach goes to the EF pose at a fraction of the instant's load: the tendons' tensions scale with
     it. A tendon through the reference point at 5 % is the force instant at 5 %, to the EF solver's round-off."""
     from articular.fe.solid3d.joint import joint_ef
-    from articular.pipelines.fe_joint_file import read_joint
 
-    instants = textwrap.dedent("""
-        [[instants]]
-        name = "force"
-        force_N = [0.0, 0.0, -100.0]
-        free = ["z"]
-
-        [[instants]]
-        name = "tendon"
-        tendon_force_N = { pull = 100.0 }
-        free = ["z"]
-    """)
-    j = read_joint(write_flat_joint(tmp_path, ligament=_tendon("pull", (5, 5, 0.1), (5, 5, -50)), instants=instants))
+    j = _force_and_tendon_joint(tmp_path)
     force = joint_ef(j, j.instant("force"), load_scale=0.05)
     tendon = joint_ef(j, j.instant("tendon"), load_scale=0.05)
     assert tendon["translation_mm"][2] == pytest.approx(force["translation_mm"][2], rel=1e-9)
