@@ -110,7 +110,7 @@ def _instant_warnings(joint, instant) -> list[str]:
                        "(neo_hookean …) or set nlgeom = false")
     # (a tendon's pull acts at its insertion: only force_N and the held translations' supports act at the reference
     # point — the supports carry a tendon's held components)
-    pull = sum((f for _, f in joint.tendon_loads(instant)), np.zeros(3)) if instant.force_N is not None else np.zeros(3)
+    pull = joint.tendon_pull_N(instant) if instant.force_N is not None else np.zeros(3)
     held_pull = np.any(pull[~np.asarray(instant.free, bool)] != 0)
     if (any(instant.free_rotations) and joint.bone(joint.loaded).reference_mm is None
             and (np.any(np.asarray(instant.force_N, float) != 0) or held_pull)):
@@ -206,7 +206,7 @@ def _solve_instant(joint, instant, *, element_layers: int, timeout_s: float, fol
             # RF is the bone's elements' and springs' force reversed (joint_ef's notes): the held translations'
             # supports exert what the loads applied at the reference node and at the tendons' nodes leave
             applied = np.asarray(instant.force_N, float) * np.asarray(instant.free, float)
-            applied = applied + sum((f for _, f in joint.tendon_loads(instant)), np.zeros(3))
+            applied = applied + joint.tendon_pull_N(instant)
             support = np.asarray(ref_f, float) - applied
             support[np.asarray(instant.free, bool)] = 0.0
             rec["fe"]["support_force_N"] = support.tolist()
@@ -278,7 +278,7 @@ def _view(joint, instant, surf_normal_mean: np.ndarray) -> tuple[np.ndarray, np.
     """Look along the load (with the tendons' pull; or the displacement) — onto the slave surface, from the loaded
     bone's side."""
     if instant.force_N is not None:
-        d = np.asarray(instant.force_N, float) + sum((f for _, f in joint.tendon_loads(instant)), np.zeros(3))
+        d = np.asarray(instant.force_N, float) + joint.tendon_pull_N(instant)
     else:
         d = np.asarray([0.0 if v is None else v for v in instant.displacement_mm], float)
     if np.linalg.norm(d) == 0:
@@ -444,7 +444,7 @@ def _load_direction(joint, instant) -> np.ndarray:
     """The unit direction the instant moves the bone along: its load (tendons included) on the free translations
     (a held translation does not move), or its displacement."""
     if instant.force_N is not None:
-        d = np.asarray(instant.force_N, float) + sum((f for _, f in joint.tendon_loads(instant)), np.zeros(3))
+        d = np.asarray(instant.force_N, float) + joint.tendon_pull_N(instant)
         d[~np.asarray(instant.free, bool)] = 0.0
     else:
         d = np.asarray([0.0 if v is None else v for v in instant.displacement_mm], float)

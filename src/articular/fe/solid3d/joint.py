@@ -261,6 +261,10 @@ class Joint:
         """Each tendon the instant tensions with its force vector (N, along its direction as built)."""
         return [(self.tendon(n), float(f) * self.tendon(n).direction) for n, f in instant.tendon_force_N]
 
+    def tendon_pull_N(self, instant: LoadInstant) -> np.ndarray:
+        """(3,) N: the sum of the instant's tendon forces (zero without tendons)."""
+        return sum((f for _, f in self.tendon_loads(instant)), np.zeros(3))
+
     def instant(self, name: str) -> LoadInstant:
         for i in self.instants:
             if i.name == name:
