@@ -50,7 +50,7 @@ from articular.fe.biphasic import (
     permeability_matrix,
     solid_von_mises,
 )
-from articular.fe.contact import penalty_pressure
+from articular.fe.contact import edge_shape, penalty_pressure
 from articular.fe.mesh import AxisymmetricMesh, _q8_block, graded_positions, layer_positions
 
 
@@ -75,6 +75,36 @@ def layer_mesh(radius_mm: float, thickness_mm: float, *, n_through: int = 6, fin
     sets = {"axis": np.flatnonzero(nodes[:, 0] < tol), "bottom": np.flatnonzero(nodes[:, 1] < tol),
             "top": np.flatnonzero(nodes[:, 1] > thickness_mm - tol),
             "side": np.flatnonzero(nodes[:, 0] > radius_mm - tol)}
+    return AxisymmetricMesh(nodes_mm=nodes, elements=elements, element_region=np.zeros(len(elements), dtype=np.int64),
+                            region_names=("cartilage",), node_sets=sets)
+
+
+def femoral_layer_mesh(sphere_radius_mm: float, thickness_mm: float, rim_radius_mm: float, *, n_through: int = 6,
+                       fine_size_mm: float = 0.1, fine_extent_mm: float = 3.0, growth: float = 1.15,
+                       refine_top: float = 1.0) -> AxisymmetricMesh:
+    """The femoral cartilage: a spherical cap of articular radius R and thickness h on a rigid bone.
+
+    Its articular surface (ρ = R about the sphere's centre) faces the tibia; it is meshed along
+    radial lines at the polar angles whose articular radii r = R sin φ are :func:`layer_mesh`'s
+    radial positions up to ``rim_radius_mm``. Coordinates (r, z) with z up from the lowest
+    articular point. Node sets as :func:`layer_mesh`'s: ``top`` is the articular surface (here
+    facing down), ``bottom`` the one bonded to the bone (ρ = R − h), ``side`` the rim, ``axis``.
+    """
+    R, h, rim = float(sphere_radius_mm), float(thickness_mm), float(rim_radius_mm)
+    if not (R > 0 and h > 0 and rim > 0):
+        raise InputError(f"femoral layer: sphere radius {R}, thickness {h} and rim radius {rim} mm must be > 0")
+    if h >= 0.5 * R or rim >= 0.9 * R:
+        raise InputError(f"femoral layer: thickness {h} mm and rim radius {rim} mm must stay well inside the sphere "
+                         f"radius {R} mm (h < R/2, rim < 0.9 R)")
+    phi = np.arcsin(graded_positions(rim, fine_size_mm, fine_extent_mm, growth) / R)
+    depth = layer_positions(h, n_through, bias=refine_top)  # 0 at the articular surface
+    nodes, elements, _ = _q8_block(phi, depth, lambda s, t: ((R - t) * np.sin(s), R - (R - t) * np.cos(s)))
+    nodes[np.abs(nodes[:, 0]) < 1e-12, 0] = 0.0
+    rho = np.hypot(nodes[:, 0], nodes[:, 1] - R)
+    tol = 1e-9 * R
+    theta = np.arctan2(nodes[:, 0], R - nodes[:, 1])
+    sets = {"axis": np.flatnonzero(nodes[:, 0] < tol), "bottom": np.flatnonzero(np.abs(rho - (R - h)) < tol),
+            "top": np.flatnonzero(np.abs(rho - R) < tol), "side": np.flatnonzero(np.abs(theta - phi[-1]) < 1e-9)}
     return AxisymmetricMesh(nodes_mm=nodes, elements=elements, element_region=np.zeros(len(elements), dtype=np.int64),
                             region_names=("cartilage",), node_sets=sets)
 
@@ -126,6 +156,9 @@ class BiphasicContactHistory:
     peak_solid_von_mises_location_mm : (n, 2)
         Where: (r, z) of that Gauss point, z from the bonded base.
     warnings : tuple of str
+    femoral_centre_fluid_pressure_MPa, femoral_fluid_load_support, femoral_peak_solid_von_mises_MPa : (n,)
+        The same of the femoral layer when the sphere carries one (else None); its von Mises
+        location (n, 2) is (r, z) in that layer's mesh, z up from its lowest articular point.
     """
 
     time_s: np.ndarray
@@ -139,6 +172,48 @@ class BiphasicContactHistory:
     warnings: tuple[str, ...] = ()
     peak_solid_von_mises_MPa: np.ndarray | None = None
     peak_solid_von_mises_location_mm: np.ndarray | None = None
+    femoral_centre_fluid_pressure_MPa: np.ndarray | None = None
+    femoral_fluid_load_support: np.ndarray | None = None
+    femoral_peak_solid_von_mises_MPa: np.ndarray | None = None
+    femoral_peak_solid_von_mises_location_mm: np.ndarray | None = None
+
+    @property
+    def two_layers(self) -> bool:
+        """True when the sphere carries a biphasic layer of its own (the femoral cartilage)."""
+        return self.femoral_fluid_load_support is not None
+
+
+@dataclass
+class _Layer:
+    """One biphasic layer of the contact: its matrices, unknowns and articular surface."""
+
+    mesh: AxisymmetricMesh
+    material: BiphasicMaterial
+    mats: object
+    free_u: np.ndarray  # free displacement DOFs (the bonded face and the axis's u_r held)
+    top_p: np.ndarray  # pressure DOFs of the articular surface's corner nodes
+    top_p_radius: np.ndarray  # their reference radii (mm)
+    side_p: np.ndarray  # pressure DOFs of the rim (always free-draining)
+    centre_p: int  # pressure DOF at the top of the axis
+
+    @classmethod
+    def build(cls, mesh: AxisymmetricMesh, material: BiphasicMaterial) -> "_Layer":
+        mats = assemble(mesh, material)
+        sets = mesh.node_sets
+        p_index = -np.ones(mesh.n_nodes, dtype=np.int64)
+        p_index[mats.pressure_nodes] = np.arange(mats.pressure_nodes.size)
+        top_p = p_index[sets["top"]]
+        top_nodes = sets["top"][top_p >= 0]
+        side_p = p_index[sets["side"]]
+        fixed = np.unique(np.r_[2 * sets["axis"], 2 * sets["bottom"], 2 * sets["bottom"] + 1])
+        centre = p_index[int(sets["top"][np.argmin(mesh.nodes_mm[sets["top"], 0])])]
+        return cls(mesh=mesh, material=material, mats=mats, free_u=np.setdiff1d(np.arange(2 * mesh.n_nodes), fixed),
+                   top_p=top_p[top_p >= 0], top_p_radius=mesh.nodes_mm[top_nodes, 0], side_p=side_p[side_p >= 0],
+                   centre_p=int(centre))
+
+    @property
+    def n_p(self) -> int:
+        return int(self.mats.pressure_nodes.size)
 
 
 def solve_sphere_contact(
@@ -151,165 +226,288 @@ def solve_sphere_contact(
     control: str = "force",
     penalty_MPa_per_mm: float | None = None,
     max_iterations: int = 60,
+    femoral_mesh: AxisymmetricMesh | None = None,
+    femoral_material: BiphasicMaterial | None = None,
 ) -> BiphasicContactHistory:
-    """Indent the layer of ``mesh`` with a rigid sphere through ``times_s`` (see the module docstring).
+    """Indent the layer of ``mesh`` with a sphere through ``times_s`` (see the module docstring).
 
     ``load(t)`` is the force (N, ``control="force"``) or the depth (mm, ``control="depth"``);
-    ``load(0)`` must be 0.
+    ``load(0)`` must be 0. Without ``femoral_mesh`` the sphere is rigid and impermeable, of radius
+    ``sphere_radius_mm``. With it (from :func:`femoral_layer_mesh`, its articular radius
+    ``sphere_radius_mm``) the sphere is a rigid bone covered by that biphasic layer of
+    ``femoral_material`` (default: ``material``), and the depth is the approach of the two bones.
     """
     if control not in ("force", "depth"):
         raise InputError(f"sphere contact: control must be 'force' or 'depth', got {control!r}")
     if not (math.isfinite(sphere_radius_mm) and sphere_radius_mm > 0):
         raise InputError(f"sphere radius {sphere_radius_mm} mm must be > 0")
     t = check_history(times_s, load, "sphere contact")
-    mats = assemble(mesh, material)
-    warnings = list(_first_step_warning(mesh, material, float(t[1]), ("top", "side")))
+    layers = [_Layer.build(mesh, material)]
+    if femoral_mesh is not None:
+        layers.append(_Layer.build(femoral_mesh, femoral_material or material))
+    warnings: list[str] = []
+    for name, lay in zip(("tibial layer: ", "femoral layer: ") if femoral_mesh is not None else ("",), layers):
+        warnings += [name + w for w in _first_step_warning(lay.mesh, lay.material, float(t[1]), ("top", "side"))]
     faces = _top_faces(mesh)
-    n_u, n_p = 2 * mesh.n_nodes, mats.pressure_nodes.size
-    sets = mesh.node_sets
-    p_index = -np.ones(mesh.n_nodes, dtype=np.int64)
-    p_index[mats.pressure_nodes] = np.arange(n_p)
-    top_p = p_index[sets["top"]]
-    top_p_nodes = sets["top"][top_p >= 0]
-    top_p = top_p[top_p >= 0]
-    side_p = p_index[sets["side"]]
-    side_p = side_p[side_p >= 0]
-    fixed = np.unique(np.r_[2 * sets["axis"], 2 * sets["bottom"], 2 * sets["bottom"] + 1])
-    free_u = np.setdiff1d(np.arange(n_u), fixed)
-    lam, mu = material.lame_MPa
-    corners_top = np.intersect1d(sets["top"], mesh.elements[:, :4])  # corner nodes: element edges, not halves
-    h_e = float(np.min(np.diff(np.unique(np.round(mesh.nodes_mm[corners_top, 0], 12)))))
-    eps = penalty_MPa_per_mm or 1e3 * (material.aggregate_modulus_MPa + mu) / h_e
-    c0 = 1e-4 * h_e  # the penalty's kink rounded over 1e-4 of an element (fe.contact.penalty_pressure)
-    Hs = mats.H.diagonal()
-    beta = 1e8 * float(Hs.max())  # drainage penalty on a free top node's pressure
     R = float(sphere_radius_mm)
-    if faces.radius.max() >= R:
+    if faces.radius.max() >= R and femoral_mesh is None:
         raise InputError(f"sphere radius {R} mm: the layer ({faces.radius.max():.3g} mm) reaches past the sphere's "
                          "equator; use a smaller layer radius")
+    # The contact's Gauss points are the tibial top faces' (flat: exact areas); with a femoral
+    # layer only those under its articular surface can touch.
+    fem_rows = None
+    if femoral_mesh is not None:
+        rim = float(femoral_mesh.nodes_mm[femoral_mesh.node_sets["top"], 0].max())
+        radius_t = float(mesh.nodes_mm[mesh.node_sets["top"], 0].max())
+        if rim > radius_t * (1 + 1e-9):
+            raise InputError(f"femoral layer: its rim (r = {rim:.3g} mm) reaches past the tibial layer ({radius_t:.3g} "
+                             "mm); give it a smaller rim radius (0.8 × the tibial radius keeps the contact on both)")
+        if rim >= R:
+            raise InputError(f"femoral layer: its articular surface reaches r = {rim:.3g} mm, past the sphere radius "
+                             f"{R} mm")
+        keep = faces.radius <= rim
+        faces = _TopFaces(faces.nodes[keep], faces.N[keep], faces.weight[keep], faces.radius[keep])
+        fem_rows = _surface_rows(femoral_mesh, faces.radius, "the femoral layer's articular surface")
+    q = faces.radius.size
     phi = R - np.sqrt(R ** 2 - faces.radius ** 2)
-    uz_cols = 2 * faces.nodes + 1  # (q, 3)
-    # index maps into the reduced vector [free u, p, d]
-    red_of_u = -np.ones(n_u, dtype=np.int64)
-    red_of_u[free_u] = np.arange(free_u.size)
-    nf = free_u.size
-    i_d = nf + n_p
-    K_red = mats.K[free_u][:, free_u]
-    Q_red = mats.Q[free_u]
-    centre = p_index[int(sets["top"][np.argmin(mesh.nodes_mm[sets["top"], 0])])]
-    p_gauss = _gauss_pressure_operator(mesh, faces, p_index, n_p)  # fluid pressure at the top Gauss points
+    # unknowns x = [u_free of each layer, d, p of each layer]; d = the bones' approach
+    nf = [lay.free_u.size for lay in layers]
+    u_off = np.concatenate([[0], np.cumsum(nf)])
+    i_d = int(u_off[-1])
+    n_ud = i_d + 1
+    n_ps = [lay.n_p for lay in layers]
+    p_off = n_ud + np.concatenate([[0], np.cumsum(n_ps)])
+    n_x = int(p_off[-1])
 
-    u = np.zeros(n_u)
-    p = np.zeros(n_p)
+    def reduced(layer_k: int, rows: sparse.csr_matrix) -> sparse.csr_matrix:
+        """Rows over a layer's full u DOFs → rows over x (that layer's free u block)."""
+        lay = layers[layer_k]
+        sub = rows.tocsc()[:, lay.free_u]
+        pad = sparse.csr_matrix((rows.shape[0], n_x))
+        out = sparse.hstack([pad[:, :u_off[layer_k]], sub, pad[:, u_off[layer_k] + sub.shape[1]:]], format="csr")
+        return out
+
+    # gap (overclosure) g = uz_tibia − uz_femur + d − φ: its linear part over x at the Gauss points
+    tib_rows = _gauss_rows(faces, 2 * mesh.n_nodes)
+    G = reduced(0, tib_rows)
+    if fem_rows is not None:
+        G = G - reduced(1, fem_rows.uz)
+    G = (G + sparse.csr_matrix((np.ones(q), (np.arange(q), np.full(q, i_d))), shape=(q, n_x))).tocsr()
+    # and at each layer's top pressure nodes (which are sealed while they touch)
+    node_gap, node_phi = [], []
+    for k, lay in enumerate(layers):
+        r = lay.top_p_radius
+        Gk = reduced(0, _surface_rows(mesh, r, "the tibial layer's top").uz)
+        if fem_rows is not None:
+            inside = r <= rim
+            Fk = _surface_rows(femoral_mesh, np.where(inside, r, 0.0), "the femoral layer's articular surface").uz
+            Gk = Gk - reduced(1, Fk)
+        else:
+            inside = np.ones(r.size, dtype=bool)
+        node_gap.append((Gk.tocsr(), inside))
+        node_phi.append(R - np.sqrt(R ** 2 - np.minimum(r, 0.999 * R) ** 2))
+    # fluid pressure at the Gauss points, each layer's
+    p_at_gauss = [_gauss_pressure_operator(mesh, faces, _p_index(layers[0]), layers[0].n_p)]
+    if fem_rows is not None:
+        p_at_gauss.append(fem_rows.pressure(_p_index(layers[1]), layers[1].n_p))
+
+    K = sparse.block_diag([lay.mats.K[lay.free_u][:, lay.free_u] for lay in layers] + [sparse.csr_matrix((1, 1))],
+                          format="csr")
+    Q = sparse.block_diag([lay.mats.Q[lay.free_u] for lay in layers], format="csr")
+    Q = sparse.vstack([Q, sparse.csr_matrix((1, Q.shape[1]))], format="csr")  # the d row couples no pressure
+    corners_top = np.intersect1d(mesh.node_sets["top"], mesh.elements[:, :4])  # corner nodes: element edges
+    h_e = float(np.min(np.diff(np.unique(np.round(mesh.nodes_mm[corners_top, 0], 12)))))
+    stiff = max(lay.material.aggregate_modulus_MPa + lay.material.lame_MPa[1] for lay in layers)
+    eps = penalty_MPa_per_mm or 1e3 * stiff / h_e
+    c0 = 1e-4 * h_e  # the penalty's kink rounded over 1e-4 of an element (fe.contact.penalty_pressure)
+    beta = [1e8 * float(lay.mats.H.diagonal().max()) for lay in layers]  # drainage penalty on a free node's p
+    Gu = G[:, :n_ud].tocsc()  # (q × n_ud): ∂g/∂(u, d)
+    Gx = G[:, :i_d].tocsc()  # the gap's u part (d enters by its value)
+
+    x = np.zeros(n_x)
     d = 0.0
     peak_force = 0.0
-    rows_out = {k: [0.0] for k in ("depth", "force", "radius", "peak", "centre", "fls", "vm")}
-    vm_where = [np.zeros(2)]
+    keys = ("depth", "force", "radius", "peak", "centre", "fls", "vm", "f_centre", "f_fls", "f_vm")
+    rows_out: dict[str, list] = {k: [0.0] for k in keys}
+    vm_where = [[np.zeros(2)] for _ in layers]
     iters = [0]
+    covered = [np.zeros(lay.top_p.size, dtype=bool) for lay in layers]
     for i in range(1, t.size):
         dt = t[i] - t[i - 1]
         target = float(load(t[i]))
-        u_prev = u.copy()
-        # start from the previous state; a depth-controlled step starts at its depth
+        x_prev = x.copy()
         if control == "depth":
             d = target
         for it in range(1, max_iterations + 1):
-            uz = u[uz_cols]  # (q, 3)
-            g = np.einsum("qa,qa->q", faces.N, uz) + d - phi
-            pc, dpc = penalty_pressure(-g, eps, c0)  # penetration g > 0 is an overclosure
+            g = Gx @ x[:i_d] + d - phi
+            pc, dpc = penalty_pressure(-g, eps, c0)  # overclosure g > 0 presses
             active = dpc > 0
             no_contact = control == "force" and not active.any()
             if no_contact and target > 0:
-                # no contact yet: move the sphere to first touch of the current surface
-                d = float(np.max(phi - np.einsum("qa,qa->q", faces.N, uz))) + 1e-9
+                # no contact yet: move the sphere to first touch of the current surfaces
+                d = float(np.max(phi - Gx @ x[:i_d])) + 1e-9
                 continue
-            # drainage: a top pressure node is sealed when the sphere covers it
             if it <= FREEZE_DRAINAGE_AFTER:  # then held, so that a node at the edge cannot flip forever
-                uz_node = u[2 * top_p_nodes + 1]
-                r_node = mesh.nodes_mm[top_p_nodes, 0]
-                covered = uz_node + d - (R - np.sqrt(R ** 2 - r_node ** 2)) > 0
-            drained = np.r_[top_p[~covered], side_p]
-            D = sparse.csr_matrix((np.full(drained.size, beta), (drained, drained)), shape=(n_p, n_p))
-            # contact tangent and force on the reduced u DOFs
+                covered = [inside & (Gk @ x + d - ph > 0) for (Gk, inside), ph in zip(node_gap, node_phi)]
+            held_d = control == "depth" or no_contact
+            # contact: Π = Σ w ψ(g); its gradient Gᵀ(w p), its tangent Gᵀ diag(w p′) G
             wq = faces.weight * dpc
-            cols = red_of_u[uz_cols]
-            ok = cols >= 0
-            rr = np.repeat(cols[:, :, None], 3, axis=2)
-            cc = np.repeat(cols[:, None, :], 3, axis=1)
-            vals = wq[:, None, None] * faces.N[:, :, None] * faces.N[:, None, :]
-            m = ok[:, :, None] & ok[:, None, :]
-            Kc = sparse.csr_matrix((vals[m], (rr[m], cc[m])), shape=(nf, nf))
-            kd = np.zeros(nf)
-            np.add.at(kd, cols[ok], (wq[:, None] * faces.N)[ok])
-            fc = np.zeros(nf)
-            np.add.at(fc, cols[ok], ((faces.weight * pc)[:, None] * faces.N)[ok])
+            Gc = Gu if not held_d else Gu[:, :i_d]
+            Kc = (Gc.T @ sparse.diags(wq) @ Gc).tocsr()
+            if held_d:
+                Kc = sparse.block_diag([Kc, sparse.csr_matrix([[1.0]])], format="csr")
+            fc = Gu.T @ (faces.weight * pc)  # (n_ud,): the d entry is the contact force
             force = float(np.sum(faces.weight * pc))
-            # residuals
-            Ru = K_red @ u[free_u] - Q_red @ p + fc
-            Hk = permeability_matrix(mats, material, u)  # k(e) at this iterate (mats.H for constant k)
-            Rp = -(mats.Q[free_u].T @ (u[free_u] - u_prev[free_u])) - dt * (Hk @ p) - dt * (D @ p)
-            Rd = force - target if control == "force" else 0.0
-            A = sparse.bmat([[K_red + Kc, -Q_red, sparse.csr_matrix(kd[:, None])],
-                             [-Q_red.T, -dt * (Hk + D), None],
-                             [sparse.csr_matrix(kd[None, :]), None,
-                              sparse.csr_matrix([[float(wq.sum()) if control == "force" else 1.0]])]],
-                            format="csc")
-            rhs = -np.r_[Ru, Rp, Rd]
-            if control == "depth" or no_contact:  # d is given (or free of load): its row says Δd = 0
-                A = A.tolil()
-                A[i_d, :] = 0
-                A[i_d, i_d] = 1.0
-                A[:nf, i_d] = 0
-                A = A.tocsc()
-                rhs[i_d] = 0.0
+            u_part = x[:n_ud].copy()
+            u_part[i_d] = 0.0
+            p_part = x[n_ud:]
+            Ru = K @ u_part - Q @ p_part + fc
+            Ru[i_d] = 0.0 if held_d else force - target
+            Hk, Rp = [], []
+            for k, lay in enumerate(layers):
+                uk = np.zeros(2 * lay.mesh.n_nodes)
+                uk[lay.free_u] = x[u_off[k]:u_off[k + 1]]
+                drained = np.r_[lay.top_p[~covered[k]], lay.side_p]
+                Dk = sparse.csr_matrix((np.full(drained.size, beta[k]), (drained, drained)), shape=(lay.n_p, lay.n_p))
+                Hk.append(permeability_matrix(lay.mats, lay.material, uk) + Dk)  # k(e) at this iterate
+                du_k = x[u_off[k]:u_off[k + 1]] - x_prev[u_off[k]:u_off[k + 1]]
+                pk = x[p_off[k]:p_off[k + 1]]
+                Rp.append(-(lay.mats.Q[lay.free_u].T @ du_k) - dt * (Hk[-1] @ pk))
+            Hb = sparse.block_diag(Hk, format="csr")
+            A = sparse.bmat([[K + Kc, -Q], [-Q.T, -dt * Hb]], format="csc")
+            rhs = -np.r_[Ru, np.concatenate(Rp)]
             delta = _solve(A, rhs)
-            u[free_u] += delta[:nf]
-            p += delta[nf:i_d]
-            if control == "force":
+            x[:i_d] += delta[:i_d]
+            x[n_ud:] += delta[n_ud:]
+            if control == "force" and not held_d:
                 d += float(delta[i_d])
             # converged when the correction is tiny against the displacements (and depth) and the
             # load equation held before it (the law is piecewise linear: the last step is exact)
-            du = np.max(np.abs(np.r_[delta[:nf], delta[i_d]]))  # mm
-            dp = np.max(np.abs(delta[nf:i_d]), initial=0.0)  # MPa
-            small = (du < 1e-9 * max(abs(d), float(np.max(np.abs(u))), 1e-6)
-                     and dp < 1e-9 * max(float(np.max(np.abs(p), initial=0.0)), 1e-9))
-            if small and abs(Rd) <= 1e-7 * max(abs(target), 1e-6):
+            du = np.max(np.abs(delta[:n_ud]))  # mm
+            dp = np.max(np.abs(delta[n_ud:]), initial=0.0)  # MPa
+            u_scale = max(abs(d), float(np.max(np.abs(x[:i_d]), initial=0.0)), 1e-6)
+            p_scale = max(float(np.max(np.abs(x[n_ud:]), initial=0.0)), 1e-9)
+            Rd = 0.0 if control == "depth" else force - target
+            if du < 1e-9 * u_scale and dp < 1e-9 * p_scale and abs(Rd) <= 1e-7 * max(abs(target), 1e-6):
                 break
         else:
             warnings.append(f"step {i} (t = {t[i]:.4g} s): contact did not settle in {max_iterations} Newton "
                             "iterations; the step's values are the last iterate")
-        uz = u[uz_cols]
-        g = np.einsum("qa,qa->q", faces.N, uz) + d - phi
+        g = Gx @ x[:i_d] + d - phi
         pc, _ = penalty_pressure(-g, eps, c0)
         force = float(np.sum(faces.weight * pc))
         loaded = pc > 0
-        fluid_in_contact = float(np.sum((faces.weight * loaded) * (p_gauss @ p)))
+        peak_force = max(peak_force, force)
         rows_out["depth"].append(d)
         rows_out["force"].append(force)
         rows_out["radius"].append(float(faces.radius[loaded].max()) if loaded.any() else 0.0)
-        rows_out["peak"].append(float(pc.max()))
-        rows_out["centre"].append(float(p[centre]))
-        peak_force = max(peak_force, force)
-        # a share of a vanishing load is noise (1e-17 N at the end of a load that returns to zero)
-        rows_out["fls"].append(fluid_in_contact / force if force > 1e-9 * max(peak_force, 1e-12) else 0.0)
-        vm = solid_von_mises(mats, material, u)
-        j = np.unravel_index(int(np.argmax(vm)), vm.shape)
-        rows_out["vm"].append(float(vm[j]))
-        vm_where.append(mats.gauss_rz[j])
+        rows_out["peak"].append(float(pc.max(initial=0.0)))
+        for k, lay in enumerate(layers):
+            pk = x[p_off[k]:p_off[k + 1]]
+            fluid_in_contact = float(np.sum((faces.weight * loaded) * (p_at_gauss[k] @ pk)))
+            # a share of a vanishing load is noise (1e-17 N at the end of a load that returns to zero)
+            fls = fluid_in_contact / force if force > 1e-9 * max(peak_force, 1e-12) else 0.0
+            uk = np.zeros(2 * lay.mesh.n_nodes)
+            uk[lay.free_u] = x[u_off[k]:u_off[k + 1]]
+            vm = solid_von_mises(lay.mats, lay.material, uk)
+            j = np.unravel_index(int(np.argmax(vm)), vm.shape)
+            pre = "" if k == 0 else "f_"
+            rows_out[pre + "centre"].append(float(pk[lay.centre_p]))
+            rows_out[pre + "fls"].append(fls)
+            rows_out[pre + "vm"].append(float(vm[j]))
+            vm_where[k].append(lay.mats.gauss_rz[j])
         iters.append(it)
     depth_max = float(np.max(rows_out["depth"]))
-    thickness = float(np.ptp(mesh.nodes_mm[:, 1]))
+    thickness = sum(float(np.ptp(lay.mesh.nodes_mm[lay.mesh.node_sets["axis"], 1])) for lay in layers)
     if depth_max > SMALL_STRAIN_LIMIT * thickness:
-        warnings.append(f"the sphere reaches {depth_max:.3g} mm into the {thickness:.3g} mm layer "
+        what = "the bones approach" if femoral_mesh is not None else "the sphere reaches"
+        warnings.append(f"{what} {depth_max:.3g} mm into {thickness:.3g} mm of cartilage "
                         f"({100 * depth_max / thickness:.0f} %): beyond the small-strain theory's ≈ "
-                        f"{100 * SMALL_STRAIN_LIMIT:.0f} %" + ("; past the layer itself — the result is meaningless"
+                        f"{100 * SMALL_STRAIN_LIMIT:.0f} %" + ("; past the cartilage itself — the result is meaningless"
                                                               if depth_max >= thickness else ""))
+    if femoral_mesh is not None and rows_out["radius"] and max(rows_out["radius"]) >= faces.radius.max() - 1e-9:
+        warnings.append(f"the contact reaches the femoral layer's rim (r = {rim:.3g} mm): give it a larger rim radius")
+    femoral = {}
+    if femoral_mesh is not None:
+        femoral = dict(femoral_centre_fluid_pressure_MPa=np.asarray(rows_out["f_centre"]),
+                       femoral_fluid_load_support=np.asarray(rows_out["f_fls"]),
+                       femoral_peak_solid_von_mises_MPa=np.asarray(rows_out["f_vm"]),
+                       femoral_peak_solid_von_mises_location_mm=np.asarray(vm_where[1]))
     return BiphasicContactHistory(
         time_s=t, depth_mm=np.asarray(rows_out["depth"]), force_N=np.asarray(rows_out["force"]),
         contact_radius_mm=np.asarray(rows_out["radius"]), peak_contact_pressure_MPa=np.asarray(rows_out["peak"]),
         centre_fluid_pressure_MPa=np.asarray(rows_out["centre"]), fluid_load_support=np.asarray(rows_out["fls"]),
         newton_iterations=np.asarray(iters), warnings=tuple(warnings),
-        peak_solid_von_mises_MPa=np.asarray(rows_out["vm"]), peak_solid_von_mises_location_mm=np.asarray(vm_where))
+        peak_solid_von_mises_MPa=np.asarray(rows_out["vm"]), peak_solid_von_mises_location_mm=np.asarray(vm_where[0]),
+        **femoral)
+
+
+def _p_index(lay: _Layer) -> np.ndarray:
+    p_index = -np.ones(lay.mesh.n_nodes, dtype=np.int64)
+    p_index[lay.mats.pressure_nodes] = np.arange(lay.n_p)
+    return p_index
+
+
+def _gauss_rows(faces: _TopFaces, n_u: int) -> sparse.csr_matrix:
+    """(q × n_u): u_z of the top surface at each Gauss point."""
+    rows = np.repeat(np.arange(faces.nodes.shape[0]), 3)
+    return sparse.csr_matrix((faces.N.ravel(), (rows, (2 * faces.nodes + 1).ravel())),
+                             shape=(faces.nodes.shape[0], n_u))
+
+
+@dataclass(frozen=True)
+class _SurfaceRows:
+    """A layer's articular surface sampled at given reference radii."""
+
+    uz: sparse.csr_matrix  # (n × 2·nodes): u_z there (quadratic along the face)
+    corners: np.ndarray  # (n, 2): the face's corner nodes
+    s: np.ndarray  # (n,): position between them, 0 … 1 along ξ
+
+    def pressure(self, p_index: np.ndarray, n_p: int) -> sparse.csr_matrix:
+        """(n × n_p): the fluid pressure there, linear between the face's corners (the 4-node p)."""
+        n = self.s.size
+        rows = np.repeat(np.arange(n), 2)
+        cols = p_index[self.corners].ravel()
+        vals = np.column_stack([1 - self.s, self.s]).ravel()
+        return sparse.csr_matrix((vals, (rows, cols)), shape=(n, n_p))
+
+
+def _surface_rows(mesh: AxisymmetricMesh, radii: np.ndarray, what: str) -> _SurfaceRows:
+    """Sample the ``top`` surface of ``mesh`` at reference radii ``radii`` (each within its extent).
+
+    Each radius is located on the face whose reference radii span it, and ξ solved from
+    r(ξ) = Σ Nₐ(ξ) rₐ by Newton (the face's mid node need not sit halfway in r, as on a sphere).
+    """
+    top = set(mesh.node_sets["top"].tolist())
+    faces = []
+    for el in mesh.elements:
+        for a, b, mid in ((0, 1, 4), (1, 2, 5), (2, 3, 6), (3, 0, 7)):
+            if el[a] in top and el[b] in top:
+                ra, rb = mesh.nodes_mm[el[a], 0], mesh.nodes_mm[el[b], 0]
+                faces.append((el[a], el[mid], el[b]) if ra < rb else (el[b], el[mid], el[a]))
+    faces = np.asarray(faces)
+    faces = faces[np.argsort(mesh.nodes_mm[faces[:, 0], 0])]
+    r_nodes = mesh.nodes_mm[faces, 0]  # (f, 3): start, mid, end
+    radii = np.asarray(radii, dtype=float)
+    tol = 1e-9 * max(float(r_nodes.max()), 1.0)
+    if radii.size and (radii.min() < -tol or radii.max() > r_nodes[-1, 2] + tol):
+        raise InputError(f"{what}: radius {radii.max():.4g} mm lies beyond its extent ({r_nodes[-1, 2]:.4g} mm)")
+    k = np.clip(np.searchsorted(r_nodes[:, 0], radii, side="right") - 1, 0, len(faces) - 1)
+    ra, rm, rb = r_nodes[k, 0], r_nodes[k, 1], r_nodes[k, 2]
+    xi = 2 * (radii - ra) / np.maximum(rb - ra, 1e-300) - 1
+    for _ in range(20):
+        N, dN, _ = edge_shape(xi)
+        res = N[:, 0] * ra + N[:, 1] * rm + N[:, 2] * rb - radii
+        slope = dN[:, 0] * ra + dN[:, 1] * rm + dN[:, 2] * rb
+        xi = np.clip(xi - res / slope, -1.0, 1.0)
+        if np.max(np.abs(res), initial=0.0) < tol:
+            break
+    N, _, _ = edge_shape(xi)
+    nodes = faces[k]
+    n = radii.size
+    uz = sparse.csr_matrix((N.ravel(), (np.repeat(np.arange(n), 3), (2 * nodes + 1).ravel())),
+                           shape=(n, 2 * mesh.n_nodes))
+    return _SurfaceRows(uz=uz, corners=nodes[:, [0, 2]], s=0.5 * (xi + 1))
 
 
 def _solve(A: sparse.csc_matrix, b: np.ndarray) -> np.ndarray:
@@ -346,4 +544,4 @@ def _gauss_pressure_operator(mesh: AxisymmetricMesh, faces: _TopFaces, p_index: 
     return sparse.csr_matrix((vals, (rows, cols)), shape=(faces.nodes.shape[0], n_p))
 
 
-__all__ = ["BiphasicContactHistory", "layer_mesh", "solve_sphere_contact"]
+__all__ = ["BiphasicContactHistory", "femoral_layer_mesh", "layer_mesh", "solve_sphere_contact"]
