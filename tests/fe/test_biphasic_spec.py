@@ -154,3 +154,108 @@ def test_knee_load_history_through_the_biphasic_knee(shared_data, tmp_path):
     assert np.all(hist.fluid_load_support[hist.force_N > 50] > 0.6)
     assert abs(hist.time_s[np.argmax(hist.peak_contact_pressure_MPa)] - hist.time_s[np.argmax(hist.force_N)]) < 0.03
     assert spec.notes  # the knee force does not start at exactly 0: said, then stepped at 0⁺
+
+
+# --- `articular indent` with biphasic cartilage: SPEC §5.3's two layers ---
+
+INDENT_EXAMPLE = EXAMPLE.parent / "biphasic_knee_indent.toml"
+
+INDENT = (Path(__file__).resolve().parents[1] / "data" / "biphasic_two_layer_indent.toml").read_text()
+
+SAMPLE_OF_INDENT = """
+[sample]
+configuration = "sphere"
+sphere_radius = 40.0
+femoral_cartilage = 1.5
+height = 2.0
+radius = 12.0
+[material]
+E = 0.5
+nu = 0.1
+permeability = 1.0e-3
+[loading]
+control = "force"
+history = "step"
+magnitude = 20.0
+end = 2000.0
+[time]
+first_step = 10.0
+steps = 12
+[mesh]
+fine_size = 0.1
+fine_extent = 7.0
+n_z = 6
+grading = 1.0
+"""
+
+
+def test_indent_with_biphasic_cartilage_is_the_two_layer_sample(tmp_path):
+    """The indent TOML and the same problem written as a biphasic sample solve identically (the
+    translation of keys: 0 difference), and the femoral cap reaches 0.8 × the tibial radius."""
+    a = load_biphasic_spec(_write(tmp_path, INDENT))
+    (tmp_path / "b").mkdir()
+    b = load_biphasic_spec(_write(tmp_path / "b", SAMPLE_OF_INDENT))
+    assert a.femoral_thickness_mm == b.femoral_thickness_mm == 1.5 and a.femoral_rim_mm == pytest.approx(9.6)
+    ha, hb = run_sample(a), run_sample(b)
+    np.testing.assert_array_equal(ha.depth_mm, hb.depth_mm)
+    np.testing.assert_array_equal(ha.femoral_fluid_load_support, hb.femoral_fluid_load_support)
+
+
+def test_the_knee_example_from_articular_indent(tmp_path):
+    """docs/examples/biphasic_knee_indent.toml (fewer steps): force held at 250 N after the ramp (1e-6),
+    the bones approach through the hold, both layers' fluid support falls from near 0.8 towards the
+    drained 0, the files hold both layers' columns."""
+    text = INDENT_EXAMPLE.read_text().replace("steps = 100 ", "steps = 25 ")
+    assert "steps = 25 " in text
+    path = _write(tmp_path, text)
+    res = runner.invoke(app, ["indent", str(path), "--out", str(tmp_path / "o"), "--json"])
+    assert res.exit_code == 0, res.output
+    s = json.loads(res.stdout)
+    assert s["configuration"] == "sphere_plane_two_layers" and s["provenance"]["command"] == "articular indent"
+    assert s["final"]["force_N"] == pytest.approx(250.0, rel=1e-6)
+    assert not s["warnings"]
+    assert 0.6 < s["peak"]["fluid_load_support"] < 0.9 and 0.6 < s["peak"]["femoral_fluid_load_support"] < 0.9
+    assert s["final"]["fluid_load_support"] < 0.3 and s["final"]["femoral_fluid_load_support"] < 0.3
+    rows = np.genfromtxt(tmp_path / "o" / "history.csv", delimiter=",", names=True)
+    assert {"femoral_fluid_load_support", "femoral_centre_fluid_pressure_MPa", "fluid_load_support"} <= set(
+        rows.dtype.names)
+    hold = rows["time_s"] >= 1.0  # after the ramp: creep
+    assert np.all(np.diff(rows["depth_mm"][hold]) > 0)
+    assert rows["depth_mm"][-1] > 1.3 * rows["depth_mm"][hold][0]  # measured 0.85 against 0.42 mm
+    assert (tmp_path / "o" / "biphasic.png").is_file()
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda t: t.replace('law = "biphasic"', 'law = "yeoh"', 1), "[materials.femoral_cartilage] law = 'yeoh'"),
+    (lambda t: t.replace("magnitude = 20.0", "magnitude = 20.0\ndepth = 1.0"), "[loading] ['depth']: an elastic"),
+    (lambda t: t + '[solver]\nengine = "calculix"\n', "CalculiX has no biphasic element"),
+    (lambda t: t + "[contact]\nfriction = 0.02\n", "frictionless"),
+    (lambda t: t.replace("permeability = 1.0e-3\n[loading]", "[loading]"),
+     "[materials.tibial_cartilage]: permeability is required"),
+    (lambda t: t.replace("tibial_cartilage = 2.0\n", ""), "[geometry] tibial_cartilage is required"),
+    (lambda t: t.replace("plane_radius = 12.0", "plane_radius = 12.0\nradius = 3"), "unknown key 'radius'"),
+    (lambda t: t.replace("radial_size = 0.1", "radial_size = -0.1"), "[mesh] radial_size"),
+    (lambda t: t.replace("plane_radius = 12.0", "plane_radius = 12.0\nfemoral_rim = 13.0"),
+     "[geometry] femoral_rim = 13.0 mm: at most the tibial layer's radius"),
+])
+def test_bad_biphasic_indent_files_name_the_indent_key(tmp_path, edit, words):
+    path = _write(tmp_path, edit(INDENT))
+    res = runner.invoke(app, ["indent", str(path), "--out", str(tmp_path / "o")])
+    assert res.exit_code == 2, res.output
+    flat = " ".join(res.output.split())
+    assert flat.startswith("error:") and words in flat, flat
+    assert not (tmp_path / "o").exists()
+
+
+def test_indent_options_a_biphasic_history_cannot_take(tmp_path):
+    path = _write(tmp_path, INDENT)
+    res = runner.invoke(app, ["indent", str(path), "--convergence"])
+    assert res.exit_code == 2 and "not for biphasic cartilage" in " ".join(res.output.split())
+
+
+def test_rigid_bone_keys_are_noted_not_dropped(tmp_path):
+    text = INDENT.replace("plane_radius = 12.0", "plane_radius = 12.0\nplane_bone = 5.0") + \
+        '[materials.bone]\nlaw = "linear"\nE = 17200.0\nnu = 0.39\n'
+    spec = load_biphasic_spec(_write(tmp_path, text))
+    assert any("plane_bone is not used" in n for n in spec.notes)
+    assert any("[materials.bone] is not used" in n for n in spec.notes)

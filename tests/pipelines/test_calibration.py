@@ -300,3 +300,40 @@ def test_bad_ef_calibrations(tmp_path, edit, words):
     (tmp_path / "cal.toml").write_text(edit(text))
     with pytest.raises(InputError, match=words):
         load_calibration(tmp_path / "cal.toml")
+
+
+def test_the_two_layer_biphasic_knee_is_calibrated_through_its_indent_file(tmp_path):
+    """An ``articular indent`` file with biphasic cartilage (SPEC §5.3's two layers) as the model: one E
+    for both layers from eight points of the bones' creep approach made by the solver at E 0.5 MPa, within
+    1 % (measured to round-off, 11 solves); the calibrated file keeps the indent layout and both layers' new E."""
+    from articular.fe.biphasic_spec import load_biphasic_spec, run_sample
+
+    # 0.25 mm over the contact (the file's 0.1 mm takes 3× longer per solve, and there one sealed node's
+    # flip under a secant step made the Jacobian jump: 12 solves to 0.03 %, see docs/biphasic.md)
+    INDENT = (Path(__file__).resolve().parents[1] / "data" / "biphasic_two_layer_indent.toml").read_text().replace(
+        "radial_size = 0.1", "radial_size = 0.25")
+    (tmp_path / "truth.toml").write_text(INDENT)
+    times = np.geomspace(10.0, 2000.0, 8)
+    hist = run_sample(load_biphasic_spec(tmp_path / "truth.toml"), extra_times_s=times)
+    depth = np.interp(times, hist.time_s, hist.depth_mm)  # exact: the times are output times
+    (tmp_path / "model.toml").write_text(INDENT.replace("E = 0.5", "E = 1.0"))
+    with (tmp_path / "creep.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["time_s", "depth_mm"])
+        w.writerows(zip(times, depth))
+    (tmp_path / "cal.toml").write_text("""
+model = "model.toml"
+[[free]]
+name = "E"
+keys = ["materials.femoral_cartilage.E", "materials.tibial_cartilage.E"]
+lower = 0.05
+upper = 5.0
+unit = "MPa"
+[measurements]
+csv = "creep.csv"
+""")
+    result, summary = run_calibration(tmp_path / "cal.toml", out_dir=tmp_path / "out")
+    assert summary["model_kind"] == "biphasic sphere creep"
+    assert result.values["E"] == pytest.approx(0.5, rel=0.01)
+    again = load_biphasic_spec(tmp_path / "out" / "calibrated_model.toml")
+    assert again.femoral_material.E_MPa == again.material.E_MPa == pytest.approx(result.values["E"], rel=1e-12)

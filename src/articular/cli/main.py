@@ -986,6 +986,10 @@ def indent(
                   articular indent study.toml --design design.csv --out DIR [--workers N]
                   DIR/batch.sqlite (resumable: rerun the same command to finish an interrupted
                   batch), curves.csv, summary.csv, ensemble.png (+ design.csv for --sobol)
+    Biphasic:     articular indent docs/examples/biphasic_knee_indent.toml --out DIR
+                  both cartilages law = "biphasic" (E, nu, permeability); the loading
+                  table is a history (control force|depth, history step|ramp-hold|csv, end),
+                  bones rigid; DIR/history.csv, result.json, biphasic.png
 
     Exit code 0: converged; 1: a run stopped early or a batch row failed (results are still
     written); 2: bad input (the message names the TOML key or option).
@@ -1004,6 +1008,10 @@ def indent(
     if workers is not None and workers < 1:
         raise typer.BadParameter(f"--workers must be ≥ 1, got {workers}")
     eng = engine.value if engine is not None else None
+    if _biphasic_indentation(spec):
+        _indent_biphasic(spec, out=out, as_json=as_json, batch=batch, convergence=convergence, engine=eng,
+                         report=html_report)
+        return
 
     def err(msg: str) -> None:
         if not as_json:
@@ -1359,6 +1367,11 @@ def biphasic(
     except ArticularError as exc:
         _fail(exc)
         return
+    _print_biphasic(summary, as_json)
+
+
+def _print_biphasic(summary: dict, as_json: bool) -> None:
+    """What ``articular biphasic`` (and ``indent`` with biphasic cartilage) prints."""
     _print_warnings(summary)
     if as_json:
         _print_json(summary)
@@ -1366,13 +1379,19 @@ def biphasic(
     f = summary["final"]
     for note in summary.get("notes", []):
         typer.echo(f"note: {note}", err=True)
-    if summary["configuration"] == "sphere":
+    if summary["configuration"] in ("sphere", "sphere_plane_two_layers"):
         pk = summary["peak"]
-        typer.echo(f"sphere on a biphasic layer ({summary['control']} control): {summary['steps']} steps in "
-                   f"{summary['wall_s']:.2f} s; peak force {pk['force_N']:.4g} N, depth {pk['depth_mm']:.4g} mm, "
+        two = summary["configuration"] != "sphere"
+        what = "two biphasic layers, sphere on plane" if two else "sphere on a biphasic layer"
+        fls = (f"fluid load support up to {pk['fluid_load_support']:.3f} (tibial) / "
+               f"{pk['femoral_fluid_load_support']:.3f} (femoral), {f['fluid_load_support']:.3f} / "
+               f"{f['femoral_fluid_load_support']:.3f} at the end" if two else
+               f"fluid load support up to {pk['fluid_load_support']:.3f}, {f['fluid_load_support']:.3f} at the end")
+        typer.echo(f"{what} ({summary['control']} control): {summary['steps']} steps in "
+                   f"{summary['wall_s']:.2f} s; peak force {pk['force_N']:.4g} N, "
+                   f"{'approach' if two else 'depth'} {pk['depth_mm']:.4g} mm, "
                    f"contact pressure {pk['contact_pressure_MPa']:.4g} MPa at {pk['contact_pressure_time_s']:.4g} s, "
-                   f"contact radius {pk['contact_radius_mm']:.4g} mm; fluid load support up to "
-                   f"{pk['fluid_load_support']:.3f}, {f['fluid_load_support']:.3f} at the end")
+                   f"contact radius {pk['contact_radius_mm']:.4g} mm; {fls}")
         _print_files(summary.get("files", {}))
         return
     typer.echo(f"{summary['configuration']} {summary['mode']}: {summary['steps']} steps in {summary['wall_s']:.2f} s; "
@@ -1384,6 +1403,38 @@ def biphasic(
         typer.echo(f"against the closed form ({c['name']}): largest difference "
                    f"{c['max_difference_after_1pc_gel_time_percent']:.3g} % of its final value after 1 % of the gel time")
     _print_files(summary.get("files", {}))
+
+
+def _biphasic_indentation(spec: Path) -> bool:
+    """Whether an indent TOML has biphasic cartilage (a file that cannot be read is left to the elastic path's
+    messages)."""
+    from articular.errors import ArticularError
+    from articular.fe.biphasic_spec import is_biphasic_indentation
+    from articular.io.toml_files import read_toml
+
+    try:
+        return is_biphasic_indentation(read_toml(spec, "indentation study"))
+    except ArticularError:
+        return False
+
+
+def _indent_biphasic(spec: Path, *, out: Optional[Path], as_json: bool, batch: bool, convergence: bool,
+                     engine: Optional[str], report: bool) -> None:
+    """``articular indent`` of SPEC §5.3's sphere–plane with biphasic cartilage: one load history."""
+    from articular.errors import ArticularError
+    from articular.pipelines.biphasic import run_biphasic
+
+    refused = [name for name, given in (("--convergence", convergence), ("--design/--sobol", batch),
+                                        ("--engine calculix", engine == "calculix"), ("--report", report)) if given]
+    if refused:
+        raise typer.BadParameter(f"{', '.join(refused)}: not for biphasic cartilage ({spec} has law = \"biphasic\"); "
+                                 "it runs one load history on articular's own u–p elements")
+    try:
+        _, summary = run_biphasic(spec, out_dir=out, command="articular indent")
+    except ArticularError as exc:
+        _fail(exc)
+        return
+    _print_biphasic(summary, as_json)
 
 
 @app.command("knee-variability")

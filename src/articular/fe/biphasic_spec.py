@@ -11,6 +11,12 @@ Keys (units mm, N, MPa, s; unknown keys are errors; nothing in the file is execu
     # configuration = "sphere"    # or: a rigid impermeable sphere on a layer (radius, height =
     # sphere_radius = 40.0        #   its thickness) bonded to rigid bone; its top drains where
                                   #   the sphere does not cover it, its rim always
+    # femoral_cartilage = 2.3     # the sphere: a biphasic layer of this thickness (mm) on the
+                                  #   sphere's rigid bone (SPEC §5.3's two layers); sphere_radius
+                                  #   is then its articular radius
+    # femoral_rim = 16.0          #   its rim radius (mm; default 0.8 × radius)
+
+    # [femoral_material]          # the femoral layer's constants (default: [material]'s)
 
     [material]
     E = 0.5                       # MPa, drained Young's modulus of the solid matrix
@@ -54,7 +60,7 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -65,9 +71,11 @@ from articular.errors import InputError
 from articular.io.toml_files import read_toml
 from articular.fe.biphasic import BiphasicMaterial, cylinder_mesh, geometric_times, solve_cylinder
 
+_MATERIAL_KEYS = {"law", "E", "nu", "permeability", "porosity", "permeability_exponent"}
 _KEYS = {
-    "sample": {"radius", "height", "configuration", "drained", "sphere_radius"},
-    "material": {"law", "E", "nu", "permeability", "porosity", "permeability_exponent"},
+    "sample": {"radius", "height", "configuration", "drained", "sphere_radius", "femoral_cartilage", "femoral_rim"},
+    "material": _MATERIAL_KEYS,
+    "femoral_material": _MATERIAL_KEYS,
     "loading": {"control", "history", "magnitude", "ramp", "csv", "column", "time_column", "scale", "end"},
     "time": {"first_step", "steps"},
     "mesh": {"n_r", "n_z", "grading", "fine_size", "fine_extent", "growth"},
@@ -103,6 +111,9 @@ class BiphasicSampleSpec:
     raw: dict
     notes: tuple[str, ...] = ()
     sphere_radius_mm: float | None = None
+    femoral_thickness_mm: float | None = None
+    femoral_rim_mm: float | None = None
+    femoral_material: BiphasicMaterial | None = None
     fine_size_mm: float = 0.1
     fine_extent_mm: float = 5.0
     growth: float = 1.15
@@ -203,21 +214,16 @@ def spec_from_dict(d: dict, source: str = "", base: Path | None = None) -> Bipha
     for face in drained:
         if face not in ("top", "side", "bottom"):
             raise InputError(f"{src} [sample] drained: faces among \"top\", \"side\", \"bottom\", got {face!r}")
-    if m.get("law", "biphasic") != "biphasic":
-        raise InputError(f"{src} [material] law: only \"biphasic\" (linear) is supported here, got {m['law']!r}")
-    try:
-        material = BiphasicMaterial(E_MPa=_num(f"{src} [material] E", m["E"]),
-                                    nu=_num(f"{src} [material] nu", m["nu"], positive=False),
-                                    permeability_mm4_per_Ns=_num(f"{src} [material] permeability", m["permeability"],
-                                                                 positive=False),
-                                    porosity=_num(f"{src} [material] porosity", m.get("porosity", 0.8),
-                                                  positive=False),
-                                    permeability_exponent=_num(f"{src} [material] permeability_exponent",
-                                                               m.get("permeability_exponent", 0.0), positive=False))
-    except InputError as exc:
-        text = str(exc).replace("biphasic material: ", "").replace("permeability_mm4_per_Ns", "permeability")
-        text = text.replace("E_MPa", "E")
-        raise InputError(text if text.startswith(src) else f"{src} [material]: {text}") from None
+    material = _material(m, f"{src} [material]")
+    fm = d.get("femoral_material")
+    two = "femoral_cartilage" in s
+    if fm is not None and not two:
+        raise InputError(f"{src}: [femoral_material] goes with [sample] femoral_cartilage (the sphere's own layer)")
+    if (two or "femoral_rim" in s) and not sphere:
+        raise InputError(f"{src} [sample]: femoral_cartilage and femoral_rim go with configuration = \"sphere\"")
+    if "femoral_rim" in s and not two:
+        raise InputError(f"{src} [sample]: femoral_rim without femoral_cartilage; give the femoral layer's thickness")
+    femoral_material = _material(fm, f"{src} [femoral_material]") if fm is not None else (material if two else None)
     control = lo.get("control", "force")
     allowed = _CONTROLS["sphere" if sphere else "cylinder"]
     if control not in allowed:
@@ -240,7 +246,8 @@ def spec_from_dict(d: dict, source: str = "", base: Path | None = None) -> Bipha
     magnitude = _num(f"{src} [loading] magnitude", lo.get("magnitude", 1.0))
     end = _num(f"{src} [loading] end", lo["end"])
     height = _num(f"{src} [sample] height", s["height"])
-    if control in ("displacement", "depth") and history != "csv" and magnitude >= height:
+    if control in ("displacement", "depth") and history != "csv" and magnitude >= height \
+            and "femoral_cartilage" not in s:
         raise InputError(f"{src} [loading] magnitude: {magnitude} mm compresses the {height} mm sample fully; "
                          "the linear theory holds for small strains (a few %)")
     unit = "N" if control == "force" else "mm"
@@ -294,11 +301,48 @@ def spec_from_dict(d: dict, source: str = "", base: Path | None = None) -> Bipha
     if sphere and radius >= sphere_radius:
         raise InputError(f"{src} [sample]: the layer radius {radius} mm reaches past the sphere's equator "
                          f"(sphere_radius {sphere_radius} mm); use a layer radius below it")
+    femoral = femoral_rim = None
+    if two:
+        femoral = _num(f"{src} [sample] femoral_cartilage", s["femoral_cartilage"])
+        femoral_rim = _num(f"{src} [sample] femoral_rim", s.get("femoral_rim", 0.8 * radius))
+        if femoral >= 0.5 * sphere_radius:
+            raise InputError(f"{src} [sample] femoral_cartilage = {femoral} mm: must stay well inside the sphere "
+                             f"radius {sphere_radius} mm (below half of it)")
+        if femoral_rim > radius or femoral_rim >= 0.9 * sphere_radius:
+            raise InputError(f"{src} [sample] femoral_rim = {femoral_rim} mm: at most the tibial layer's radius "
+                             f"{radius} mm and below 0.9 × sphere_radius")
+        if control == "depth" and history != "csv" and magnitude >= height + femoral:
+            raise InputError(f"{src} [loading] magnitude: {magnitude} mm brings the bones through both layers "
+                             f"({height + femoral} mm of cartilage)")
     return BiphasicSampleSpec(
         source=src, radius_mm=radius, height_mm=height, confined=confined,
         drained=drained, material=material, control=control, history=history, breakpoints_s=bt,
         breakpoint_values=bv, end_s=end, first_step_s=first, steps=steps, n_r=n_r, n_z=n_z, grading=grading,
-        raw=dict(d), notes=tuple(notes), sphere_radius_mm=sphere_radius, fine_size_mm=fine_size, fine_extent_mm=fine_extent, growth=growth)
+        raw=dict(d), notes=tuple(notes), sphere_radius_mm=sphere_radius, femoral_thickness_mm=femoral,
+        femoral_rim_mm=femoral_rim, femoral_material=femoral_material, fine_size_mm=fine_size,
+        fine_extent_mm=fine_extent, growth=growth)
+
+
+def _material(m: dict, where: str) -> BiphasicMaterial:
+    """A [material] table → the linear biphasic constants (``where`` names the table in errors)."""
+    if not isinstance(m, dict):
+        raise InputError(f"{where} must be a table")
+    for key in ("E", "nu", "permeability"):
+        if key not in m:
+            raise InputError(f"{where}: {key} is required")
+    if m.get("law", "biphasic") != "biphasic":
+        raise InputError(f"{where} law: only \"biphasic\" (linear) is supported here, got {m['law']!r}")
+    try:
+        return BiphasicMaterial(E_MPa=_num(f"{where} E", m["E"]), nu=_num(f"{where} nu", m["nu"], positive=False),
+                                permeability_mm4_per_Ns=_num(f"{where} permeability", m["permeability"],
+                                                             positive=False),
+                                porosity=_num(f"{where} porosity", m.get("porosity", 0.8), positive=False),
+                                permeability_exponent=_num(f"{where} permeability_exponent",
+                                                           m.get("permeability_exponent", 0.0), positive=False))
+    except InputError as exc:
+        text = str(exc).replace("biphasic material: ", "").replace("permeability_mm4_per_Ns", "permeability")
+        text = text.replace("E_MPa", "E")
+        raise InputError(text if text.startswith(where.split(" [")[0]) else f"{where}: {text}") from None
 
 
 def _read_history(path: Path, column: str, src: str, time_column: str = "time_s") -> tuple[np.ndarray, np.ndarray]:
@@ -331,9 +375,117 @@ def _read_history(path: Path, column: str, src: str, time_column: str = "time_s"
 
 
 def load_biphasic_spec(path: str | Path) -> BiphasicSampleSpec:
-    """Read a biphasic sample TOML."""
+    """Read a biphasic sample TOML, or an ``articular indent`` TOML whose cartilage is biphasic."""
     p = Path(path)
-    return spec_from_dict(read_toml(p, "biphasic sample file"), source=str(p), base=p.parent)
+    data = read_toml(p, "biphasic sample file")
+    if is_biphasic_indentation(data):
+        return spec_from_indentation(data, source=str(p), base=p.parent)
+    return spec_from_dict(data, source=str(p), base=p.parent)
+
+
+#: An ``articular indent`` TOML's keys → the sample's (for the SPEC §5.3 geometry with biphasic layers).
+_INDENT_TO_SAMPLE = {
+    ("geometry", "sphere_radius"): ("sample", "sphere_radius"),
+    ("geometry", "femoral_cartilage"): ("sample", "femoral_cartilage"),
+    ("geometry", "tibial_cartilage"): ("sample", "height"),
+    ("geometry", "plane_radius"): ("sample", "radius"),
+    ("geometry", "femoral_rim"): ("sample", "femoral_rim"),
+    ("mesh", "radial_size"): ("mesh", "fine_size"),
+    ("mesh", "cartilage_elements"): ("mesh", "n_z"),
+    ("mesh", "fine_extent"): ("mesh", "fine_extent"),
+    ("mesh", "growth"): ("mesh", "growth"),
+    ("mesh", "grading"): ("mesh", "grading"),
+}
+#: Keys an elastic indentation needs and a biphasic one does without: accepted, and said so.
+_RIGID_BONE_KEYS = {("geometry", "plane_bone"), ("geometry", "sphere_bone"), ("mesh", "bone_elements")}
+_BONE_TABLES = ("bone", "femoral_bone", "tibial_bone")
+
+
+def is_biphasic_indentation(data: dict) -> bool:
+    """An ``articular indent`` table (with [geometry] and [materials]) whose cartilage law is "biphasic"."""
+    mats = data.get("materials")
+    if not (isinstance(data.get("geometry"), dict) and isinstance(mats, dict)):
+        return False
+    return any(isinstance(mats.get(k), dict) and mats[k].get("law") == "biphasic"
+               for k in ("femoral_cartilage", "tibial_cartilage"))
+
+
+def spec_from_indentation(d: dict, source: str = "", base: Path | None = None) -> BiphasicSampleSpec:
+    """SPEC §5.3's layered sphere–plane (an ``articular indent`` TOML) with biphasic cartilage.
+
+    Both cartilage layers take ``law = "biphasic"`` with E, nu, permeability [porosity,
+    permeability_exponent]; ``[loading]`` and ``[time]`` are those of a biphasic sample
+    (control = "force" or "depth", history, magnitude, end, …; module docstring). The bones are
+    rigid: ``[materials.bone]``, ``plane_bone``, ``sphere_bone`` and ``bone_elements`` are
+    accepted and noted, not used. Errors name the indent TOML's keys.
+    """
+    src = source or "<indentation>"
+    allowed = {"geometry", "loading", "materials", "mesh", "time", "contact", "solver"}
+    if bad := sorted(set(d) - allowed):
+        raise InputError(f"{src}: unknown table(s) {bad} for a biphasic indentation; expected {sorted(allowed)}")
+    mats = d["materials"]
+    for layer in ("femoral_cartilage", "tibial_cartilage"):
+        t = mats.get(layer)
+        if not isinstance(t, dict):
+            raise InputError(f"{src} [materials.{layer}] is required")
+        if t.get("law") != "biphasic":
+            raise InputError(f"{src} [materials.{layer}] law = {t.get('law')!r}: with a biphasic layer both must be "
+                             "biphasic (an elastic layer is the drained limit: give it law = \"biphasic\" and a "
+                             "large permeability, e.g. 1.0, so that it drains at once)")
+    if bad := sorted(set(mats) - {"femoral_cartilage", "tibial_cartilage", *_BONE_TABLES}):
+        raise InputError(f"{src} [materials]: unknown table(s) {bad}")
+    lo = d.get("loading", {})
+    if not isinstance(lo, dict):
+        raise InputError(f"{src}: [loading] must be a table")
+    if elastic := sorted({"depth", "steps"} & set(lo)):
+        raise InputError(f"{src} [loading] {elastic}: an elastic indentation's keys; a biphasic history takes control "
+                         "(\"force\" or \"depth\"), history (\"step\", \"ramp-hold\", \"csv\"), magnitude, end "
+                         "(s) and [time] steps (see docs/examples/biphasic_knee_indent.toml)")
+    contact = d.get("contact", {})
+    if float(contact.get("friction", 0.0) or 0.0) != 0.0 or float(contact.get("penalty", 0.0) or 0.0) != 0.0 \
+            or set(contact) - {"friction", "penalty"}:
+        raise InputError(f"{src} [contact]: a biphasic indentation is frictionless with its own penalty; drop "
+                         "[contact] (or give friction = 0, penalty = 0)")
+    solver = d.get("solver", {})
+    if solver.get("engine", "articular") != "articular" or set(solver) - {"engine"}:
+        raise InputError(f"{src} [solver]: a biphasic indentation runs on articular's own u–p elements (CalculiX "
+                         "has no biphasic element); drop [solver] or give engine = \"articular\"")
+    sample: dict = {"sample": {"configuration": "sphere", "radius": 25.0}, "material": dict(mats["tibial_cartilage"]),
+                    "femoral_material": dict(mats["femoral_cartilage"]), "loading": dict(lo),
+                    "time": d.get("time", {}), "mesh": {}}
+    notes: list[str] = []
+    for table in ("geometry", "mesh"):
+        t = d.get(table, {})
+        if not isinstance(t, dict):
+            raise InputError(f"{src}: [{table}] must be a table")
+        for key, value in t.items():
+            if (table, key) in _INDENT_TO_SAMPLE:
+                to_table, to_key = _INDENT_TO_SAMPLE[(table, key)]
+                sample[to_table][to_key] = value
+            elif (table, key) in _RIGID_BONE_KEYS:
+                notes.append(f"[{table}] {key} is not used: the biphasic layers sit on rigid bones")
+            else:
+                raise InputError(f"{src} [{table}]: unknown key {key!r} for a biphasic indentation")
+    for key in ("sphere_radius", "femoral_cartilage", "height"):
+        if key not in sample["sample"]:
+            back = next(f"[{a}] {b}" for (a, b), (_, c) in _INDENT_TO_SAMPLE.items() if c == key)
+            raise InputError(f"{src} {back} is required")
+    if any(k in mats for k in _BONE_TABLES):
+        notes.append("[materials.bone] is not used: the biphasic layers sit on rigid bones (bone is ~10³ × stiffer "
+                     "than cartilage)")
+    try:
+        spec = spec_from_dict(sample, source=src, base=base)
+    except InputError as exc:
+        raise InputError(_indent_names(str(exc))) from None
+    return replace(spec, notes=spec.notes + tuple(notes), raw=dict(d))
+
+
+def _indent_names(text: str) -> str:
+    """A sample's key names in a message → the indent TOML's."""
+    for (table, key), (to_table, to_key) in _INDENT_TO_SAMPLE.items():
+        text = text.replace(f"[{to_table}] {to_key}", f"[{table}] {key}")
+    return (text.replace("[femoral_material]", "[materials.femoral_cartilage]")
+            .replace("[material]", "[materials.tibial_cartilage]").replace("[sample]", "[geometry]"))
 
 
 def is_biphasic_sample(data: dict) -> bool:
@@ -357,12 +509,19 @@ def run_sample(spec: BiphasicSampleSpec, extra_times_s: np.ndarray | None = None
 
 def _run(spec: BiphasicSampleSpec, extra_times_s: np.ndarray | None):
     if spec.is_sphere:
-        from articular.fe.biphasic_contact import layer_mesh, solve_sphere_contact
+        from articular.fe.biphasic_contact import femoral_layer_mesh, layer_mesh, solve_sphere_contact
 
         mesh = layer_mesh(spec.radius_mm, spec.height_mm, n_through=spec.n_z, fine_size_mm=spec.fine_size_mm,
                           fine_extent_mm=spec.fine_extent_mm, growth=spec.growth, refine_top=spec.grading)
+        femoral = None
+        if spec.femoral_thickness_mm is not None:
+            femoral = femoral_layer_mesh(spec.sphere_radius_mm, spec.femoral_thickness_mm, spec.femoral_rim_mm,
+                                         n_through=spec.n_z, fine_size_mm=spec.fine_size_mm,
+                                         fine_extent_mm=min(spec.fine_extent_mm, spec.femoral_rim_mm),
+                                         growth=spec.growth, refine_top=spec.grading)
         return solve_sphere_contact(mesh, spec.material, spec.sphere_radius_mm, spec.times(extra_times_s),
-                                    load=spec.load(), control=spec.control)
+                                    load=spec.load(), control=spec.control, femoral_mesh=femoral,
+                                    femoral_material=spec.femoral_material)
     mesh = cylinder_mesh(spec.radius_mm, spec.height_mm, spec.n_r, spec.n_z,
                          refine_top=spec.grading if "top" in spec.drained else 1.0,
                          refine_side=spec.grading if "side" in spec.drained else 1.0)
@@ -391,5 +550,5 @@ def closed_form_reference(spec: BiphasicSampleSpec, time_s: np.ndarray) -> tuple
     return None
 
 
-__all__ = ["BiphasicSampleSpec", "closed_form_reference", "is_biphasic_sample", "load_biphasic_spec", "run_sample",
-           "spec_from_dict"]
+__all__ = ["BiphasicSampleSpec", "closed_form_reference", "is_biphasic_indentation", "is_biphasic_sample",
+           "load_biphasic_spec", "run_sample", "spec_from_dict", "spec_from_indentation"]

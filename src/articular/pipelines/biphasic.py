@@ -17,8 +17,13 @@ from articular.io.provenance import provenance
 from articular.io.tables import write_csv, write_json
 
 
-def run_biphasic(path: str | Path, *, out_dir: str | Path | None = None) -> tuple[object, dict]:
-    """Solve the sample test of ``path``; returns the history and the summary (``result.json``)."""
+def run_biphasic(path: str | Path, *, out_dir: str | Path | None = None,
+                 command: str = "articular biphasic") -> tuple[object, dict]:
+    """Solve the sample test of ``path``; returns the history and the summary (``result.json``).
+
+    ``path`` is a biphasic sample TOML or an ``articular indent`` TOML with biphasic cartilage
+    (SPEC §5.3's two layers; :func:`articular.fe.biphasic_spec.spec_from_indentation`).
+    """
     from articular.fe.biphasic_spec import closed_form_reference, load_biphasic_spec, run_sample
 
     path = Path(path)
@@ -28,7 +33,7 @@ def run_biphasic(path: str | Path, *, out_dir: str | Path | None = None) -> tupl
     hist = run_sample(spec)
     wall = time.perf_counter() - t0
     if spec.is_sphere:
-        return hist, _sphere_outputs(path, spec, hist, wall, out)
+        return hist, _sphere_outputs(path, spec, hist, wall, out, command)
     ref = closed_form_reference(spec, hist.time_s)
     measured = hist.platen_displacement_mm if spec.mode == "creep" else hist.platen_force_N
     tau = spec.material.consolidation_time_s(spec.height_mm if spec.confined else spec.radius_mm)
@@ -53,7 +58,7 @@ def run_biphasic(path: str | Path, *, out_dir: str | Path | None = None) -> tupl
         summary["closed_form"] = {"name": name,
                                   "max_difference_after_1pc_gel_time_percent": float(
                                       100 * np.max(np.abs(measured[late] - values[late])) / scale)}
-    summary["provenance"] = provenance(command="articular biphasic", inputs={"sample": path},
+    summary["provenance"] = provenance(command=command, inputs={"sample": path},
                                        parameters={"steps": summary["steps"]})
     if out is not None:
         prepare_output_dir(out)
@@ -72,7 +77,7 @@ def run_biphasic(path: str | Path, *, out_dir: str | Path | None = None) -> tupl
     return hist, summary
 
 
-def _sphere_outputs(path: Path, spec, hist, wall: float, out: Path | None) -> dict:
+def _sphere_outputs(path: Path, spec, hist, wall: float, out: Path | None, command: str) -> dict:
     tau = spec.material.consolidation_time_s(max(float(hist.contact_radius_mm.max()), spec.height_mm))
     i_peak = int(np.argmax(hist.peak_contact_pressure_MPa))
     summary: dict = {
@@ -92,9 +97,24 @@ def _sphere_outputs(path: Path, spec, hist, wall: float, out: Path | None) -> di
         "final": {"force_N": float(hist.force_N[-1]), "depth_mm": float(hist.depth_mm[-1]),
                   "fluid_load_support": float(hist.fluid_load_support[-1])},
         "warnings": list(hist.warnings), "notes": list(spec.notes),
-        "provenance": provenance(command="articular biphasic", inputs={"sample": path},
+        "provenance": provenance(command=command, inputs={"sample": path},
                                  parameters={"steps": int(hist.time_s.size - 1)}),
     }
+    if hist.two_layers:
+        # SPEC §5.3's two layers: the depth is the bones' approach, and each layer has its own fluid
+        i_vm = int(np.argmax(hist.femoral_peak_solid_von_mises_MPa))
+        summary["configuration"] = "sphere_plane_two_layers"
+        summary["femoral_layer_thickness_mm"] = spec.femoral_thickness_mm
+        summary["femoral_rim_mm"] = spec.femoral_rim_mm
+        summary["femoral_aggregate_modulus_MPa"] = spec.femoral_material.aggregate_modulus_MPa
+        summary["depth_is"] = "the approach of the two rigid bones (mm)"
+        summary["contact_interface"] = ("sealed where the layers touch (no fluid crosses it), free-draining "
+                                        "elsewhere; see centre_fluid_pressure_MPa on both sides")
+        summary["peak"]["femoral_fluid_load_support"] = float(hist.femoral_fluid_load_support.max())
+        summary["peak"]["femoral_solid_von_mises_MPa"] = float(hist.femoral_peak_solid_von_mises_MPa[i_vm])
+        summary["peak"]["femoral_solid_von_mises_location_mm"] = hist.femoral_peak_solid_von_mises_location_mm[
+            i_vm].tolist()
+        summary["final"]["femoral_fluid_load_support"] = float(hist.femoral_fluid_load_support[-1])
     if out is not None:
         prepare_output_dir(out)
         cols = {"time_s": hist.time_s, "depth_mm": hist.depth_mm, "force_N": hist.force_N,
@@ -102,6 +122,10 @@ def _sphere_outputs(path: Path, spec, hist, wall: float, out: Path | None) -> di
                 "centre_fluid_pressure_MPa": hist.centre_fluid_pressure_MPa,
                 "fluid_load_support": hist.fluid_load_support, "newton_iterations": hist.newton_iterations,
                 "peak_solid_von_mises_MPa": hist.peak_solid_von_mises_MPa}
+        if hist.two_layers:  # the tibial layer's columns above, the femoral layer's here
+            cols["femoral_centre_fluid_pressure_MPa"] = hist.femoral_centre_fluid_pressure_MPa
+            cols["femoral_fluid_load_support"] = hist.femoral_fluid_load_support
+            cols["femoral_peak_solid_von_mises_MPa"] = hist.femoral_peak_solid_von_mises_MPa
         from articular.reports.fe_figures import biphasic_contact_png
 
         files = {"history_csv": write_csv(out / "history.csv", cols),

@@ -148,12 +148,10 @@ def _read_curve_csv(path: Path, where: str, kind: MeasurementKind) -> tuple[list
 
 def _model_spec(raw: dict, model_path: Path, overrides: dict, x_max: float):
     """The model's parsed spec with ``overrides`` (and, for an indentation, its depth set to ``x_max``)."""
-    from articular.fe.biphasic_spec import is_biphasic_sample
-    from articular.fe.biphasic_spec import spec_from_dict as biphasic_spec
     from articular.fe.spec import apply_overrides, spec_from_dict
 
-    if is_biphasic_sample(raw):
-        return biphasic_spec(apply_overrides(raw, overrides), source=str(model_path), base=model_path.parent)
+    if _is_biphasic(raw):
+        return _biphasic_spec(apply_overrides(raw, overrides), model_path)
     if _is_ef(raw):
         return _ef_arguments(apply_overrides(raw, overrides), model_path)
     if _is_joint(raw):
@@ -161,6 +159,20 @@ def _model_spec(raw: dict, model_path: Path, overrides: dict, x_max: float):
 
         return read_joint(model_path, data=_set_paths(raw, overrides))
     return spec_from_dict(apply_overrides(raw, {**overrides, "loading.depth": x_max}), source=str(model_path))
+
+
+def _is_biphasic(raw: dict) -> bool:
+    """A biphasic sample, or an indentation study whose cartilage is biphasic (both solved in time)."""
+    from articular.fe.biphasic_spec import is_biphasic_indentation, is_biphasic_sample
+
+    return is_biphasic_sample(raw) or is_biphasic_indentation(raw)
+
+
+def _biphasic_spec(raw: dict, model_path: Path):
+    from articular.fe.biphasic_spec import is_biphasic_sample, spec_from_dict, spec_from_indentation
+
+    parse = spec_from_dict if is_biphasic_sample(raw) else spec_from_indentation
+    return parse(raw, source=str(model_path), base=model_path.parent)
 
 
 def _is_ef(raw: dict) -> bool:
@@ -316,9 +328,6 @@ def _check_joint_targets(path: Path, joint, quantities: list, targets: list) -> 
 
 def load_calibration(path: str | Path) -> CalibrationSpec:
     """Parse and check a calibration TOML (data only: nothing in it is executed)."""
-    from articular.fe.biphasic_spec import is_biphasic_sample
-    from articular.fe.biphasic_spec import spec_from_dict as biphasic_spec
-
     path = Path(path)
     data = read_toml(path, "calibration file")
     if unknown := sorted(set(data) - _TOP_KEYS):
@@ -329,9 +338,9 @@ def load_calibration(path: str | Path) -> CalibrationSpec:
     if not model_path.is_file():
         raise InputError(f"{path}: model {data['model']!r}: no such file {model_path}")
     raw = read_toml(model_path, "model file")
-    if is_biphasic_sample(raw):
+    if _is_biphasic(raw):
         try:
-            parsed = biphasic_spec(raw, source=str(model_path), base=model_path.parent)
+            parsed = _biphasic_spec(raw, model_path)
         except InputError as exc:
             raise InputError(f"{path}: the model {model_path.name}: {exc}") from None
         if parsed.is_sphere:

@@ -253,22 +253,29 @@ def biphasic_png(path: str | Path, hist, reference=None, *, title: str = "", gel
 
 def biphasic_contact_png(path: str | Path, hist, *, title: str = "", dpi: int = 130) -> Path:
     """A sphere on a biphasic layer through time: force and depth; contact radius and peak contact
-    pressure; the fluid's share of the load and the fluid pressure at the contact centre."""
+    pressure; the fluid's share of the load and the fluid pressure at the contact centre (with two
+    layers the femoral layer's fluid dotted beside the tibial's)."""
     plt = _pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(7.0, 7.6), sharex=True)
     t = hist.time_s
-    pairs = ((hist.force_N, "force (N)", hist.depth_mm, "depth (mm)"),
+    two = getattr(hist, "two_layers", False)
+    pairs = ((hist.force_N, "force (N)", hist.depth_mm, "bones' approach (mm)" if two else "depth (mm)"),
              (hist.peak_contact_pressure_MPa, "peak contact pressure (MPa)", hist.contact_radius_mm,
               "contact radius (mm)"),
              (hist.fluid_load_support, "fluid load support (–)", hist.centre_fluid_pressure_MPa,
               "fluid pressure at the centre (MPa)"))
     for ax, (y1, l1, y2, l2) in zip(axes, pairs):
-        ax.plot(t, y1, color="tab:blue", lw=1.7)
+        ax.plot(t, y1, color="tab:blue", lw=1.7, label="tibial layer" if two and ax is axes[-1] else None)
         ax.set_ylabel(l1, color="tab:blue")
         ax.grid(alpha=0.3)
         tw = ax.twinx()
         tw.plot(t, y2, color="tab:red", lw=1.2, ls="--")
         tw.set_ylabel(l2, color="tab:red")
+        if two and ax is axes[-1]:  # the femoral layer's fluid, dotted
+            ax.plot(t, hist.femoral_fluid_load_support, color="tab:blue", lw=1.2, ls=":", label="femoral layer")
+            tw.plot(t, hist.femoral_centre_fluid_pressure_MPa, color="tab:red", lw=1.0, ls=":")
+            ax.legend(loc="lower left", fontsize=8, frameon=False)
     axes[-1].set_xlabel("time (s)")
-    fig.suptitle((title + ": " if title else "") + "rigid impermeable sphere on a biphasic layer", fontsize=10)
+    what = "two biphasic layers on rigid bones (SPEC §5.3)" if two else "rigid impermeable sphere on a biphasic layer"
+    fig.suptitle((title + ": " if title else "") + what, fontsize=10)
     return _save(fig, path, dpi)
