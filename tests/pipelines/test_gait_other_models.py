@@ -198,3 +198,28 @@ def test_the_knee_with_gait2354s_loads(g2354, g2354_osim_ik, tmp_path) -> None:
     assert s["patellar_tendon"]["extensors"] == ["rect_fem_r", "vas_int_r"]
     assert 0.6 < s["medial_share_at_reaction_peaks"]["second_peak"]["medial_share"] < 0.9
     assert 3.5 < s["peak_jrf_BW"] < 6.0
+
+
+def test_the_knee_with_rajagopals_loads(opensim_example, tmp_path) -> None:
+    """The MRI knee under Rajagopal 2015's loads (80 Millard muscles with frontal-plane lines of action,
+    a patella body, its own IK setup and CMC actuators): every frame balances (21/21; 51/51 measured),
+    its quadriceps reach the tibia through the patella so nothing is exchanged, and the medial share at
+    both reaction peaks lies in the implants' 60–80 % (measured 0.69 and 0.69; 0.70 and 0.69 at 51
+    frames) — which gait10dof18musc and Gait2354, without frontal-plane muscles, each miss at one peak
+    (docs/knee_secondary_kinematics.md)."""
+    d = opensim_example("rajagopal2015")
+    shared = Path(__file__).resolve().parents[3] / "shared" / "data"
+    g = {"model_path": d / "subject_scaled_walk.osim", "trc_path": d / "motion_capture_walk.trc",
+         "grf_mot": d / "grf_walk.mot", "grf_setup": d / "grf_walk.xml"}
+    proc = _cli(g, tmp_path / "knee", "--ik-setup", str(d / "ik_setup_walk.xml"),
+                "--reserves", str(d / "cmc_actuators.xml"), "--joint", "walker_knee_r",
+                "--label-map", str(shared / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"),
+                "--ligaments", str(shared / "jam_lenhart2015" / "lenhart2015.osim"), "--frames", "21")
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(proc.stdout)
+    assert s["balanced_frames"] == 21
+    assert "patellar_tendon" not in s and "no patellar tendon exchange" in s["reaction"]
+    peaks = s["medial_share_at_reaction_peaks"]
+    for which in ("first_peak", "second_peak"):
+        assert 0.6 < peaks[which]["medial_share"] < 0.8, peaks
+    assert 3.5 < s["peak_jrf_BW"] < 4.5  # measured 4.04 BW
