@@ -51,6 +51,10 @@ from articular.fe.elements import gauss_points, shape_functions
 from articular.fe.mesh import AxisymmetricMesh, _q8_block, layer_positions
 
 
+#: The solid matrix's laws: small-strain linear (Mow et al. 1980) or finite-strain neo-Hookean.
+SOLIDS = ("linear", "neo_hookean")
+
+
 @dataclass(frozen=True)
 class BiphasicMaterial:
     """Linear biphasic cartilage: drained solid (E, ν) and constant permeability.
@@ -69,6 +73,9 @@ class BiphasicMaterial:
     permeability_exponent : float
         M of Lai & Mow's strain-dependent permeability k = k₀·exp(M·e), e the dilatation (negative
         in compression): compressed tissue lets fluid through less easily. 0 (default): constant k.
+    solid : {"linear", "neo_hookean"}
+        The drained matrix: linear elastic in small strain (Mow et al. 1980), or neo-Hookean in
+        finite strain with the same μ, λ (:mod:`articular.fe.biphasic_finite`; the platen tests).
     """
 
     E_MPa: float
@@ -76,9 +83,13 @@ class BiphasicMaterial:
     permeability_mm4_per_Ns: float
     porosity: float = 0.8
     permeability_exponent: float = 0.0
+    solid: str = "linear"
 
     def __post_init__(self) -> None:
         problems = []
+        if self.solid not in SOLIDS:
+            problems.append(f"solid = {self.solid!r} must be one of {', '.join(repr(x) for x in SOLIDS)} (the drained "
+                            "matrix: small-strain linear, or finite-strain neo-Hookean)")
         if not (math.isfinite(self.permeability_exponent) and self.permeability_exponent >= 0):
             problems.append(f"permeability_exponent = {self.permeability_exponent} must be ≥ 0 (Lai & Mow's M: "
                             "k = k₀·exp(M·e) falls as the tissue is compressed; cartilage ≈ 0–20, 0 = constant k)")
@@ -308,6 +319,18 @@ def check_history(times_s: Sequence[float], load: Callable[[float], float], what
     return t
 
 
+def check_sample_run(times_s: Sequence[float], load: Callable[[float], float], mode: str,
+                     drained: Sequence[str]) -> np.ndarray:
+    """The checked output times of a platen test, after its mode and drained faces are checked."""
+    if mode not in ("creep", "relaxation"):
+        raise InputError(f"biphasic mode must be 'creep' or 'relaxation', got {mode!r}")
+    t = check_history(times_s, load, "biphasic")
+    for face in drained:
+        if face not in ("top", "side", "bottom"):
+            raise InputError(f"drained face {face!r}: choose among 'top', 'side', 'bottom'")
+    return t
+
+
 def geometric_times(end_s: float, first_s: float, n: int) -> np.ndarray:
     """``n`` output times from ``first_s`` to ``end_s``, geometrically spaced (plus 0)."""
     if not (0 < first_s < end_s) or n < 2:
@@ -346,37 +369,17 @@ def solve_cylinder(
     drained : sequence of {"top", "side", "bottom"}
         Free-draining faces (p = 0); the rest are sealed.
     """
-    if mode not in ("creep", "relaxation"):
-        raise InputError(f"biphasic mode must be 'creep' or 'relaxation', got {mode!r}")
-    t = check_history(times_s, load, "biphasic")
-    for face in drained:
-        if face not in ("top", "side", "bottom"):
-            raise InputError(f"drained face {face!r}: choose among 'top', 'side', 'bottom'")
+    if material.solid == "neo_hookean":
+        from articular.fe.biphasic_finite import solve_cylinder_finite
+
+        return solve_cylinder_finite(mesh, material, times_s, load=load, mode=mode, confined=confined, drained=drained)
+    t = check_sample_run(times_s, load, mode, drained)
     mats = assemble(mesh, material)
     warnings = _first_step_warning(mesh, material, float(t[1] - t[0]), drained)
     n_u = 2 * mesh.n_nodes
     n_p = mats.pressure_nodes.size
-    sets = mesh.node_sets
-    top = sets["top"]
-    # reduced unknowns: free u DOFs (top u_z merged into one platen DOF), free p DOFs
-    fixed_u = set((2 * sets["axis"]).tolist()) | set((2 * sets["bottom"] + 1).tolist())
-    if confined:
-        fixed_u |= set((2 * sets["side"]).tolist())
-    top_z = 2 * top + 1
-    fixed_u -= set(top_z.tolist())
-    p_index = -np.ones(mesh.n_nodes, dtype=np.int64)
-    p_index[mats.pressure_nodes] = np.arange(n_p)
-    drained_nodes = np.unique(np.concatenate([sets[f] for f in drained])) if drained else np.empty(0, np.int64)
-    drained_p = p_index[drained_nodes]
-    drained_p = set(drained_p[drained_p >= 0].tolist())
-    free_u = [d for d in range(n_u) if d not in fixed_u and d not in set(top_z.tolist())]
-    free_p = [j for j in range(n_p) if j not in drained_p]
-    nf = len(free_u)
-    platen = nf  # column of the platen DOF
-    n_red = nf + 1 + len(free_p)
-    rows = np.r_[free_u, top_z, n_u + np.asarray(free_p, dtype=np.int64)]
-    cols = np.r_[np.arange(nf), np.full(top_z.size, platen), nf + 1 + np.arange(len(free_p))]
-    T = sparse.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(n_u + n_p, n_red))
+    T, platen, p_index = platen_map(mesh, mats.pressure_nodes, confined=confined, drained=drained)
+    nf, n_red = platen, T.shape[1]
     top_area = _top_pressure_weights(mesh, mats, p_index)
 
     factors: dict[float, object] = {}
@@ -452,6 +455,35 @@ def solve_cylinder(
         factorisations=len(factors), warnings=warnings + _strain_warning(mesh, np.asarray(disp)) + (
             (f"the strain-dependent permeability did not settle in {PICARD_ITERATIONS} fixed-point iterations at "
              f"{len(unsettled)} step(s), first at t = {t[unsettled[0]]:.4g} s; use shorter steps",) if unsettled else ()))
+
+
+def platen_map(mesh: AxisymmetricMesh, pressure_nodes: np.ndarray, *, confined: bool,
+               drained: Sequence[str]) -> tuple[sparse.csr_matrix, int, np.ndarray]:
+    """The sample's reduced unknowns: ``T`` maps them onto [u (2n), p (n_p)].
+
+    Free u DOFs (axis u_r, base u_z held; the side's u_r too when confined), then the platen (every
+    top u_z merged into one DOF, column ``platen``), then the pressures of the sealed nodes (the
+    drained faces' are 0). Also returns each mesh node's pressure index (−1: none).
+    """
+    sets = mesh.node_sets
+    n_u, n_p = 2 * mesh.n_nodes, pressure_nodes.size
+    fixed_u = set((2 * sets["axis"]).tolist()) | set((2 * sets["bottom"] + 1).tolist())
+    if confined:
+        fixed_u |= set((2 * sets["side"]).tolist())
+    top_z = 2 * sets["top"] + 1
+    fixed_u -= set(top_z.tolist())
+    p_index = -np.ones(mesh.n_nodes, dtype=np.int64)
+    p_index[pressure_nodes] = np.arange(n_p)
+    drained_nodes = np.unique(np.concatenate([sets[f] for f in drained])) if drained else np.empty(0, np.int64)
+    drained_p = p_index[drained_nodes]
+    drained_p = set(drained_p[drained_p >= 0].tolist())
+    free_u = [d for d in range(n_u) if d not in fixed_u and d not in set(top_z.tolist())]
+    free_p = [j for j in range(n_p) if j not in drained_p]
+    nf = len(free_u)
+    rows = np.r_[free_u, top_z, n_u + np.asarray(free_p, dtype=np.int64)]
+    cols = np.r_[np.arange(nf), np.full(top_z.size, nf), nf + 1 + np.arange(len(free_p))]
+    T = sparse.csr_matrix((np.ones(rows.size), (rows, cols)), shape=(n_u + n_p, nf + 1 + len(free_p)))
+    return T, nf, p_index
 
 
 def _strain_warning(mesh: AxisymmetricMesh, platen_mm: np.ndarray) -> tuple[str, ...]:

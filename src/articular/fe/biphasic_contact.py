@@ -242,6 +242,9 @@ def solve_sphere_contact(
     if not (math.isfinite(sphere_radius_mm) and sphere_radius_mm > 0):
         raise InputError(f"sphere radius {sphere_radius_mm} mm must be > 0")
     t = check_history(times_s, load, "sphere contact")
+    if "neo_hookean" in (material.solid, (femoral_material or material).solid):
+        raise InputError("sphere contact: a neo-Hookean (finite-strain) solid is solved for the platen tests only "
+                         "(confined, unconfined); the sphere's contact is small-strain — use solid = \"linear\"")
     layers = [_Layer.build(mesh, material)]
     if femoral_mesh is not None:
         layers.append(_Layer.build(femoral_mesh, femoral_material or material))

@@ -24,6 +24,8 @@ Keys (units mm, N, MPa, s; unknown keys are errors; nothing in the file is execu
     permeability = 1.0e-3         # mm⁴/(N·s) (1e-15 m⁴/(N·s))
     porosity = 0.8                # fluid fraction (0, 1)
     # permeability_exponent = 5.0 # Lai & Mow's M: k = k₀·exp(M·e), e the dilatation (0: constant)
+    # solid = "neo_hookean"       # the drained matrix in finite strain (default "linear": small
+                                  #   strain); the platen tests only
 
     [loading]
     control = "force"             # "force" (creep) or "displacement" (stress relaxation);
@@ -71,7 +73,7 @@ from articular.errors import InputError
 from articular.io.toml_files import read_toml
 from articular.fe.biphasic import BiphasicMaterial, cylinder_mesh, geometric_times, solve_cylinder
 
-_MATERIAL_KEYS = {"law", "E", "nu", "permeability", "porosity", "permeability_exponent"}
+_MATERIAL_KEYS = {"law", "E", "nu", "permeability", "porosity", "permeability_exponent", "solid"}
 _KEYS = {
     "sample": {"radius", "height", "configuration", "drained", "sphere_radius", "femoral_cartilage", "femoral_rim"},
     "material": _MATERIAL_KEYS,
@@ -224,6 +226,11 @@ def spec_from_dict(d: dict, source: str = "", base: Path | None = None) -> Bipha
     if "femoral_rim" in s and not two:
         raise InputError(f"{src} [sample]: femoral_rim without femoral_cartilage; give the femoral layer's thickness")
     femoral_material = _material(fm, f"{src} [femoral_material]") if fm is not None else (material if two else None)
+    if sphere and "neo_hookean" in (material.solid, getattr(femoral_material, "solid", "linear")):
+        which = "[material]" if material.solid == "neo_hookean" else "[femoral_material]"
+        raise InputError(f"{src} {which} solid = \"neo_hookean\": the finite-strain solid is solved for the platen "
+                         "tests (confined, unconfined) only; the sphere's contact is small-strain — use "
+                         "solid = \"linear\"")
     control = lo.get("control", "force")
     allowed = _CONTROLS["sphere" if sphere else "cylinder"]
     if control not in allowed:
@@ -323,6 +330,13 @@ def spec_from_dict(d: dict, source: str = "", base: Path | None = None) -> Bipha
         fine_extent_mm=fine_extent, growth=growth)
 
 
+def _solid(m: dict, where: str) -> str:
+    solid = m.get("solid", "linear")
+    if solid not in ("linear", "neo_hookean"):
+        raise InputError(f"{where} solid: \"linear\" (small strain) or \"neo_hookean\" (finite strain), got {solid!r}")
+    return solid
+
+
 def _material(m: dict, where: str) -> BiphasicMaterial:
     """A [material] table → the linear biphasic constants (``where`` names the table in errors)."""
     if not isinstance(m, dict):
@@ -338,7 +352,8 @@ def _material(m: dict, where: str) -> BiphasicMaterial:
                                                              positive=False),
                                 porosity=_num(f"{where} porosity", m.get("porosity", 0.8), positive=False),
                                 permeability_exponent=_num(f"{where} permeability_exponent",
-                                                           m.get("permeability_exponent", 0.0), positive=False))
+                                                           m.get("permeability_exponent", 0.0), positive=False),
+                                solid=_solid(m, where))
     except InputError as exc:
         text = str(exc).replace("biphasic material: ", "").replace("permeability_mm4_per_Ns", "permeability")
         text = text.replace("E_MPa", "E")
@@ -533,8 +548,8 @@ def closed_form_reference(spec: BiphasicSampleSpec, time_s: np.ndarray) -> tuple
     """The closed form of a step-loaded standard test (confined creep, unconfined relaxation), or None."""
     from articular.fe.closed_form import confined_creep_displacement, unconfined_relaxation_force
 
-    if spec.history != "step" or spec.is_sphere:
-        return None
+    if spec.history != "step" or spec.is_sphere or spec.material.solid != "linear":
+        return None  # the closed forms are the linear theory's
     t = np.asarray(time_s, dtype=float)
     mag = float(spec.breakpoint_values[-1])
     if spec.confined and spec.mode == "creep" and spec.drained == ("top",):

@@ -40,6 +40,7 @@ def run_biphasic(path: str | Path, *, out_dir: str | Path | None = None,
     summary: dict = {
         "sample": str(path), "mode": spec.mode, "configuration": "confined" if spec.confined else "unconfined",
         "drained_faces": list(spec.drained), "aggregate_modulus_MPa": spec.material.aggregate_modulus_MPa,
+        "solid": ("neo-Hookean, finite strain" if spec.material.solid == "neo_hookean" else "linear, small strain"),
         "gel_time_s": tau, "steps": int(hist.time_s.size - 1), "factorisations": hist.factorisations,
         "wall_s": wall,
         "final": {"platen_displacement_mm": float(hist.platen_displacement_mm[-1]),
