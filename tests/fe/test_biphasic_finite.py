@@ -22,7 +22,7 @@ from typer.testing import CliRunner
 from articular.cli.main import app
 from articular.errors import InputError
 from articular.fe.biphasic import BiphasicMaterial, cylinder_mesh, geometric_times, solve_cylinder
-from articular.fe.biphasic_finite import _assemble, _geometry, solve_cylinder_finite
+from articular.fe.biphasic_finite import _assemble, _geometry
 
 LINEAR = BiphasicMaterial(E_MPa=0.5, nu=0.1, permeability_mm4_per_Ns=1e-3)
 NH = BiphasicMaterial(E_MPa=0.5, nu=0.1, permeability_mm4_per_Ns=1e-3, solid="neo_hookean")
@@ -123,7 +123,7 @@ def test_the_complex_step_tangent_is_the_residuals_derivative(disc):
 
 def test_neo_hookean_sample_file_and_its_guards(tmp_path):
     """`articular biphasic` with [material] solid = "neo_hookean": the summary names the law, no linear
-    closed form is compared; the sphere refuses it; a mistyped law names the key."""
+    closed form is compared; two layers refuse it; a mistyped law names the key."""
     text = """[sample]
 radius = 1.5
 height = 1.0
@@ -154,11 +154,12 @@ grading = 1.25
     (tmp_path / "b.toml").write_text(text.replace('"neo_hookean"', '"neohookean"'))
     res = CliRunner().invoke(app, ["biphasic", str(tmp_path / "b.toml")])
     assert res.exit_code == 2 and "[material] solid" in " ".join(res.output.split())
-    sphere = text.replace('configuration = "unconfined"', 'configuration = "sphere"\nsphere_radius = 40.0').replace(
-        "radius = 1.5", "radius = 10.0").replace('control = "displacement"', 'control = "force"').replace(
-        "magnitude = 0.1", "magnitude = 1.0").replace("n_r = 8\n", "")
+    sphere = text.replace('configuration = "unconfined"', 'configuration = "sphere"\nsphere_radius = 40.0\n'
+                          'femoral_cartilage = 1.0').replace("radius = 1.5", "radius = 10.0").replace(
+        'control = "displacement"', 'control = "force"').replace("magnitude = 0.1", "magnitude = 1.0").replace(
+        "n_r = 8\n", "")
     (tmp_path / "sp.toml").write_text(sphere)
     res = CliRunner().invoke(app, ["biphasic", str(tmp_path / "sp.toml")])
-    assert res.exit_code == 2 and "platen tests" in " ".join(res.output.split()), res.output
+    assert res.exit_code == 2 and "two biphasic layers are solved in small strain" in " ".join(res.output.split())
     with pytest.raises(InputError, match="solid"):
         BiphasicMaterial(E_MPa=0.5, nu=0.1, permeability_mm4_per_Ns=1e-3, solid="ogden")

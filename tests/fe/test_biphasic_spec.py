@@ -237,6 +237,15 @@ def test_the_knee_example_from_articular_indent(tmp_path):
     (lambda t: t.replace("radial_size = 0.1", "radial_size = -0.1"), "[mesh] radial_size"),
     (lambda t: t.replace("plane_radius = 12.0", "plane_radius = 12.0\nfemoral_rim = 13.0"),
      "[geometry] femoral_rim = 13.0 mm: at most the tibial layer's radius"),
+    # found by the session 17 review: each once hung, crashed or ran to NaN
+    (lambda t: t.replace("grading = 1.0", "grading = 1.0\ngrowth = 0.5"), "[mesh] growth = 0.5: must be ≥ 1"),
+    (lambda t: t + '[contact]\nfriction = "abc"\n', "[contact] friction = 'abc': a number"),
+    (lambda t: "contact = 3\n" + t, "[contact] must be a table"),
+    (lambda t: t.replace("tibial_cartilage = 2.0", "tibial_cartilage = 1e30"), "larger than any joint"),
+    (lambda t: t.replace("permeability = 1.0e-3\n[materials.tibial", "permeability = 1.0e-3\n"
+                         "permeability_exponent = 1e30\n[materials.tibial"), "must lie in [0, 100]"),
+    (lambda t: t.replace("cartilage_elements = 6", "cartilage_elements = 100000"), "[mesh] cartilage_elements"),
+    (lambda t: t.replace("radial_size = 0.1", "radial_size = 1e-6"), "elements across the fine zone"),
 ])
 def test_bad_biphasic_indent_files_name_the_indent_key(tmp_path, edit, words):
     path = _write(tmp_path, edit(INDENT))
@@ -259,3 +268,28 @@ def test_rigid_bone_keys_are_noted_not_dropped(tmp_path):
     spec = load_biphasic_spec(_write(tmp_path, text))
     assert any("plane_bone is not used" in n for n in spec.notes)
     assert any("[materials.bone] is not used" in n for n in spec.notes)
+
+
+def test_a_depth_history_through_both_layers_is_refused(tmp_path):
+    """A CSV of depths reaching through both layers (the step and ramp were refused, the CSV ran: review)."""
+    (tmp_path / "d.csv").write_text("time_s,depth_mm\n0,0\n10,4.0\n")
+    text = INDENT.replace('control = "force"', 'control = "depth"').replace('history = "step"', 'history = "csv"')
+    text = text.replace("magnitude = 20.0", 'csv = "d.csv"')
+    with pytest.raises(InputError, match="through the 3.5 mm of cartilage"):
+        load_biphasic_spec(_write(tmp_path, text))
+
+
+def test_unloading_to_zero_under_force_control(tmp_path):
+    """Force control back to 0 N: no contact, no fluid share, the step settles (it ran 60 iterations to
+    0.10 N and a negative share before: review), and loading again carries the load."""
+    from articular.fe.biphasic import BiphasicMaterial
+    from articular.fe.biphasic_contact import femoral_layer_mesh, layer_mesh, solve_sphere_contact
+
+    mat = BiphasicMaterial(E_MPa=0.5, nu=0.1, permeability_mm4_per_Ns=1e-3)
+    tib = layer_mesh(12.0, 2.0, n_through=4, fine_size_mm=0.2, fine_extent_mm=7.0)
+    fem = femoral_layer_mesh(40.0, 1.5, 9.6, n_through=4, fine_size_mm=0.2, fine_extent_mm=7.0)
+    load = {1.0: 20.0, 2.0: 20.0, 3.0: 0.0, 4.0: 0.0, 5.0: 20.0}
+    hist = solve_sphere_contact(tib, mat, 40.0, [0.0, *load], load=lambda t: load.get(t, 0.0), femoral_mesh=fem)
+    np.testing.assert_allclose(hist.force_N[1:], list(load.values()), atol=1e-6)
+    assert hist.fluid_load_support[3] == 0 and hist.femoral_fluid_load_support[3] == 0
+    assert not [w for w in hist.warnings if "did not settle" in w]

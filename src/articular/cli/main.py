@@ -1357,7 +1357,8 @@ def biphasic(
     Step loads of the standard tests are compared with their closed forms (confined creep,
     Mow et al. 1980; unconfined relaxation, Armstrong et al. 1984) in result.json and the figure.
 
-    Exit code 0: done; 2: bad input (the message names the file, table and key).
+    Exit code 0: done; 1: a step did not settle or the result is flagged meaningless (files are
+    written all the same); 2: bad input (the message names the file, table and key).
     """
     from articular.errors import ArticularError
     from articular.pipelines.biphasic import run_biphasic
@@ -1371,7 +1372,14 @@ def biphasic(
 
 
 def _print_biphasic(summary: dict, as_json: bool) -> None:
-    """What ``articular biphasic`` (and ``indent`` with biphasic cartilage) prints."""
+    """What ``articular biphasic`` (and ``indent`` with biphasic cartilage) prints; exit 1 when a step did not
+    settle or the result is flagged meaningless (the files are written all the same)."""
+    _print_biphasic_text(summary, as_json)
+    if summary.get("converged") is False:
+        raise typer.Exit(code=1)
+
+
+def _print_biphasic_text(summary: dict, as_json: bool) -> None:
     _print_warnings(summary)
     if as_json:
         _print_json(summary)

@@ -51,6 +51,8 @@ from articular.fe.elements import gauss_points, shape_functions
 from articular.fe.mesh import AxisymmetricMesh, _q8_block, layer_positions
 
 
+#: Largest Lai & Mow exponent M accepted (cartilage ≈ 0–20; exp(M e) overflows long before 1e3).
+MAX_EXPONENT = 100.0
 #: The solid matrix's laws: small-strain linear (Mow et al. 1980) or finite-strain neo-Hookean.
 SOLIDS = ("linear", "neo_hookean")
 
@@ -90,8 +92,8 @@ class BiphasicMaterial:
         if self.solid not in SOLIDS:
             problems.append(f"solid = {self.solid!r} must be one of {', '.join(repr(x) for x in SOLIDS)} (the drained "
                             "matrix: small-strain linear, or finite-strain neo-Hookean)")
-        if not (math.isfinite(self.permeability_exponent) and self.permeability_exponent >= 0):
-            problems.append(f"permeability_exponent = {self.permeability_exponent} must be ≥ 0 (Lai & Mow's M: "
+        if not (math.isfinite(self.permeability_exponent) and 0 <= self.permeability_exponent <= MAX_EXPONENT):
+            problems.append(f"permeability_exponent = {self.permeability_exponent} must lie in [0, {MAX_EXPONENT:g}] (Lai & Mow's M: "
                             "k = k₀·exp(M·e) falls as the tissue is compressed; cartilage ≈ 0–20, 0 = constant k)")
         if not (math.isfinite(self.E_MPa) and self.E_MPa > 0):
             problems.append(f"E_MPa = {self.E_MPa} must be > 0 (drained Young's modulus of the solid)")

@@ -14,10 +14,12 @@ load equation is ∫ p_c dA = F. The sphere is impermeable: a top pressure node 
 it is in contact (the sphere caps the pores) and **free-draining** (p = 0, by a drainage penalty
 β on its pressure) when it is not — the usual boundary condition for an impermeable indenter on a
 biphasic layer. Each time step is solved by Newton iterations
-on the contact and drainage sets (the problem is linear between set changes), starting from the
-previous step; after :data:`FREEZE_DRAINAGE_AFTER` iterations the drainage set is held, so a
-pressure node at the edge of the contact cannot switch back and forth (its timing is then off
-by at most one step).
+on the contact set (the problem is linear between set changes), starting from the previous step,
+on a drainage set; when its solution seals other nodes the step is solved again on those, at most
+:data:`MAX_SET_UPDATES` times, then the set is held, so a pressure node at the edge of the contact
+cannot switch back and forth (its timing is then off by at most one step). (Until session 17 the
+set was held after the first eight Newton iterations, and a force-controlled first step started
+with every point overclosed: a review measured a fluid load support 2–3 % high in the knee example.)
 
 A strain-dependent permeability (``BiphasicMaterial.permeability_exponent``) enters H at every
 iterate; its derivative is left out of the tangent, so Newton converges linearly then.
@@ -56,8 +58,8 @@ from articular.fe.mesh import AxisymmetricMesh, _q8_block, graded_positions, lay
 
 #: Compression (of the layer thickness) beyond which the small-strain results are flagged.
 SMALL_STRAIN_LIMIT = 0.2
-#: Newton iterations after which a step's drainage set (sealed under the sphere) is held fixed.
-FREEZE_DRAINAGE_AFTER = 8
+#: Times a step is solved again on the drainage set its own solution gives, before that set is held.
+MAX_SET_UPDATES = 8
 
 
 def layer_mesh(radius_mm: float, thickness_mm: float, *, n_through: int = 6, fine_size_mm: float = 0.1,
@@ -225,7 +227,7 @@ def solve_sphere_contact(
     load: Callable[[float], float],
     control: str = "force",
     penalty_MPa_per_mm: float | None = None,
-    max_iterations: int = 60,
+    max_iterations: int = 200,
     femoral_mesh: AxisymmetricMesh | None = None,
     femoral_material: BiphasicMaterial | None = None,
 ) -> BiphasicContactHistory:
@@ -242,9 +244,15 @@ def solve_sphere_contact(
     if not (math.isfinite(sphere_radius_mm) and sphere_radius_mm > 0):
         raise InputError(f"sphere radius {sphere_radius_mm} mm must be > 0")
     t = check_history(times_s, load, "sphere contact")
-    if "neo_hookean" in (material.solid, (femoral_material or material).solid):
-        raise InputError("sphere contact: a neo-Hookean (finite-strain) solid is solved for the platen tests only "
-                         "(confined, unconfined); the sphere's contact is small-strain — use solid = \"linear\"")
+    if femoral_mesh is None and material.solid == "neo_hookean":
+        from articular.fe.biphasic_contact_finite import solve_sphere_contact_finite
+
+        return solve_sphere_contact_finite(mesh, material, sphere_radius_mm, t, load=load, control=control,
+                                           penalty_MPa_per_mm=penalty_MPa_per_mm)
+    if femoral_mesh is not None and "neo_hookean" in (material.solid, (femoral_material or material).solid):
+        raise InputError("sphere contact: two biphasic layers are solved in small strain only; a neo-Hookean "
+                         "(finite-strain) solid is for one layer under a rigid sphere or the platen tests — use "
+                         "solid = \"linear\"")
     layers = [_Layer.build(mesh, material)]
     if femoral_mesh is not None:
         layers.append(_Layer.build(femoral_mesh, femoral_material or material))
@@ -320,12 +328,18 @@ def solve_sphere_contact(
     Q = sparse.vstack([Q, sparse.csr_matrix((1, Q.shape[1]))], format="csr")  # the d row couples no pressure
     corners_top = np.intersect1d(mesh.node_sets["top"], mesh.elements[:, :4])  # corner nodes: element edges
     h_e = float(np.min(np.diff(np.unique(np.round(mesh.nodes_mm[corners_top, 0], 12)))))
-    stiff = max(lay.material.aggregate_modulus_MPa + lay.material.lame_MPa[1] for lay in layers)
-    eps = penalty_MPa_per_mm or 1e3 * stiff / h_e
+    # the softer layer sets the penalty: the contact's compliance is mostly its, and a penalty scaled to a
+    # much stiffer partner leaves Newton cycling on the soft side's contact set (review, session 17)
+    soft = min(lay.material.aggregate_modulus_MPa + lay.material.lame_MPa[1] for lay in layers)
+    eps = penalty_MPa_per_mm or 1e3 * soft / h_e
     c0 = 1e-4 * h_e  # the penalty's kink rounded over 1e-4 of an element (fe.contact.penalty_pressure)
     beta = [1e8 * float(lay.mats.H.diagonal().max()) for lay in layers]  # drainage penalty on a free node's p
     Gu = G[:, :n_ud].tocsc()  # (q × n_ud): ∂g/∂(u, d)
     Gx = G[:, :i_d].tocsc()  # the gap's u part (d enters by its value)
+
+    def sealed_now(x_: np.ndarray, d_: float) -> list[np.ndarray]:
+        """Each layer's top pressure nodes the other surface (or the sphere) covers at (x, d)."""
+        return [inside & (Gk @ x_ + d_ - ph > 0) for (Gk, inside), ph in zip(node_gap, node_phi)]
 
     x = np.zeros(n_x)
     d = 0.0
@@ -334,25 +348,30 @@ def solve_sphere_contact(
     rows_out: dict[str, list] = {k: [0.0] for k in keys}
     vm_where = [[np.zeros(2)] for _ in layers]
     iters = [0]
-    covered = [np.zeros(lay.top_p.size, dtype=bool) for lay in layers]
     for i in range(1, t.size):
         dt = t[i] - t[i - 1]
         target = float(load(t[i]))
         x_prev = x.copy()
         if control == "depth":
             d = target
+        updates, redo_set = 0, True
         for it in range(1, max_iterations + 1):
+            unloaded = control == "force" and target <= 0
+            if unloaded:  # nothing presses the bones together: no contact; d is the distance to first touch
+                d = float(np.min(phi - Gx @ x[:i_d]))
             g = Gx @ x[:i_d] + d - phi
             pc, dpc = penalty_pressure(-g, eps, c0)  # overclosure g > 0 presses
+            if unloaded:
+                pc, dpc = np.zeros_like(pc), np.zeros_like(dpc)
             active = dpc > 0
             no_contact = control == "force" and not active.any()
             if no_contact and target > 0:
-                # no contact yet: move the sphere to first touch of the current surfaces
-                d = float(np.max(phi - Gx @ x[:i_d])) + 1e-9
+                # no contact yet: move the sphere to first touch of the current surfaces (the smallest gap)
+                d = float(np.min(phi - Gx @ x[:i_d])) + 1e-9
                 continue
-            if it <= FREEZE_DRAINAGE_AFTER:  # then held, so that a node at the edge cannot flip forever
-                covered = [inside & (Gk @ x + d - ph > 0) for (Gk, inside), ph in zip(node_gap, node_phi)]
-            held_d = control == "depth" or no_contact
+            if redo_set:
+                covered, redo_set = sealed_now(x, d), False
+            held_d = control == "depth" or no_contact or unloaded
             # contact: Π = Σ w ψ(g); its gradient Gᵀ(w p), its tangent Gᵀ diag(w p′) G
             wq = faces.weight * dpc
             Gc = Gu if not held_d else Gu[:, :i_d]
@@ -390,14 +409,24 @@ def solve_sphere_contact(
             dp = np.max(np.abs(delta[n_ud:]), initial=0.0)  # MPa
             u_scale = max(abs(d), float(np.max(np.abs(x[:i_d]), initial=0.0)), 1e-6)
             p_scale = max(float(np.max(np.abs(x[n_ud:]), initial=0.0)), 1e-9)
-            Rd = 0.0 if control == "depth" else force - target
+            Rd = 0.0 if control == "depth" or unloaded else force - target
             if du < 1e-9 * u_scale and dp < 1e-9 * p_scale and abs(Rd) <= 1e-7 * max(abs(target), 1e-6):
-                break
+                # converged on this drainage set: done if its solution seals the same nodes, else solve again
+                # (held after MAX_SET_UPDATES, so that a node at the contact's edge cannot flip forever)
+                if updates >= MAX_SET_UPDATES or all(np.array_equal(a, b) for a, b in zip(sealed_now(x, d), covered)):
+                    break
+                updates, redo_set = updates + 1, True
         else:
             warnings.append(f"step {i} (t = {t[i]:.4g} s): contact did not settle in {max_iterations} Newton "
                             "iterations; the step's values are the last iterate")
+        if not (math.isfinite(d) and np.all(np.isfinite(x))):
+            raise InputError(f"sphere contact: the solution is not finite at t = {t[i]:.4g} s (step {i}): the load or "
+                             "the constants are beyond what the solver can follow — check their units (mm, N, MPa, "
+                             "mm⁴/(N·s)) and size")
         g = Gx @ x[:i_d] + d - phi
         pc, _ = penalty_pressure(-g, eps, c0)
+        if control == "force" and target <= 0:
+            pc = np.zeros_like(pc)  # unloaded: nothing touches
         force = float(np.sum(faces.weight * pc))
         loaded = pc > 0
         peak_force = max(peak_force, force)

@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable
@@ -84,6 +85,11 @@ _KEYS = {
 }
 #: Most time steps a sample may ask for (a typo like 1e8 would run for days).
 MAX_STEPS = 20000
+#: Longest length a sample may have (mm): a metre-scale value is a unit slip.
+MAX_LENGTH_MM = 1000.0
+#: Most elements across a sample's radius or a sphere's fine zone, and through its height.
+MAX_COLUMNS = 2000
+MAX_THROUGH = 200
 #: Largest share of a CSV history's peak that the time steps may miss between two output times.
 HISTORY_TOLERANCE = 0.02
 #: Controls of each configuration: the platen's force or displacement, the sphere's force or depth.
@@ -226,10 +232,10 @@ def spec_from_dict(d: dict, source: str = "", base: Path | None = None) -> Bipha
     if "femoral_rim" in s and not two:
         raise InputError(f"{src} [sample]: femoral_rim without femoral_cartilage; give the femoral layer's thickness")
     femoral_material = _material(fm, f"{src} [femoral_material]") if fm is not None else (material if two else None)
-    if sphere and "neo_hookean" in (material.solid, getattr(femoral_material, "solid", "linear")):
+    if two and "neo_hookean" in (material.solid, femoral_material.solid):
         which = "[material]" if material.solid == "neo_hookean" else "[femoral_material]"
-        raise InputError(f"{src} {which} solid = \"neo_hookean\": the finite-strain solid is solved for the platen "
-                         "tests (confined, unconfined) only; the sphere's contact is small-strain — use "
+        raise InputError(f"{src} {which} solid = \"neo_hookean\": two biphasic layers are solved in small strain "
+                         "only (the finite-strain solid: one layer under a rigid sphere, or the platen tests) — use "
                          "solid = \"linear\"")
     control = lo.get("control", "force")
     allowed = _CONTROLS["sphere" if sphere else "cylinder"]
@@ -283,6 +289,10 @@ def spec_from_dict(d: dict, source: str = "", base: Path | None = None) -> Bipha
         if bt[-1] < end:
             notes.append(f"the load history ends at {bt[-1]:g} s, before end = {end:g} s: its last value "
                          f"{bv[-1]:.4g} {unit} is held from then on")
+        total = height_for_check(s)
+        if control in ("displacement", "depth") and float(np.max(bv)) >= total:
+            raise InputError(f"{src} [loading] csv {path}: {column} reaches {float(np.max(bv)):g} mm, through the "
+                             f"{total:g} mm of cartilage; the linear theory holds for small strains (a few %)")
         if "magnitude" in lo and not np.isclose(np.abs(bv).max(), magnitude, rtol=1e-9):
             raise InputError(f"{src} [loading]: magnitude = {magnitude} {unit} disagrees with the CSV's largest "
                              f"{column} {np.abs(bv).max():g}; drop magnitude or make them agree")
@@ -292,19 +302,32 @@ def spec_from_dict(d: dict, source: str = "", base: Path | None = None) -> Bipha
     if first >= end:
         raise InputError(f"{src} [time] first_step = {first} s must be below end = {end} s")
     steps = _count(f"{src} [time] steps", tm.get("steps", 200), 2, MAX_STEPS)
-    n_r = _count(f"{src} [mesh] n_r", me.get("n_r", 8), 1)
-    n_z = _count(f"{src} [mesh] n_z", me.get("n_z", 12), 1)
+    n_r = _count(f"{src} [mesh] n_r", me.get("n_r", 8), 1, MAX_COLUMNS)
+    n_z = _count(f"{src} [mesh] n_z", me.get("n_z", 12), 1, MAX_THROUGH)
     grading = _num(f"{src} [mesh] grading", me.get("grading", 1.2))
     if grading < 1:
         raise InputError(f"{src} [mesh] grading must be ≥ 1 (1 = uniform), got {grading}")
     fine_size = _num(f"{src} [mesh] fine_size", me.get("fine_size", 0.1))
     fine_extent = _num(f"{src} [mesh] fine_extent", me.get("fine_extent", 5.0))
     growth = _num(f"{src} [mesh] growth", me.get("growth", 1.15))
+    if growth < 1:
+        raise InputError(f"{src} [mesh] growth = {growth}: must be ≥ 1 (the size ratio of neighbouring elements "
+                         "beyond the fine zone; 1 = uniform)")
+    if sphere and min(fine_extent, s_radius_for_check(s)) / fine_size > MAX_COLUMNS:
+        raise InputError(f"{src} [mesh] fine_size = {fine_size} mm: {min(fine_extent, s_radius_for_check(s)) / fine_size:,.0f} "
+                         f"elements across the fine zone (at most {MAX_COLUMNS:,}); give a larger fine_size")
     sphere_radius = _num(f"{src} [sample] sphere_radius", s["sphere_radius"]) if sphere else None
     radius = _num(f"{src} [sample] radius", s["radius"])
     if sphere and fine_extent > radius:
         raise InputError(f"{src} [mesh] fine_extent = {fine_extent} mm reaches past the layer radius {radius} mm; "
                          "give at most the radius")
+    for key, value in (("radius", radius), ("height", height), ("sphere_radius", sphere_radius)):
+        if value is not None and value > MAX_LENGTH_MM:
+            raise InputError(f"{src} [sample] {key} = {value:g} mm: larger than any joint ({MAX_LENGTH_MM:g} mm); "
+                             "lengths are in mm — check the unit")
+    if sphere and height >= 0.5 * sphere_radius:
+        raise InputError(f"{src} [sample] height = {height:g} mm: a layer at least half the sphere's radius "
+                         f"({sphere_radius:g} mm) thick is not cartilage on a condyle; check the values and units")
     if sphere and radius >= sphere_radius:
         raise InputError(f"{src} [sample]: the layer radius {radius} mm reaches past the sphere's equator "
                          f"(sphere_radius {sphere_radius} mm); use a layer radius below it")
@@ -358,6 +381,22 @@ def _material(m: dict, where: str) -> BiphasicMaterial:
         text = str(exc).replace("biphasic material: ", "").replace("permeability_mm4_per_Ns", "permeability")
         text = text.replace("E_MPa", "E")
         raise InputError(text if text.startswith(where.split(" [")[0]) else f"{where}: {text}") from None
+
+
+def height_for_check(sample: dict) -> float:
+    """The cartilage a prescribed displacement can compress: the layer (both layers with a femoral one)."""
+    total = 0.0
+    for key in ("height", "femoral_cartilage"):
+        v = sample.get(key)
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0:
+            total += float(v)
+    return total or float("inf")
+
+
+def s_radius_for_check(sample: dict) -> float:
+    """The sample's radius for a size check (inf when it is not a number yet: checked later)."""
+    r = sample.get("radius")
+    return float(r) if isinstance(r, (int, float)) and not isinstance(r, bool) and r > 0 else float("inf")
 
 
 def _read_history(path: Path, column: str, src: str, time_column: str = "time_s") -> tuple[np.ndarray, np.ndarray]:
@@ -457,11 +496,17 @@ def spec_from_indentation(d: dict, source: str = "", base: Path | None = None) -
                          "(\"force\" or \"depth\"), history (\"step\", \"ramp-hold\", \"csv\"), magnitude, end "
                          "(s) and [time] steps (see docs/examples/biphasic_knee_indent.toml)")
     contact = d.get("contact", {})
+    solver = d.get("solver", {})
+    for name, table in (("contact", contact), ("solver", solver)):
+        if not isinstance(table, dict):
+            raise InputError(f"{src}: [{name}] must be a table, got {table!r}")
+    for key in ("friction", "penalty"):
+        if key in contact and (isinstance(contact[key], bool) or not isinstance(contact[key], (int, float))):
+            raise InputError(f"{src} [contact] {key} = {contact[key]!r}: a number (0 for a biphasic indentation)")
     if float(contact.get("friction", 0.0) or 0.0) != 0.0 or float(contact.get("penalty", 0.0) or 0.0) != 0.0 \
             or set(contact) - {"friction", "penalty"}:
         raise InputError(f"{src} [contact]: a biphasic indentation is frictionless with its own penalty; drop "
                          "[contact] (or give friction = 0, penalty = 0)")
-    solver = d.get("solver", {})
     if solver.get("engine", "articular") != "articular" or set(solver) - {"engine"}:
         raise InputError(f"{src} [solver]: a biphasic indentation runs on articular's own u–p elements (CalculiX "
                          "has no biphasic element); drop [solver] or give engine = \"articular\"")
@@ -515,7 +560,13 @@ def run_sample(spec: BiphasicSampleSpec, extra_times_s: np.ndarray | None = None
     :class:`~articular.fe.biphasic_contact.BiphasicContactHistory` (the sphere).
     """
     try:
-        return _run(spec, extra_times_s)
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"), warnings.catch_warnings():
+            # a run that blows up is caught by the solvers' finite-value checks, which name the cause
+            warnings.simplefilter("ignore", category=RuntimeWarning)
+            from scipy.sparse.linalg import MatrixRankWarning
+
+            warnings.simplefilter("ignore", category=MatrixRankWarning)
+            return _run(spec, extra_times_s)
     except InputError as exc:  # name the file: mesh and solver checks do not know it
         text = str(exc)
         raise InputError(text if text.startswith(spec.source) else f"{spec.source}: {text} (check [mesh] and "

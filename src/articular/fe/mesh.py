@@ -99,6 +99,9 @@ def graded_positions(length_mm: float, fine_size_mm: float, fine_extent_mm: floa
     """
     if not (0 < fine_size_mm <= length_mm):
         raise InputError(f"element size {fine_size_mm} mm must be in (0, {length_mm}] mm")
+    if not (growth >= 1 and np.isfinite(growth)):
+        raise InputError(f"mesh growth {growth} must be ≥ 1 (the size ratio of neighbouring elements beyond the fine "
+                         "zone; 1 = uniform)")
     fine_extent = min(max(fine_extent_mm, fine_size_mm), length_mm)
     n_fine = max(1, int(round(fine_extent / fine_size_mm)))
     pos = list(np.linspace(0.0, fine_extent, n_fine + 1))

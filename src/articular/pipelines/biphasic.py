@@ -50,7 +50,7 @@ def run_biphasic(path: str | Path, *, out_dir: str | Path | None = None,
                  "solid_von_mises_MPa": float(hist.peak_solid_von_mises_MPa.max()),
                  "fluid_pressure_MPa": float(hist.peak_pressure_MPa.max()),
                  "fluid_load_support": float(hist.fluid_load_support.max())},
-        "warnings": list(hist.warnings), "notes": list(spec.notes),
+        "warnings": list(hist.warnings), "notes": list(spec.notes), "converged": _trustworthy(hist.warnings),
     }
     if ref is not None:
         name, values = ref
@@ -78,6 +78,14 @@ def run_biphasic(path: str | Path, *, out_dir: str | Path | None = None,
     return hist, summary
 
 
+#: Warnings that make a run's results untrustworthy: the CLI exits 1 after writing them.
+_FAILED = ("did not settle", "meaningless", "reaches the femoral layer's rim")
+
+
+def _trustworthy(warnings) -> bool:
+    return not any(key in w for w in warnings for key in _FAILED)
+
+
 def _sphere_outputs(path: Path, spec, hist, wall: float, out: Path | None, command: str) -> dict:
     tau = spec.material.consolidation_time_s(max(float(hist.contact_radius_mm.max()), spec.height_mm))
     i_peak = int(np.argmax(hist.peak_contact_pressure_MPa))
@@ -97,7 +105,7 @@ def _sphere_outputs(path: Path, spec, hist, wall: float, out: Path | None, comma
                      int(np.argmax(hist.peak_solid_von_mises_MPa))].tolist()},
         "final": {"force_N": float(hist.force_N[-1]), "depth_mm": float(hist.depth_mm[-1]),
                   "fluid_load_support": float(hist.fluid_load_support[-1])},
-        "warnings": list(hist.warnings), "notes": list(spec.notes),
+        "warnings": list(hist.warnings), "notes": list(spec.notes), "converged": _trustworthy(hist.warnings),
         "provenance": provenance(command=command, inputs={"sample": path},
                                  parameters={"steps": int(hist.time_s.size - 1)}),
     }
