@@ -9,7 +9,12 @@ import pytest
 
 from articular.errors import InputError
 from articular.fe.biphasic import BiphasicMaterial, cylinder_mesh, geometric_times, solve_cylinder
-from articular.fe.closed_form import confined_creep_displacement, talbot_inverse, unconfined_relaxation_force
+from articular.fe.closed_form import (
+    confined_creep_displacement,
+    confined_ramp_relaxation_stress,
+    talbot_inverse,
+    unconfined_relaxation_force,
+)
 
 #: Cartilage-like: drained E 0.5 MPa, ν 0.1 (H_A 0.511 MPa), k 1e-3 mm⁴/(N·s) = 1e-15 m⁴/(N·s).
 MAT = BiphasicMaterial(E_MPa=0.5, nu=0.1, permeability_mm4_per_Ns=1e-3)
@@ -195,3 +200,24 @@ def test_drained_solid_stress_of_confined_compression():
     mesh = cylinder_mesh(1.0, 1.0, 1, 4)
     hist = solve_cylinder(mesh, MAT, [0.0, 1e12], load=lambda s: 0.1 * np.pi if s > 0 else 0.0)
     assert hist.peak_solid_von_mises_MPa[-1] == pytest.approx(0.1 * 2 * mu / (lam + 2 * mu), rel=1e-9)
+
+
+def test_confined_ramp_relaxation_matches_mow_1980():
+    """Confined compression, porous platen, 10 % strain ramped over 0.1 gel times then held for five: the
+    platen stress at its peak (the ramp's end) within 0.3 % of the series solution (measured −0.11 %),
+    the whole history after 1 % of τ within 1 % of the peak (measured 0.73 %; 0.48 % with 24 elements
+    and 400 ramp steps: mesh and step error at the drained face), the equilibrium H_A ε₀ to 1e-6."""
+    h, strain = 1.0, 0.1
+    tau = MAT.consolidation_time_s(h)
+    t0 = 0.1 * tau
+    t = np.unique(np.r_[np.linspace(0.0, t0, 101), t0 + geometric_times(5 * tau, 0.5, 200)[1:]])
+    hist = solve_cylinder(cylinder_mesh(1.0, h, 1, 12, refine_top=1.2), MAT, t,
+                          load=lambda s: strain * h * min(s / t0, 1.0), mode="relaxation", confined=True,
+                          drained=("top",))
+    ref = confined_ramp_relaxation_stress(t, strain, t0, h, MAT.aggregate_modulus_MPa, MAT.permeability_mm4_per_Ns)
+    stress = hist.platen_force_N / np.pi
+    assert stress.max() == pytest.approx(ref.max(), rel=3e-3)
+    late = t > 0.01 * tau
+    assert np.max(np.abs(stress[late] - ref[late])) < 0.01 * ref.max()
+    assert stress[-1] == pytest.approx(MAT.aggregate_modulus_MPa * strain, rel=1e-6)
+    assert ref[-1] == pytest.approx(MAT.aggregate_modulus_MPa * strain, rel=1e-6)

@@ -25,6 +25,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import special
 
+from articular.errors import InputError
+
 
 def hertz_force(depth_mm: float, radius_mm: float, E_star_MPa: float) -> float:
     """Hertz force (N) at total approach ``depth_mm`` of a sphere on a half-space."""
@@ -129,6 +131,36 @@ def confined_creep_displacement(time_s, stress_MPa: float, height_mm: float, agg
     c = aggregate_modulus_MPa * permeability_mm4_per_Ns
     series = np.sum(2.0 / M[None, :] ** 2 * np.exp(-np.outer(t, M ** 2) * c / height_mm ** 2), axis=1)
     return stress_MPa * height_mm / aggregate_modulus_MPa * (1.0 - series)
+
+
+def confined_ramp_relaxation_stress(time_s, strain: float, ramp_s: float, height_mm: float,
+                                    aggregate_modulus_MPa: float, permeability_mm4_per_Ns: float,
+                                    terms: int = 400) -> np.ndarray:
+    """Platen stress (MPa, compression positive) of confined compression stress relaxation (Mow et al. 1980).
+
+    The layer (height h, impermeable base) is compressed through a free-draining porous platen at a
+    constant rate to the strain ε₀ over ``ramp_s`` = t₀, then held. The solid displacement obeys
+    u_t = c u_zz (c = H_A k) with u(0) = 0 and the platen's u(h, t); the platen stress is H_A u_z at
+    the drained face. For the ramp alone (rate V₀ = ε₀h/t₀), by sine modes,
+
+        R(t) = H_A V₀ [t/h + (2h/c) Σₙ (1 − exp(−n²π² c t/h²)) / (n²π²)],
+
+    and with the hold σ(t) = R(t) − R(t − t₀) (R = 0 before 0). It rises to its peak at t₀ and relaxes
+    to the equilibrium H_A ε₀. ``terms`` terms truncate the series below 2h/(cπ² terms) of V₀ H_A.
+    """
+    t = np.atleast_1d(np.asarray(time_s, dtype=float))
+    if not (ramp_s > 0):
+        raise InputError(f"ramp time {ramp_s} s must be > 0 (a step strain has an infinite first stress)")
+    c = aggregate_modulus_MPa * permeability_mm4_per_Ns
+    n2pi2 = (np.arange(1, terms + 1) * np.pi) ** 2
+    rate = strain * height_mm / ramp_s
+
+    def ramp(tt: np.ndarray) -> np.ndarray:
+        tt = np.maximum(tt, 0.0)
+        series = np.sum((1.0 - np.exp(-np.outer(tt, n2pi2) * c / height_mm ** 2)) / n2pi2[None, :], axis=1)
+        return aggregate_modulus_MPa * rate * (tt / height_mm + 2.0 * height_mm / c * series)
+
+    return ramp(t) - np.where(t > ramp_s, ramp(t - ramp_s), 0.0)
 
 
 def talbot_inverse(transform, time_s, terms: int = 32) -> np.ndarray:
