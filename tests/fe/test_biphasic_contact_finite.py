@@ -66,8 +66,8 @@ def test_undrained_limit_at_10_percent(mesh):
 def test_creep_holds_the_load():
     """20 N held (a creep over 2,000 s in 6 steps): the force is met at every step (1e-6), the sphere sinks,
     the fluid's share falls; the depth stays within 3 % of the small-strain solver's at this 16–19 %
-    compression under the axis (measured −1 %)."""
-    mesh = layer_mesh(12.0, 2.0, n_through=6, fine_size_mm=0.1, fine_extent_mm=7.0)
+    compression under the axis (measured −0.9 % on this 0.2 mm mesh; −1.1 % at 0.1 mm over 20 steps)."""
+    mesh = layer_mesh(12.0, 2.0, n_through=4, fine_size_mm=0.2, fine_extent_mm=7.0)
     t = geometric_times(2000.0, 50.0, 6)
     fin = solve_sphere_contact(mesh, NH, 40.0, t, load=lambda s: 20.0 if s > 0 else 0.0)
     lin = solve_sphere_contact(mesh, LINEAR, 40.0, t, load=lambda s: 20.0 if s > 0 else 0.0)

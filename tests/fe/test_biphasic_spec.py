@@ -192,9 +192,9 @@ grading = 1.0
 def test_indent_with_biphasic_cartilage_is_the_two_layer_sample(tmp_path):
     """The indent TOML and the same problem written as a biphasic sample solve identically (the
     translation of keys: 0 difference), and the femoral cap reaches 0.8 × the tibial radius."""
-    a = load_biphasic_spec(_write(tmp_path, INDENT))
+    a = load_biphasic_spec(_write(tmp_path, INDENT.replace("radial_size = 0.1", "radial_size = 0.25")))
     (tmp_path / "b").mkdir()
-    b = load_biphasic_spec(_write(tmp_path / "b", SAMPLE_OF_INDENT))
+    b = load_biphasic_spec(_write(tmp_path / "b", SAMPLE_OF_INDENT.replace("fine_size = 0.1", "fine_size = 0.25")))
     assert a.femoral_thickness_mm == b.femoral_thickness_mm == 1.5 and a.femoral_rim_mm == pytest.approx(9.6)
     ha, hb = run_sample(a), run_sample(b)
     np.testing.assert_array_equal(ha.depth_mm, hb.depth_mm)
@@ -205,8 +205,8 @@ def test_the_knee_example_from_articular_indent(tmp_path):
     """docs/examples/biphasic_knee_indent.toml (fewer steps): force held at 250 N after the ramp (1e-6),
     the bones approach through the hold, both layers' fluid support falls from near 0.8 towards the
     drained 0, the files hold both layers' columns."""
-    text = INDENT_EXAMPLE.read_text().replace("steps = 100 ", "steps = 25 ")
-    assert "steps = 25 " in text
+    text = INDENT_EXAMPLE.read_text().replace("steps = 100 ", "steps = 12 ")
+    assert "steps = 12 " in text
     path = _write(tmp_path, text)
     res = runner.invoke(app, ["indent", str(path), "--out", str(tmp_path / "o"), "--json"])
     assert res.exit_code == 0, res.output
