@@ -128,32 +128,55 @@ def test_bad_history_csv(tmp_path, csv_text, words):
         load_biphasic_spec(_write(tmp_path, text))
 
 
-@pytest.mark.realdata
-def test_knee_load_history_through_the_biphasic_knee(shared_data, tmp_path):
-    """knee-load's knee force (subject01's right stance) → 60 % of it on the sphere–layer knee:
-    the force follows the scaled history at every output time (1e-6: force control), the fluid
-    carries most of it all through the 0.8 s stance (the gel time over the contact is ≈ 10³ s),
-    and the peak contact pressure comes with the peak force."""
+def _knee_stance(shared_data, tmp_path, example: str, steps: int):
+    """knee-load's knee force (subject01's right stance) through an example file; returns its spec, history
+    and 60 % of the knee force (time_s, N), the share the examples put on the compartment."""
     import csv as csvlib
 
     from articular.pipelines.knee_load import run_knee_load
 
     run_knee_load(shared_data / "opensim_gait10dof18musc" / "subject01_walk.trc", body_mass_kg=72.6,
                   out_dir=tmp_path / "results" / "knee_load")
-    (tmp_path / "docs" / "examples").mkdir(parents=True)
-    sample = tmp_path / "docs" / "examples" / "knee.toml"
-    sample.write_text((EXAMPLE.parent / "biphasic_knee_stance.toml").read_text().replace("steps = 100", "steps = 60"))
+    (tmp_path / "docs" / "examples").mkdir(parents=True, exist_ok=True)
+    sample = tmp_path / "docs" / "examples" / example
+    sample.write_text((EXAMPLE.parent / example).read_text().replace("steps = 100", f"steps = {steps}"))
     spec = load_biphasic_spec(sample)
     hist = run_sample(spec)
     with (tmp_path / "results" / "knee_load" / "knee_load.csv").open(newline="") as fh:
         rows = list(csvlib.DictReader(fh))
     t = np.array([float(r["time_s"]) for r in rows])
-    f = 0.6 * np.array([float(r["knee_force_soft_N"]) for r in rows])
+    return spec, hist, t, 0.6 * np.array([float(r["knee_force_soft_N"]) for r in rows])
+
+
+def _stance_checks(spec, hist, t, f) -> None:
     loaded = hist.time_s > 0
     assert np.allclose(hist.force_N[loaded], np.interp(hist.time_s[loaded], t, f), rtol=1e-6, atol=1e-6)
     assert np.all(hist.fluid_load_support[hist.force_N > 50] > 0.6)
     assert abs(hist.time_s[np.argmax(hist.peak_contact_pressure_MPa)] - hist.time_s[np.argmax(hist.force_N)]) < 0.03
     assert spec.notes  # the knee force does not start at exactly 0: said, then stepped at 0⁺
+
+
+@pytest.mark.realdata
+def test_knee_load_history_through_the_biphasic_knee(shared_data, tmp_path):
+    """knee-load's knee force (subject01's right stance) → 60 % of it on the sphere–layer knee:
+    the force follows the scaled history at every output time (1e-6: force control), the fluid
+    carries most of it all through the 0.8 s stance (the gel time over the contact is ≈ 10³ s),
+    and the peak contact pressure comes with the peak force."""
+    _stance_checks(*_knee_stance(shared_data, tmp_path, "biphasic_knee_stance.toml", 60))
+
+
+@pytest.mark.slow
+@pytest.mark.realdata
+def test_knee_load_history_through_the_two_layer_knee(shared_data, tmp_path):
+    """The same stance on SPEC §5.3's two biphasic layers (docs/examples/biphasic_knee_stance_two_layers.toml,
+    100 steps, 24 s): the same checks, for both layers' fluid; the femoral cartilage's compliance lowers the
+    peak contact pressure below the rigid sphere's (measured 7.0 against 9.9 MPa) and widens the contact."""
+    spec, two, t, f = _knee_stance(shared_data, tmp_path, "biphasic_knee_stance_two_layers.toml", 100)
+    _stance_checks(spec, two, t, f)
+    assert np.all(two.femoral_fluid_load_support[two.force_N > 50] > 0.6)
+    _, one, _, _ = _knee_stance(shared_data, tmp_path / "one", "biphasic_knee_stance.toml", 100)
+    assert two.peak_contact_pressure_MPa.max() < 0.8 * one.peak_contact_pressure_MPa.max()
+    assert two.contact_radius_mm.max() > one.contact_radius_mm.max()
 
 
 # --- `articular indent` with biphasic cartilage: SPEC §5.3's two layers ---
