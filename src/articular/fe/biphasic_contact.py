@@ -17,9 +17,7 @@ biphasic layer. Each time step is solved by Newton iterations
 on the contact set (the problem is linear between set changes), starting from the previous step,
 on a drainage set; when its solution seals other nodes the step is solved again on those, at most
 :data:`MAX_SET_UPDATES` times, then the set is held, so a pressure node at the edge of the contact
-cannot switch back and forth (its timing is then off by at most one step). (Until session 17 the
-set was held after the first eight Newton iterations, and a force-controlled first step started
-with every point overclosed: a review measured a fluid load support 2–3 % high in the knee example.)
+cannot switch back and forth (its timing is then off by at most one step).
 
 A strain-dependent permeability (``BiphasicMaterial.permeability_exponent``) enters H at every
 iterate; its derivative is left out of the tangent, so Newton converges linearly then.

@@ -11,8 +11,13 @@ normal at the current point (frictionless, finite sliding on the rigid sphere), 
 equation is the vertical force Σ w ψ′(δ)(−n_z) = F. Contact tangents are complex-step derivatives,
 like the layer's. A top pressure node is sealed while it lies inside the sphere and free-draining
 otherwise: each step is solved on a drainage set, which is then held after :data:`MAX_SET_UPDATES`
-re-solves of the step on the set its solution gives (rather than the small-strain solver's first
-eight Newton iterations: a damped finite-strain Newton can be far from the solution then).
+re-solves of the step on the set its solution gives, as in the small-strain solver.
+
+Newton is kept on its feet (docs/biphasic.md says what failed without each): updates are halved
+while an element's J would fall below :data:`MIN_J`; the depth moves at most
+:data:`DEPTH_STEP_FRACTION` of the layer per iteration; each step is first solved with the penalty
+over :data:`SOFT_START`; and a step Newton cannot take at once is approached through
+:data:`CONTINUATION_PARTS` of its own load.
 
 Reported pressures are per current area; the fluid load support integrates the fluid pressure
 over the loaded part of the current top surface.
