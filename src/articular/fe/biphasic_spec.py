@@ -25,7 +25,7 @@ Keys (units mm, N, MPa, s; unknown keys are errors; nothing in the file is execu
     porosity = 0.8                # fluid fraction (0, 1)
     # permeability_exponent = 5.0 # Lai & Mow's M: k = k₀·exp(M·e), e the dilatation (0: constant)
     # solid = "neo_hookean"       # the drained matrix in finite strain (default "linear": small
-                                  #   strain); the platen tests only
+                                  #   strain); the platen tests and one layer under a rigid sphere
 
     [loading]
     control = "force"             # "force" (creep) or "displacement" (stress relaxation);
