@@ -50,6 +50,7 @@ def _undrained_against_the_elastic_neo_hookean(mesh, depth: float, steps: int, f
     assert fin.fluid_load_support[-1] > 0.6
 
 
+@pytest.mark.slow
 def test_undrained_limit_is_the_elastic_neo_hookean_layer(mesh):
     """0.1 mm in 1 ms: within 1 % of the elastic solver's neo-Hookean layer of shear modulus μ and
     K = 2000 μ (finite strain, another contact; measured +0.06 %); the fluid carries most of the load."""

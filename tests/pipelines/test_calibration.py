@@ -302,6 +302,7 @@ def test_bad_ef_calibrations(tmp_path, edit, words):
         load_calibration(tmp_path / "cal.toml")
 
 
+@pytest.mark.slow
 def test_the_two_layer_biphasic_knee_is_calibrated_through_its_indent_file(tmp_path):
     """An ``articular indent`` file with biphasic cartilage (SPEC §5.3's two layers) as the model: one E
     for both layers from eight points of the bones' creep approach made by the solver at E 0.5 MPa, within

@@ -182,6 +182,7 @@ def test_id_setup_disagreements_are_refused_before_opensim(g2354, g2354_osim_ik,
         run_gait(**run, out_dir=tmp_path / "lp", id_setup=_id_setup(tmp_path / "lp.xml"), so_setup=so)
 
 
+@pytest.mark.slow
 def test_the_knee_with_gait2354s_loads(g2354, g2354_osim_ik, tmp_path) -> None:
     """The MRI knee under a second model's loads (Gait2354: 54 Thelen muscles, OpenSim's IK of its setup):
     every frame balances (measured 21/21 and 51/51), the tendon exchange finds that model's own
