@@ -87,6 +87,7 @@ HIP_FE = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) not installed")
 def test_the_hip_doe_from_fe_cases_already_computed(tmp_path):
     """The hip study's method on two FE instants kept from an earlier run (no CalculiX run): EF with the FE

@@ -273,6 +273,7 @@ def test_wedge_layer_on_a_rigid_bone_matches_the_axisymmetric_solver():
     assert abs(radius - ref["contact_radius_mm"]) < 0.5 * case.element_size_mm   # the edge within half an element
 
 
+@pytest.mark.slow
 @needs_ccx
 def test_a_yeoh_layer_in_3d_matches_the_axisymmetric_solver():
     """The same bonded layer with SPEC §5.3's law, second-order Yeoh (C10 1.5, C20 3.0 MPa; K 29 MPa, an initial

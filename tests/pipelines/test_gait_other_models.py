@@ -201,6 +201,7 @@ def test_the_knee_with_gait2354s_loads(g2354, g2354_osim_ik, tmp_path) -> None:
     assert 3.5 < s["peak_jrf_BW"] < 6.0
 
 
+@pytest.mark.slow
 def test_the_knee_with_rajagopals_loads(opensim_example, tmp_path) -> None:
     """The MRI knee under Rajagopal 2015's loads (80 Millard muscles with frontal-plane lines of action,
     a patella body, its own IK setup and CMC actuators): every frame balances (21/21; 51/51 measured),
