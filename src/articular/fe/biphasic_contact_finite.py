@@ -73,7 +73,7 @@ def _contact(xq, d, R: float, top_z: float, eps: float, c0: float):
     c = R - dist
     p = _rounded_penalty(c, eps, c0)
     n_r, n_z = dr / dist, dz / dist
-    return c, p, -p * n_r, -p * n_z, -p * n_z  # ∂ψ/∂x_r, ∂ψ/∂x_z, ∂ψ/∂d (= p · ∂δ/∂d, ∂δ/∂d = −n_z)
+    return c, p, -p * n_r, -p * n_z  # ∂ψ/∂x_r and ∂ψ/∂x_z; ∂ψ/∂d equals the latter (∂δ/∂d = −n_z)
 
 
 def solve_sphere_contact_finite(
@@ -136,7 +136,8 @@ def solve_sphere_contact_finite(
 
         def terms(ul_, d_):
             xq = X + np.einsum("qa,qai->qi", faces.N, ul_)
-            c, p, gr, gz, gd = _contact(xq, d_, R, top_z, penalty[0], c0)
+            c, p, gr, gz = _contact(xq, d_, R, top_z, penalty[0], c0)
+            gd = gz
             fr = (faces.weight * gr)[:, None] * faces.N
             fz = (faces.weight * gz)[:, None] * faces.N
             return c, p, np.stack([fr, fz], axis=-1), faces.weight * gd  # (q,3,2), (q,)
@@ -290,7 +291,7 @@ def solve_sphere_contact_finite(
         w_cur = 2 * np.pi * r_cur * np.hypot(dx[:, 0], dx[:, 1]) * gl[1][point]
         force = cres["r_d"]
         pressure = pc * faces.weight / np.where(w_cur > 0, w_cur, 1.0)  # per current area
-        p_q = _pressure_at_points(faces, p_index, p, mesh)
+        p_q = _pressure_at_points(faces, p_index, p)
         fluid = float(np.sum(w_cur[loaded] * p_q[loaded]))
         peak_force = max(peak_force, force)
         rows_out["depth"].append(d)
@@ -312,7 +313,7 @@ def solve_sphere_contact_finite(
         peak_solid_von_mises_MPa=np.asarray(rows_out["vm"]), peak_solid_von_mises_location_mm=np.asarray(vm_where))
 
 
-def _pressure_at_points(faces, p_index: np.ndarray, p: np.ndarray, mesh: AxisymmetricMesh) -> np.ndarray:
+def _pressure_at_points(faces, p_index: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The fluid pressure at each top Gauss point, linear between its face's corners (in ξ)."""
     pa, pb = p[p_index[faces.nodes[:, 0]]], p[p_index[faces.nodes[:, 2]]]
     gl = np.polynomial.legendre.leggauss(3)[0]
