@@ -261,7 +261,7 @@ def _scalar_least_squares(model: _Counted, c: FreeConstant, y: np.ndarray, scale
     z_a, z_b = lo, hi
     if np.all(y > 0):
         z_a, z_b, _, steps = _secant_gauss_newton(logarithmic, lo, hi, lo, hi, xtol, budget)
-        if z_b == z_a:
+        if abs(z_b - z_a) < xtol:   # a secant over less than xtol is round-off, not a slope
             z_b = z_a + (xtol if z_a + xtol <= hi else -xtol)
     z, _, ok, more = _secant_gauss_newton(linear, z_b, z_a, lo, hi, xtol, budget)
     return c.from_search(z), ok, f"secant Gauss–Newton: {steps + more} steps"
