@@ -217,6 +217,12 @@ class ElasticFoundation:
     min_proximity_mm, max_proximity_mm : float, mm
         Accepted overlap depths; the upper bound rejects false hits across curved meshes
         (default: 10 mm, or twice the thickest layer if that is larger).
+    max_normal_angle_deg : float, degrees
+        A ray's hit counts only where the opposing face's normal lies within this angle of the
+        reversed own normal (90: any face turned towards the ray, the default). The EF's column
+        along −n models two surfaces that face each other; a steep wall (a tibial eminence's
+        slope, a meniscus horn's side) meeting a condyle at 60–75° sends its ray obliquely
+        through both layers, and its depth along −n is then not an overlap of columns.
     """
 
     def __init__(
@@ -230,6 +236,7 @@ class ElasticFoundation:
         layering: Layering = "series",
         min_proximity_mm: float = 0.0,
         max_proximity_mm: float | None = None,
+        max_normal_angle_deg: float = 90.0,
     ):
         if layer_a is None and layer_b is None:
             raise InputError(
@@ -279,6 +286,11 @@ class ElasticFoundation:
                 f"proximity bounds: need 0 ≤ min < max, got [{self.min_proximity_mm}, "
                 f"{self.max_proximity_mm}] mm"
             )
+        if not (np.isfinite(max_normal_angle_deg) and 0 < max_normal_angle_deg <= 90):
+            raise InputError(f"max_normal_angle_deg: must lie in (0, 90] degrees, got {max_normal_angle_deg}")
+        self.max_normal_angle_deg = float(max_normal_angle_deg)
+        # 90° keeps the test as it was (> 0), not cos 90° = 6e-17
+        self._min_facing = 0.0 if max_normal_angle_deg == 90 else float(np.cos(np.radians(max_normal_angle_deg)))
         self.casters = {s: RayCaster(surf) for s, surf in self.surfaces.items()}
 
     # --- pressure law on rays ---------------------------------------------------------------
@@ -328,7 +340,7 @@ class ElasticFoundation:
         face_of = np.concatenate(face_of)
         hit_face, dist = caster.cast(origins, dirs, self.max_proximity_mm)
         ok = hit_face >= 0
-        ok[ok] &= np.einsum("ij,ij->i", dirs[ok], caster._normals[hit_face[ok]]) > 0.0
+        ok[ok] &= np.einsum("ij,ij->i", dirs[ok], caster._normals[hit_face[ok]]) > self._min_facing
         ok &= (dist >= self.min_proximity_mm) & (dist <= self.max_proximity_mm)
         depth_all = np.zeros((n_frames, m))
         target_all = np.full((n_frames, m), -1, np.int64)
