@@ -206,9 +206,10 @@ def test_the_knee_with_rajagopals_loads(opensim_example, tmp_path) -> None:
     """The MRI knee under Rajagopal 2015's loads (80 Millard muscles with frontal-plane lines of action,
     a patella body, its own IK setup and CMC actuators): every frame balances (21/21; 51/51 measured),
     its quadriceps reach the tibia through the patella so nothing is exchanged, and the medial share at
-    both reaction peaks lies in the implants' 60–80 % (measured 0.69 and 0.69; 0.70 and 0.69 at 51
+    both reaction peaks lies in the implants' 60–80 % (measured 0.69 and 0.65; 0.70 and 0.65 at 51
     frames) — which gait10dof18musc and Gait2354, without frontal-plane muscles, each miss at one peak
-    (docs/knee_secondary_kinematics.md)."""
+    (docs/knee_secondary_kinematics.md). No face is crushed: before the EF's facing rule
+    (KNEE_MAX_NORMAL_ANGLE_DEG) 14 of 51 frames near the second peak were."""
     d = opensim_example("rajagopal2015")
     shared = Path(__file__).resolve().parents[3] / "shared" / "data"
     g = {"model_path": d / "subject_scaled_walk.osim", "trc_path": d / "motion_capture_walk.trc",
@@ -225,3 +226,5 @@ def test_the_knee_with_rajagopals_loads(opensim_example, tmp_path) -> None:
     for which in ("first_peak", "second_peak"):
         assert 0.6 < peaks[which]["medial_share"] < 0.8, peaks
     assert 3.5 < s["peak_jrf_BW"] < 4.5  # measured 4.04 BW
+    assert s["frames_with_crushed_faces"] == 0
+    assert 8.0 < s["peak_pressure_MPa"] < 18.0  # 2 mm² peak of the clean frames, measured 13.2 MPa (18.9 before)

@@ -42,6 +42,13 @@ M_TO_MM = 1000.0
 #: Menisci in compression: E and ν of the knee study's transversely isotropic menisci (SPEC §5.2;
 #: the axial modulus — the circumferential one, which carries hoop stress, is not an EF's).
 MENISCUS_MODULUS_MPa, MENISCUS_POISSON = 20.0, 0.3
+#: The EF's facing rule on the knee (``ElasticFoundation(max_normal_angle_deg=...)``): a face's ray
+#: counts where the opposing face is turned within 45° of it. Steeper pairs — the medial plateau's
+#: slope up the eminence and the menisci's posterior horns against a condyle near extension — sent
+#: rays 10–20 mm obliquely through both layers (crushed faces, 20–25 MPa 2 mm² peaks, the femur
+#: pushed 1 mm and 1° off) under Rajagopal's second peak; frames without such pairs move < 1 %
+#: (docs/knee_secondary_kinematics.md, session 18).
+KNEE_MAX_NORMAL_ANGLE_DEG = 45.0
 
 
 @dataclass(frozen=True)
@@ -256,7 +263,8 @@ def knee_stance(
                               layer_b=Layer(geometry.tibial_thickness.thickness_mm,
                                             np.where(m, MENISCUS_MODULUS_MPa, tibial_E),
                                             np.where(m, MENISCUS_POISSON, poisson), tibial_n),
-                              law="power" if cartilage_exponent else "linear")
+                              law="power" if cartilage_exponent else "linear",
+                              max_normal_angle_deg=KNEE_MAX_NORMAL_ANGLE_DEG)
     cartilage = Path(ligament_cartilage) if ligament_cartilage is not None else \
         Path(ligaments_osim).with_name("lenhart2015-R-tibia-cartilage.stl")
     bundles = read_ligament_bundles(ligaments_osim)   # once: the ligaments and the patellar tendon's insertion
@@ -374,7 +382,9 @@ def knee_stance(
                       "exponent": dict(cartilage_exponent) if cartilage_exponent else 1.0,
                       "aggregate_modulus_MPa": ({k: float(v) for k, v in cartilage_aggregate_MPa.items()}
                                                 if cartilage_aggregate_MPa else
-                                                aggregate_modulus(modulus_MPa, poisson))},
+                                                aggregate_modulus(modulus_MPa, poisson)),
+                      "contact_pairs": f"faces turned within {KNEE_MAX_NORMAL_ANGLE_DEG:g}° of each other "
+                                       "(steeper walls are not columns of the EF)"},
         "held": f"flexion ({knee.coordinate} from IK)",
         "free": "three translations, adduction (about the tibia's anterior axis) and internal rotation (its long axis)",
         "balance": "load = contact + ligaments on the tibia, residual per frame in residual_N / residual_Nmm",
