@@ -157,11 +157,8 @@ def test_maps_vtp_series_and_cumulative_maps(stance, tmp_path):
     assert (tib.areas * cum["pressure_time_integral_MPa_s"]).sum() == pytest.approx(expect, rel=1e-5)  # float32 maps
 
 
-def test_gait_cli_runs_the_knee(shared_data, tmp_path):
-    """``articular gait --joint knee_r``: the same stages from the command line (6 frames), its files, and the
-    knee's inputs refused by name before any OpenSim work."""
-    import json
-    import subprocess
+def _gait_knee_cli(shared_data) -> tuple[list[str], list[str]]:
+    """The ``articular gait --joint knee_r`` command on the shared trial, and the knee's inputs."""
     import sys
 
     g = shared_data / "opensim_gait10dof18musc"
@@ -171,17 +168,65 @@ def test_gait_cli_runs_the_knee(shared_data, tmp_path):
             "--joint", "knee_r"]
     knee = ["--label-map", str(shared_data / "knee_mri" / "SAG_3D_DESS_RIGHT_bones_cart_men_fib-label.nrrd"),
             "--ligaments", str(shared_data / "jam_lenhart2015" / "lenhart2015.osim")]
-    p = subprocess.run([*base, *knee, "--frames", "6", "--out", str(tmp_path / "knee"), "--json"],
+    return base, knee
+
+
+@pytest.fixture(scope="module")
+def knee_cli_run(shared_data, tmp_path_factory) -> dict:
+    """One default run of the knee from the command line (6 frames): its JSON summary and output folder."""
+    import json
+    import subprocess
+
+    base, knee = _gait_knee_cli(shared_data)
+    out = tmp_path_factory.mktemp("knee_cli") / "knee"
+    p = subprocess.run([*base, *knee, "--frames", "6", "--out", str(out), "--json"],
                        capture_output=True, text=True, timeout=600, check=False)
     assert p.returncode == 0, p.stderr
-    s = json.loads(p.stdout)
+    return {"summary": json.loads(p.stdout), "out": out}
+
+
+def test_gait_cli_runs_the_knee(shared_data, knee_cli_run, tmp_path):
+    """``articular gait --joint knee_r``: the same stages from the command line (6 frames), its files, and the
+    knee's inputs refused by name before any OpenSim work."""
+    import json
+    import subprocess
+
+    base, knee = _gait_knee_cli(shared_data)
+    s, out = knee_cli_run["summary"], knee_cli_run["out"]
     assert s["frames"] == 6 and s["balanced_frames"] >= 4
     assert 3.5 < s["peak_jrf_BW"] < 6.0        # SO + JR of gait10dof18musc's knee (measured 4.87 BW)
     for key in ("timeseries_csv", "curves_png", "summary_json", "pressure_peak_png", "pressure_over_stance_png",
                 "cumulative_png", "tibial_series_pvd", "femoral_series_pvd", "tibial_cumulative_vtp"):
-        assert (tmp_path / "knee" / s["files"][key].split("/")[-1]).is_file(), key
-    rows = (tmp_path / "knee" / "knee_timeseries.csv").read_text().splitlines()
+        assert (out / s["files"][key].split("/")[-1]).is_file(), key
+    rows = (out / "knee_timeseries.csv").read_text().splitlines()
     assert rows[0].startswith("percent_stance,time_s") and len(rows) == 7
+    p = subprocess.run([*base, "--out", str(tmp_path / "bad")], capture_output=True, text=True, timeout=300, check=False)
+    assert p.returncode == 2 and "needs --label-map" in p.stderr and "Traceback" not in p.stderr
+    cal = tmp_path / "ef_calibration.json"
+    cal.write_text(json.dumps({"format": "articular-ef-calibration", "version": 1, "joint": "knee", "law": "linear",
+                               "aggregate_modulus_MPa": {"medial": 12.0, "lateral": 15.0}}))
+    p = subprocess.run([*base[:-2], "--ef-calibration", str(cal), "--out", str(tmp_path / "hip")], capture_output=True,
+                       text=True, timeout=300, check=False)        # the default joint, hip_r
+    assert p.returncode == 2 and "FE calibrations exist for the knee" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "hip").exists()
+    assert not (tmp_path / "bad" / "opensim").exists()
+    # a left knee asked of this right-knee MRI: refused by its frames, before OpenSim runs
+    left = [a if a != "knee_r" else "knee_l" for a in base]
+    p = subprocess.run([*left, *knee, "--out", str(tmp_path / "left")], capture_output=True, text=True, timeout=300,
+                       check=False)
+    assert p.returncode == 2 and "is it a left leg" in p.stderr and "Traceback" not in p.stderr
+    assert not (tmp_path / "left").exists()
+
+
+@pytest.mark.slow
+def test_gait_cli_takes_an_ef_calibration(shared_data, knee_cli_run, tmp_path):
+    """``--ef-calibration``: the knee's stance on an FE-calibrated EF's linear and power laws (two more
+    whole runs, ≈ 30 s: slow; the file's refusals are in the default test above)."""
+    import json
+    import subprocess
+
+    base, knee = _gait_knee_cli(shared_data)
+    s = knee_cli_run["summary"]
     # an FE-calibrated EF (softer than the default's K 37.9 MPa in both compartments): the same loads on a
     # softer foundation spread wider and press less
     cal = tmp_path / "ef_calibration.json"
@@ -205,19 +250,6 @@ def test_gait_cli_runs_the_knee(shared_data, tmp_path):
     c = json.loads(p.stdout)
     assert c["cartilage"]["law"].startswith("power") and c["cartilage"]["exponent"] == {"medial": 1.18, "lateral": 1.62}
     assert c["balanced_frames"] >= s["balanced_frames"] and 1.0 < c["peak_pressure_MPa"] < 30.0
-    p = subprocess.run([*base, "--out", str(tmp_path / "bad")], capture_output=True, text=True, timeout=300, check=False)
-    assert p.returncode == 2 and "needs --label-map" in p.stderr and "Traceback" not in p.stderr
-    p = subprocess.run([*base[:-2], "--ef-calibration", str(cal), "--out", str(tmp_path / "hip")], capture_output=True,
-                       text=True, timeout=300, check=False)        # the default joint, hip_r
-    assert p.returncode == 2 and "FE calibrations exist for the knee" in p.stderr and "Traceback" not in p.stderr
-    assert not (tmp_path / "hip").exists()
-    assert not (tmp_path / "bad" / "opensim").exists()
-    # a left knee asked of this right-knee MRI: refused by its frames, before OpenSim runs
-    left = [a if a != "knee_r" else "knee_l" for a in base]
-    p = subprocess.run([*left, *knee, "--out", str(tmp_path / "left")], capture_output=True, text=True, timeout=300,
-                       check=False)
-    assert p.returncode == 2 and "is it a left leg" in p.stderr and "Traceback" not in p.stderr
-    assert not (tmp_path / "left").exists()
 
 
 def test_a_calibrated_modulus_per_compartment_reaches_the_right_faces(shared_data):
