@@ -164,22 +164,24 @@ def test_a_timeout_is_a_partial_result_not_a_crash(tmp_path):
 
 @needs_ccx
 def test_hertz_sphere_on_block_in_3d():
-    case = HertzCase()
+    """Elements of a/6 in the contact (33 s; the default a/8 takes 66 s and gives the same force to 0.01 %,
+    the peak −0.7 % → +0.25 %, the profile 0.33 → 0.52 % of p0: both well inside the bounds)."""
+    case = HertzCase(element_mm=HertzCase().contact_radius_mm / 6)
     r = run_solid(hertz_model(case))
     assert r.converged, r.message
     c = hertz_comparison(case, r)
     assert 0.0 < c["force_rel"] < 0.06                     # stiffer, by the finite block and the edge (+4.2 %)
-    assert abs(c["peak_pressure_rel"]) < 0.02               # measured 0.25 %
-    assert c["profile_rms_of_p0"] < 0.02                    # measured 0.5 % of p0 inside 0.8 a
+    assert abs(c["peak_pressure_rel"]) < 0.02               # measured −0.7 % (a/8: +0.25 %)
+    assert c["profile_rms_of_p0"] < 0.02                    # measured 0.3 % of p0 inside 0.8 a (a/8: 0.5 %)
     # the contact edge is resolved to an element; the all-corners area rule lands within half of
-    # one (measured +1.7 % in radius, 0.14 h; the corner-fraction rule was +9.5 %, 0.76 h)
+    # one (measured +1.3 % in radius, 0.08 h; at a/8 +1.7 %, 0.14 h, where the corner-fraction rule was +9.5 %)
     assert abs(c["contact_radius_mm"] - c["hertz_contact_radius_mm"]) < 0.5 * c["element_mm"]
     rules = r.surface("block", "top").contact_area_rules_mm2
     assert rules["all_corners"] < rules["corner_fraction"] < rules["any_corner"]
-    assert c["pressure_integral_over_force"] == pytest.approx(1.0, abs=0.02)   # recovery balances RF (0.995)
+    assert c["pressure_integral_over_force"] == pytest.approx(1.0, abs=0.02)   # recovery balances RF (0.991; a/8 0.995)
     # the 2 mm² peak against Hertz's mean over a 2 mm² disc on the axis, p0·(2/3)(1 − (1 − ρ²)^1.5)/ρ²
-    # with ρ = r/a = 0.80: measured 0.94 of it (the disc is centred on the face nearest the axis,
-    # 0.09 mm off, and a face's value is the mean of its corners' on a concave profile)
+    # with ρ = r/a = 0.80: measured 0.925 of it (a/8: 0.94; the disc is centred on the face nearest the
+    # axis, 0.09 mm off at a/8, and a face's value is the mean of its corners' on a concave profile)
     rho2 = 2.0 / np.pi / case.contact_radius_mm ** 2
     disc_mean = c["hertz_peak_pressure_MPa"] * (2 / 3) * (1 - (1 - rho2) ** 1.5) / rho2
     assert 0.88 < r.surface("block", "top").peak_pressure_2mm2_MPa / disc_mean < 1.0
