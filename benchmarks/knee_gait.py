@@ -1,11 +1,12 @@
-"""Time `articular gait --joint knee_r` with the MRI knee on the OpenSim walking example (one core).
+"""Time `articular gait --joint knee_r` with the MRI knee on the OpenSim walking example.
 
     python3 benchmarks/knee_gait.py [--frames 101] [--compare 51]
 
 Prints IK, stance detection, static optimisation (ID inside), joint reaction, the knee's
 contact stage (its set-up — surfaces, frames, registration, ligaments — and the per-frame
 balance) and the whole run, against issue #12's targets: whole run ≤ 30 s, contact ≤ 10 s
-for 101 frames. With ``--compare N`` also runs N frames and prints how the medial share and
+for 101 frames. BLAS runs on one thread; ray batches on ``ARTICULAR_RAY_THREADS`` (default up
+to 2, printed; ``ARTICULAR_RAY_THREADS=1`` for one core). With ``--compare N`` also runs N frames and prints how the medial share and
 the 2 mm² peak pressure at the reaction's peaks move (the issue's 51-vs-101 check).
 """
 
@@ -50,6 +51,9 @@ def main() -> None:
     for stage in ("ik", "events", "so", "jr", "contact", "total"):
         print(f"  {stage:8s} {w.get(stage, 0.0):7.2f} s")
     t = s["timings_s"]
+    from articular.geometry.raycast import ray_threads
+
+    print(f"  rays on {ray_threads()} thread(s) (ARTICULAR_RAY_THREADS)")
     print(f"  contact = set-up {t['setup']:.2f} s + {s['frames']} frames × {1e3 * t['per_frame']:.0f} ms")
     print(f"  whole run {w['total']:.1f} s (target 30 s: ratio {30 / w['total']:.2f}); contact {w['contact']:.1f} s "
           f"(target 10 s: ratio {10 / w['contact']:.2f})")

@@ -3,13 +3,20 @@
 Embree is called directly (trimesh's wrapper costs ~20× more per ray). The scene is built
 once, in the surface's own body frame and centred on it (float32 keeps ~1e-5 mm there);
 distances are recomputed in float64 against the hit triangle's plane.
+
+Large batches are split over threads (Embree releases the GIL; queries on a committed scene are
+thread-safe): ``ARTICULAR_RAY_THREADS`` (default: up to 2 of the CPUs this process may use)
+sets how many, 1 switches it off. The hits are the same rays' hits in any split.
 """
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
-from articular.errors import ArticularError
+from articular.errors import ArticularError, InputError
 from articular.geometry.surface import Surface
 
 
@@ -22,6 +29,35 @@ def _embree():
             "the Embree ray caster is missing: pip install embreex (a dependency of articular)"
         ) from exc
     return rtcore_scene, TriangleMesh
+
+
+#: Rays per thread below which a batch is cast on the calling thread alone.
+MIN_RAYS_PER_THREAD = 8192
+_POOL: ThreadPoolExecutor | None = None
+_POOL_PID = 0   # a forked child (a study's worker process) must not reuse its parent's dead threads
+
+
+def ray_threads() -> int:
+    """Threads a large ray batch is split over (``ARTICULAR_RAY_THREADS``, default ≤ 2 CPUs)."""
+    raw = os.environ.get("ARTICULAR_RAY_THREADS", "")
+    if raw.strip():
+        try:
+            n = int(raw)
+        except ValueError:
+            raise InputError(f"ARTICULAR_RAY_THREADS: expected a whole number of threads ≥ 1, got {raw!r}") from None
+        if n < 1:
+            raise InputError(f"ARTICULAR_RAY_THREADS: expected a whole number of threads ≥ 1, got {raw!r}")
+        return n
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    return max(1, min(2, cpus))
+
+
+def _pool(n: int) -> ThreadPoolExecutor:
+    global _POOL, _POOL_PID
+    if _POOL is None or _POOL._max_workers < n or _POOL_PID != os.getpid():
+        _POOL = ThreadPoolExecutor(max_workers=n, thread_name_prefix="articular-rays")
+        _POOL_PID = os.getpid()
+    return _POOL
 
 
 class RayCaster:
@@ -76,7 +112,15 @@ class RayCaster:
         o32 = np.ascontiguousarray((origins - self._offset).astype(np.float32))
         d32 = np.ascontiguousarray(directions.astype(np.float32))
         tfar = np.full(k, max_distance * 1.001 + 1e-6, np.float32)
-        res = self._scene.run(o32, d32, dists=tfar, output=1)
+        n_threads = min(ray_threads(), k // MIN_RAYS_PER_THREAD)
+        if n_threads > 1:
+            cuts = np.linspace(0, k, n_threads + 1).astype(int)
+            parts = list(_pool(n_threads).map(
+                lambda ab: self._scene.run(o32[ab[0]:ab[1]], d32[ab[0]:ab[1]], dists=tfar[ab[0]:ab[1]], output=1),
+                zip(cuts[:-1], cuts[1:])))
+            res = {key: np.concatenate([np.asarray(r[key]) for r in parts]) for key in ("primID", "geomID", "tfar")}
+        else:
+            res = self._scene.run(o32, d32, dists=tfar, output=1)
         face = np.asarray(res["primID"], np.int64)
         face[np.asarray(res["geomID"]) < 0] = -1
         hit = face >= 0

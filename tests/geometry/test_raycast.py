@@ -1,0 +1,61 @@
+"""The Embree ray caster: a batch split over threads hits what one thread hits."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import articular.geometry.raycast as raycast
+from articular.errors import InputError
+from articular.geometry.primitives import icosphere
+
+
+def test_threaded_batch_equals_one_thread(monkeypatch):
+    """50,001 random rays through a sphere: faces and float64 distances identical (to the bit) cast on
+    1, 2 and 3 threads — the split only partitions the batch."""
+    caster = raycast.RayCaster(icosphere(20.0, 5))
+    rng = np.random.default_rng(0)
+    origins = rng.normal(size=(50_001, 3)) * 5.0
+    dirs = rng.normal(size=(50_001, 3))
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    got = {}
+    for n in ("1", "2", "3"):
+        monkeypatch.setenv("ARTICULAR_RAY_THREADS", n)
+        assert raycast.ray_threads() == int(n)
+        got[n] = caster.cast(origins, dirs, 50.0)
+    assert (got["1"][0] >= 0).mean() > 0.99       # from inside the sphere nearly every ray hits
+    for n in ("2", "3"):
+        np.testing.assert_array_equal(got[n][0], got["1"][0])
+        np.testing.assert_array_equal(got[n][1], got["1"][1])
+
+
+@pytest.mark.parametrize("raw", ["0", "two", "-1"])
+def test_a_bad_thread_count_is_named(monkeypatch, raw):
+    monkeypatch.setenv("ARTICULAR_RAY_THREADS", raw)
+    with pytest.raises(InputError, match="ARTICULAR_RAY_THREADS: expected a whole number of threads ≥ 1"):
+        raycast.ray_threads()
+
+
+def test_a_forked_child_casts_on_its_own_threads(monkeypatch):
+    """A study's worker forked after the parent cast on threads: the child gets a pool of its own
+    (the parent's threads do not exist in it) and returns the same hits instead of waiting forever."""
+    import multiprocessing as mp
+
+    monkeypatch.setenv("ARTICULAR_RAY_THREADS", "2")
+    caster = raycast.RayCaster(icosphere(20.0, 3))
+    rng = np.random.default_rng(1)
+    origins = rng.normal(size=(20_000, 3))
+    dirs = rng.normal(size=(20_000, 3))
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    parent = caster.cast(origins, dirs, 50.0)[0]          # the parent's pool exists now
+    ctx = mp.get_context("fork")
+    q = ctx.Queue()
+    p = ctx.Process(target=lambda: q.put(caster.cast(origins, dirs, 50.0)[0]))
+    p.start()
+    try:
+        child = q.get(timeout=60)
+    finally:
+        p.join(timeout=5)
+        if p.is_alive():   # a hung child is ours to end
+            p.kill()
+    np.testing.assert_array_equal(child, parent)
