@@ -66,6 +66,21 @@ def test_contact_translate_json_and_regions(files):
     assert left["force_N"][2] == pytest.approx(right["force_N"][2], rel=0.05)
 
 
+def test_contact_facing_rule_option(files):
+    """``--max-normal-angle``: the ball's contact ring lies within ≈ 10° of the plane (R 20 mm, 0.3 mm deep), so a
+    45° rule changes nothing; a 5° rule drops the ring's outer faces and the force falls; 0° is refused by name."""
+    args = ["contact", files / "ball.stl", files / "plane.ply", "--rigid-a", "--thickness-b", "2", "--translate-a",
+            "0,0,-0.3", "--json"]
+    default = json.loads(run(*args).stdout)
+    wide = json.loads(run(*args, "--max-normal-angle", "45").stdout)
+    narrow = json.loads(run(*args, "--max-normal-angle", "5").stdout)
+    assert wide["model"]["max_normal_angle_deg"] == 45.0 and default["model"]["max_normal_angle_deg"] == 90.0
+    assert wide["force_N"] == default["force_N"]
+    assert 0.0 < -narrow["force_N"][2] < 0.9 * -default["force_N"][2]
+    p = run(*args, "--max-normal-angle", "0", check=False)
+    assert p.returncode == 2 and "--max-normal-angle" in p.stderr and "Traceback" not in p.stderr
+
+
 def test_contact_errors_are_messages_not_tracebacks(files):
     p = run("contact", files / "ball.stl", files / "plane.ply", "--rigid-a", "--load-a", "0,0,-300", check=False)
     assert p.returncode == 2 and "--thickness-b" in p.stderr and "Traceback" not in p.stderr

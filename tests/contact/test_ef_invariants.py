@@ -91,5 +91,5 @@ def test_facing_rule_keeps_pairs_within_the_angle_and_drops_steeper_ones(tilt_de
     else:
         assert not facing.b.in_contact.any() and not facing.a.in_contact.any()
     for bad in (0.0, 91.0, float("nan")):
-        with pytest.raises(InputError, match=r"max_normal_angle_deg: must lie in \(0, 90\]"):
+        with pytest.raises(InputError, match=r"max_normal_angle_deg \(--max-normal-angle\): must lie in \(0, 90\]"):
             ElasticFoundation(wall, layer, max_normal_angle_deg=bad, **kw)

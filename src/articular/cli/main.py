@@ -463,6 +463,9 @@ def contact(
                                         "knee-frames, same image): analyse in that bone's frame, x anterior, "
                                         "y superior, z right; default tibia."),
     max_proximity: Optional[float] = typer.Option(None, help="Largest accepted overlap depth (mm)."),
+    max_normal_angle: float = typer.Option(90.0, help="Facing rule (degrees): a ray's hit counts where the opposing "
+                                           "face is turned within this angle of its own; 45 keeps a knee's steep "
+                                           "walls (eminence, meniscus horns) from pressing obliquely."),
     region_plane: Optional[str] = typer.Option(None, help="PX,PY,PZ,NX,NY,NZ: split B's metrics by this plane (mm; "
                                                "in the --frame's coordinates when one is given)."),
     orient: bool = typer.Option(True, help="Flip normals of open surfaces that face away from the other surface."),
@@ -514,7 +517,7 @@ def contact(
             poisson_b=poisson_b if poisson_b is not None else poisson,
             law=law.value, layering=layers.value,
             translate_a_mm=translate_vec, load_a_N=load_vec,
-            free_translations=free_mask, max_proximity_mm=max_proximity,
+            free_translations=free_mask, max_proximity_mm=max_proximity, max_normal_angle_deg=max_normal_angle,
             region_plane=plane, orient=orient, frame=bone_frame, out_dir=out,
         )
     except ArticularError as exc:

@@ -287,7 +287,7 @@ class ElasticFoundation:
                 f"{self.max_proximity_mm}] mm"
             )
         if not (np.isfinite(max_normal_angle_deg) and 0 < max_normal_angle_deg <= 90):
-            raise InputError(f"max_normal_angle_deg: must lie in (0, 90] degrees, got {max_normal_angle_deg}")
+            raise InputError(f"max_normal_angle_deg (--max-normal-angle): must lie in (0, 90] degrees, got {max_normal_angle_deg}")
         self.max_normal_angle_deg = float(max_normal_angle_deg)
         # 90° keeps the test as it was (> 0), not cos 90° = 6e-17
         self._min_facing = 0.0 if max_normal_angle_deg == 90 else float(np.cos(np.radians(max_normal_angle_deg)))

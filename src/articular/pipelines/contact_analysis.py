@@ -80,6 +80,7 @@ def analyse_contact(
     load_a_N: Sequence[float] | None = None,
     free_translations: Sequence[bool] = (True, True, True),
     max_proximity_mm: float | None = None,
+    max_normal_angle_deg: float = 90.0,
     region_plane=None,
     orient: bool = True,
     frame: AnatomicalFrame | None = None,
@@ -109,6 +110,11 @@ def analyse_contact(
         Solve A's translation under this load instead.
     free_translations : 3 bools
     max_proximity_mm : float, mm
+    max_normal_angle_deg : float, degrees
+        The EF's facing rule (:class:`~articular.contact.ef.ElasticFoundation`): a ray's hit counts
+        where the opposing face is turned within this angle (90: any facing face). On MRI knees,
+        45° keeps steep walls — the eminence's slope, meniscus horns — from pressing obliquely
+        (the knee pipeline's setting; docs/knee_secondary_kinematics.md).
     region_plane : ((3,), (3,)) point and normal, mm
         Split B's metrics into the two half-spaces of this plane.
     orient : bool
@@ -164,7 +170,8 @@ def analyse_contact(
     if not rigid_b:
         layer_b = Layer(hb, modulus_b_MPa, poisson_b)
     info["a"]["faces"], info["b"]["faces"] = sa.n_faces, sb.n_faces
-    model = ElasticFoundation(sa, sb, layer_a=layer_a, layer_b=layer_b, law=law, layering=layering, max_proximity_mm=max_proximity_mm)
+    model = ElasticFoundation(sa, sb, layer_a=layer_a, layer_b=layer_b, law=law, layering=layering,
+                              max_proximity_mm=max_proximity_mm, max_normal_angle_deg=max_normal_angle_deg)
     report: dict = {"coordinates": _coordinates(frame)}
     warnings_out: list[str] = []
     for tag in "ab":
@@ -213,7 +220,7 @@ def analyse_contact(
     report["model"] = {"law": law, "layering": layering, "rigid_a": rigid_a, "rigid_b": rigid_b,
                        "modulus_MPa": {"a": None if rigid_a else modulus_a_MPa, "b": None if rigid_b else modulus_b_MPa},
                        "poisson": {"a": None if rigid_a else poisson_a, "b": None if rigid_b else poisson_b},
-                       "max_proximity_mm": model.max_proximity_mm}
+                       "max_proximity_mm": model.max_proximity_mm, "max_normal_angle_deg": model.max_normal_angle_deg}
     if region_plane is not None:
         labels = plane_regions(state.b.centroids_mm, region_plane[0], region_plane[1])
         regions = regional_metrics(state.b, labels, {0: "negative_side", 1: "positive_side"})
@@ -225,7 +232,8 @@ def analyse_contact(
                     "thickness_b_mm": thickness_b_mm, "modulus_a_MPa": modulus_a_MPa, "modulus_b_MPa": modulus_b_MPa,
                     "poisson_a": poisson_a, "poisson_b": poisson_b, "law": law, "layering": layering,
                     "translate_a_mm": translate_a_mm, "load_a_N": load_a_N, "free_translations": free_translations,
-                    "max_proximity_mm": max_proximity_mm, "region_plane": region_plane, "orient": orient,
+                    "max_proximity_mm": max_proximity_mm, "max_normal_angle_deg": max_normal_angle_deg,
+                    "region_plane": region_plane, "orient": orient,
                     "frame": None if frame is None else frame.to_dict()})
     for w in warnings_out:  # returned in report["warnings"] (the CLI prints them once): the log keeps a trace
         log.info(w)
