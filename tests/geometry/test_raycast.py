@@ -18,15 +18,37 @@ def test_threaded_batch_equals_one_thread(monkeypatch):
     origins = rng.normal(size=(50_001, 3)) * 5.0
     dirs = rng.normal(size=(50_001, 3))
     dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    pools = []
+    pool = raycast._pool
+    monkeypatch.setattr(raycast, "_pool", lambda n: pools.append(n) or pool(n))
     got = {}
     for n in ("1", "2", "3"):
         monkeypatch.setenv("ARTICULAR_RAY_THREADS", n)
         assert raycast.ray_threads() == int(n)
         got[n] = caster.cast(origins, dirs, 50.0)
+    assert pools == [2, 3]                          # the batch was split (one thread casts alone)
     assert (got["1"][0] >= 0).mean() > 0.99       # from inside the sphere nearly every ray hits
     for n in ("2", "3"):
         np.testing.assert_array_equal(got[n][0], got["1"][0])
         np.testing.assert_array_equal(got[n][1], got["1"][1])
+
+
+def test_a_worker_thread_casts_on_its_own_thread(monkeypatch):
+    """A caller that is not the main thread (a dask or study worker thread) does not queue on the shared pool."""
+    import threading
+
+    monkeypatch.setenv("ARTICULAR_RAY_THREADS", "2")
+    used = []
+    monkeypatch.setattr(raycast, "_pool", lambda n: used.append(n))
+    caster = raycast.RayCaster(icosphere(20.0, 3))
+    rng = np.random.default_rng(2)
+    origins, dirs = rng.normal(size=(20_000, 3)), rng.normal(size=(20_000, 3))
+    dirs /= np.linalg.norm(dirs, axis=1)[:, None]
+    out = []
+    t = threading.Thread(target=lambda: out.append(caster.cast(origins, dirs, 50.0)[0]))
+    t.start()
+    t.join(60)
+    assert used == [] and len(out) == 1 and (out[0] >= 0).mean() > 0.99
 
 
 @pytest.mark.parametrize("raw", ["0", "two", "-1"])

@@ -4,14 +4,17 @@ Embree is called directly (trimesh's wrapper costs ~20× more per ray). The scen
 once, in the surface's own body frame and centred on it (float32 keeps ~1e-5 mm there);
 distances are recomputed in float64 against the hit triangle's plane.
 
-Large batches are split over threads (Embree releases the GIL; queries on a committed scene are
-thread-safe): ``ARTICULAR_RAY_THREADS`` (default: up to 2 of the CPUs this process may use)
-sets how many, 1 switches it off. The hits are the same rays' hits in any split.
+Large batches cast from the main thread are split over threads (Embree releases the GIL;
+queries on a committed scene are thread-safe): ``ARTICULAR_RAY_THREADS`` (default: up to 2 of the
+CPUs this process may use) sets how many, 1 switches it off. The hits are the same rays' hits in
+any split. A caller on another thread (a study's or dask's worker thread, which is already the
+parallelism) casts on its own thread, and a study's worker processes get 1.
 """
 
 from __future__ import annotations
 
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -52,12 +55,18 @@ def ray_threads() -> int:
     return max(1, min(2, cpus))
 
 
+_POOL_LOCK = threading.Lock()
+
+
 def _pool(n: int) -> ThreadPoolExecutor:
     global _POOL, _POOL_PID
-    if _POOL is None or _POOL._max_workers < n or _POOL_PID != os.getpid():
-        _POOL = ThreadPoolExecutor(max_workers=n, thread_name_prefix="articular-rays")
-        _POOL_PID = os.getpid()
-    return _POOL
+    with _POOL_LOCK:
+        if _POOL is None or _POOL._max_workers < n or _POOL_PID != os.getpid():
+            if _POOL is not None and _POOL_PID == os.getpid():
+                _POOL.shutdown(wait=False)   # a larger pool replaces it; its idle threads end
+            _POOL = ThreadPoolExecutor(max_workers=n, thread_name_prefix="articular-rays")
+            _POOL_PID = os.getpid()
+        return _POOL
 
 
 class RayCaster:
@@ -112,7 +121,8 @@ class RayCaster:
         o32 = np.ascontiguousarray((origins - self._offset).astype(np.float32))
         d32 = np.ascontiguousarray(directions.astype(np.float32))
         tfar = np.full(k, max_distance * 1.001 + 1e-6, np.float32)
-        n_threads = min(ray_threads(), k // MIN_RAYS_PER_THREAD)
+        n_threads = min(ray_threads(), k // MIN_RAYS_PER_THREAD) \
+            if threading.current_thread() is threading.main_thread() else 1
         if n_threads > 1:
             cuts = np.linspace(0, k, n_threads + 1).astype(int)
             parts = list(_pool(n_threads).map(
