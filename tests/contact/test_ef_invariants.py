@@ -72,11 +72,12 @@ def test_separated_surfaces_give_zero_and_nan_locations():
     assert m.to_dict()["center_of_pressure_mm"] == [None, None, None]
 
 
-@pytest.mark.parametrize("tilt_deg", [40.0, 50.0])
+@pytest.mark.parametrize("tilt_deg", [25.0, 35.0])
 def test_facing_rule_keeps_pairs_within_the_angle_and_drops_steeper_ones(tilt_deg):
     """``max_normal_angle_deg``: a rigid plane tilted by θ cuts 0.2 mm into a 2 mm layer. Within the angle
-    (θ 40° < 45°) every hit is kept — the same pressures as the default (90°) to the bit; beyond it
-    (50°) no face is in contact, where the default presses the oblique rays."""
+    (θ 25° < 30°) every hit is kept — the same pressures as the default (90°) to the bit; beyond it
+    (35°) no face is in contact, where the default presses the oblique rays. (30°, not 45°: a rule
+    written with sin for cos would pass at 45°.)"""
     from articular.errors import InputError
     from articular.geometry.primitives import plane_grid
 
@@ -84,9 +85,9 @@ def test_facing_rule_keeps_pairs_within_the_angle_and_drops_steeper_ones(tilt_de
     wall = plane_grid(20.0, 20).flipped().transformed(translation([0, 0, -0.2]) @ rotation_matrix([1, 0, 0], np.radians(tilt_deg)))
     kw = dict(layer_a=None, layer_b=Layer(2.0, 10.0, 0.45))
     default = ElasticFoundation(wall, layer, **kw).evaluate(warn=False)
-    facing = ElasticFoundation(wall, layer, max_normal_angle_deg=45.0, **kw).evaluate(warn=False)
+    facing = ElasticFoundation(wall, layer, max_normal_angle_deg=30.0, **kw).evaluate(warn=False)
     assert np.linalg.norm(default.b.force_N) > 1.0
-    if tilt_deg < 45:
+    if tilt_deg < 30:
         np.testing.assert_array_equal(facing.b.pressure_MPa, default.b.pressure_MPa)
     else:
         assert not facing.b.in_contact.any() and not facing.a.in_contact.any()

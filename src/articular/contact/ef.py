@@ -286,8 +286,7 @@ class ElasticFoundation:
                 f"proximity bounds: need 0 ≤ min < max, got [{self.min_proximity_mm}, "
                 f"{self.max_proximity_mm}] mm"
             )
-        if not (np.isfinite(max_normal_angle_deg) and 0 < max_normal_angle_deg <= 90):
-            raise InputError(f"max_normal_angle_deg (--max-normal-angle): must lie in (0, 90] degrees, got {max_normal_angle_deg}")
+        check_max_normal_angle(max_normal_angle_deg)
         self.max_normal_angle_deg = float(max_normal_angle_deg)
         # 90° keeps the test as it was (> 0), not cos 90° = 6e-17
         self._min_facing = 0.0 if max_normal_angle_deg == 90 else float(np.cos(np.radians(max_normal_angle_deg)))
@@ -435,6 +434,15 @@ class ElasticFoundation:
                     raise InputError(f"{name}: {len(P)} frames, but the other surface has {n}")
             out.append(np.asarray(P, float))
         return out[0], out[1]
+
+
+def check_max_normal_angle(max_normal_angle_deg: float) -> None:
+    """The facing rule's angle must lie in (0, 90] degrees (:class:`ElasticFoundation`)."""
+    ok = isinstance(max_normal_angle_deg, (int, float, np.floating, np.integer)) and \
+        bool(np.isfinite(max_normal_angle_deg)) and 0 < max_normal_angle_deg <= 90
+    if not ok:
+        raise InputError(f"max_normal_angle_deg (--max-normal-angle): must lie in (0, 90] degrees, got "
+                         f"{max_normal_angle_deg!r}")
 
 
 def check_deformable(surface: Surface, *, what: str) -> None:

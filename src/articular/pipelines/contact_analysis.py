@@ -12,7 +12,7 @@ import numpy as np
 
 from articular.io.output import check_output_dir
 from articular.io.provenance import provenance
-from articular.contact.ef import ElasticFoundation, Layer, check_deformable
+from articular.contact.ef import ElasticFoundation, Layer, check_deformable, check_max_normal_angle
 from articular.contact.equilibrium import HeldLoadWarning, solve_equilibrium
 from articular.contact.laws import CrushedLayerWarning, Law, Layering
 from articular.contact.metrics import plane_regions, regional_metrics, surface_metrics
@@ -145,6 +145,7 @@ def analyse_contact(
         normal = as_array(region_plane[1], name="--region-plane normal", shape=(3,))
         if not np.linalg.norm(normal) > 0:
             raise InputError("--region-plane: the normal (last three numbers) must not be zero")
+    check_max_normal_angle(max_normal_angle_deg)   # before the surfaces are read
     if rigid_a and rigid_b:
         raise InputError("--rigid-a and --rigid-b together: at least one surface needs a deformable layer")
     sa = read_surface(path_a, units=units)  # type: ignore[arg-type]
