@@ -110,3 +110,20 @@ def test_intervals_without_uncertainties_follow_relative_errors():
     spread = np.std(est, axis=0)
     reported = np.mean(sd, axis=0)
     assert reported == pytest.approx(spread, rel=0.25)
+
+
+@pytest.mark.parametrize("lower, upper", [(10.0, 10.00005), (-3e-6, 3e-6)])
+def test_a_range_narrower_than_the_tolerance_is_never_left(lower, upper):
+    """Bounds closer than xtol: the second pass's start is widened inside them, so the result stays in
+    [lower, upper] (it was 9.9999 for [10, 10.00005]: the start had been put xtol below the lower bound).
+    Only the Jacobian's forward difference may step beyond so narrow a range, by its own 1e-4 step."""
+    asked = []
+
+    def model(v):
+        asked.append(v["c"])
+        return [2.0 * v["c"] + 1.0, 3.0 * v["c"] + 2.0]
+
+    res = calibrate(model, [FreeConstant("c", lower, upper)], [2.0 * upper + 1.5, 3.0 * upper + 2.5])
+    assert lower <= res.values["c"] <= upper
+    step = 1e-4 * max(abs(lower), abs(upper), upper - lower)
+    assert all(lower - 1.01 * step <= c <= upper + 1.01 * step for c in asked)

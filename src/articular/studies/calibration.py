@@ -262,9 +262,11 @@ def _scalar_least_squares(model: _Counted, c: FreeConstant, y: np.ndarray, scale
     if np.all(y > 0):
         z_a, z_b, _, steps = _secant_gauss_newton(logarithmic, lo, hi, lo, hi, xtol, budget)
         if abs(z_b - z_a) < xtol:   # a secant over less than xtol is round-off, not a slope
-            z_b = z_a + (xtol if z_a + xtol <= hi else -xtol)
+            # xtol away, towards the wider side and inside the bounds (a range narrower than xtol is kept)
+            z_b = min(hi, z_a + xtol) if hi - z_a >= z_a - lo else max(lo, z_a - xtol)
     z, _, ok, more = _secant_gauss_newton(linear, z_b, z_a, lo, hi, xtol, budget)
-    return c.from_search(z), ok, f"secant Gauss–Newton: {steps + more} steps"
+    # the bounds themselves come back through ln and exp: keep the result inside them to the bit
+    return min(max(c.from_search(z), c.lower), c.upper), ok, f"secant Gauss–Newton: {steps + more} steps"
 
 
 def calibrate(
