@@ -71,6 +71,31 @@ def test_every_balanced_frame_carries_the_reaction(stance):
     assert r.summary["timings_s"]["per_frame"] < 2.0
 
 
+def test_no_pair_steeper_than_the_facing_rule_presses(stance):
+    """The knee's EF keeps only face pairs within 45° (KNEE_MAX_NORMAL_ANGLE_DEG): re-evaluated without the rule
+    at each balanced pose, every tibial face whose pair lies beyond 45° carries no pressure in the result, and
+    some such pairs exist (the rule is what removes them)."""
+    from articular.contact.ef import ElasticFoundation, Layer
+    from articular.geometry.knee import KNEE_MAX_NORMAL_ANGLE_DEG
+
+    r, _ = stance
+    g = r.geometry
+    assert r.summary["cartilage"]["max_normal_angle_deg"] == KNEE_MAX_NORMAL_ANGLE_DEG == 45.0
+    every_pair = ElasticFoundation(g.femoral, g.tibial, layer_a=Layer(g.femoral_thickness.thickness_mm, 10.0, 0.45),
+                                   layer_b=Layer(g.tibial_thickness.thickness_mm, 10.0, 0.45))
+    steep_total = 0
+    for k in np.flatnonzero(r.columns["balanced"]):
+        b = r.balances[k]
+        tib = every_pair.evaluate(pose_a=b.pose_femur, warn=False).b
+        on = tib.in_contact
+        angle = np.zeros(len(on))
+        angle[on] = np.degrees(np.arccos(np.clip(-np.einsum("ij,ij->i", tib.normals[on], tib.target_normals[on]), -1, 1)))
+        steep = on & (angle > KNEE_MAX_NORMAL_ANGLE_DEG + 1e-6)
+        steep_total += int(steep.sum())
+        assert not np.any(b.tibial_pressure_MPa[steep] > 0), k
+    assert steep_total > 0
+
+
 def test_the_reaction_pushes_the_femur_into_the_tibia(stance):
     """Conversion of OpenSim's reaction (tibia body frame, N·m, m) into the label map: compressive along the
     MRI tibia's long axis at every frame of stance."""

@@ -56,6 +56,14 @@ BONE_MARGIN_MM = 5.0
 #: −1.5 % / −1.2 %; the former 30 k faces and 10 iterations gave −7 % on doubling the iterations).
 KNEE_TARGET_FACES = 60_000
 KNEE_SMOOTHING_ITERATIONS = 30
+#: The EF's facing rule on a knee (``ElasticFoundation(max_normal_angle_deg=...)``): a face's ray
+#: counts where the opposing face is turned within 45° of it. Steeper pairs — the medial plateau's
+#: slope up the eminence and the menisci's posterior horns against a condyle near extension — sent
+#: rays 10–20 mm obliquely through both layers (crushed faces, 20–25 MPa 2 mm² peaks, the femur
+#: pushed 1 mm and 1° off) under Rajagopal's second peak; frames without such pairs move < 1 %
+#: (docs/knee_secondary_kinematics.md, session 18). The stance, the FE-vs-EF compartments and the
+#: EF calibration all use it, so a calibrated K is applied under the rule it was fitted with.
+KNEE_MAX_NORMAL_ANGLE_DEG = 45.0
 
 
 @dataclass(frozen=True, eq=False)

@@ -34,7 +34,7 @@ from articular.contact.ef import ElasticFoundation, Layer
 from articular.contact.laws import aggregate_modulus
 from articular.errors import EquilibriumError, InputError
 from articular.geometry.anatomical_frames import AnatomicalFrame
-from articular.geometry.knee import MENISCI, KneeGeometry
+from articular.geometry.knee import KNEE_MAX_NORMAL_ANGLE_DEG, MENISCI, KneeGeometry
 from articular.io.motion import TimeSeries
 from articular.multibody.knee_secondary import KneeBalance, balance_knee
 
@@ -42,13 +42,6 @@ M_TO_MM = 1000.0
 #: Menisci in compression: E and ν of the knee study's transversely isotropic menisci (SPEC §5.2;
 #: the axial modulus — the circumferential one, which carries hoop stress, is not an EF's).
 MENISCUS_MODULUS_MPa, MENISCUS_POISSON = 20.0, 0.3
-#: The EF's facing rule on the knee (``ElasticFoundation(max_normal_angle_deg=...)``): a face's ray
-#: counts where the opposing face is turned within 45° of it. Steeper pairs — the medial plateau's
-#: slope up the eminence and the menisci's posterior horns against a condyle near extension — sent
-#: rays 10–20 mm obliquely through both layers (crushed faces, 20–25 MPa 2 mm² peaks, the femur
-#: pushed 1 mm and 1° off) under Rajagopal's second peak; frames without such pairs move < 1 %
-#: (docs/knee_secondary_kinematics.md, session 18).
-KNEE_MAX_NORMAL_ANGLE_DEG = 45.0
 
 
 @dataclass(frozen=True)
@@ -383,6 +376,7 @@ def knee_stance(
                       "aggregate_modulus_MPa": ({k: float(v) for k, v in cartilage_aggregate_MPa.items()}
                                                 if cartilage_aggregate_MPa else
                                                 aggregate_modulus(modulus_MPa, poisson)),
+                      "max_normal_angle_deg": KNEE_MAX_NORMAL_ANGLE_DEG,
                       "contact_pairs": f"faces turned within {KNEE_MAX_NORMAL_ANGLE_DEG:g}° of each other "
                                        "(steeper walls are not columns of the EF)"},
         "held": f"flexion ({knee.coordinate} from IK)",

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from articular.errors import InputError
+from articular.geometry.knee import KNEE_MAX_NORMAL_ANGLE_DEG
 from articular.fe.solid3d.deck import ContactPair, LoadStep, Part, SolidModel, layer_penalty_MPa_per_mm
 from articular.fe.solid3d.layer_mesh import LayerMesh, extrude_surface
 from articular.fe.solid3d.quality import quality_report
@@ -90,7 +91,8 @@ def knee_compartment(geometry, compartment: str = "medial", *, femoral_margin_mm
     fem = fem.submesh(keep)
     ft = geometry.femoral_thickness.thickness_mm[near][keep]
     tt = geometry.tibial_thickness.thickness_mm[mask]
-    ef = ElasticFoundation(fem, tib, layer_a=Layer(ft, 10.0, 0.45), layer_b=Layer(tt, 10.0, 0.45))
+    ef = ElasticFoundation(fem, tib, layer_a=Layer(ft, 10.0, 0.45), layer_b=Layer(tt, 10.0, 0.45),
+                           max_normal_angle_deg=KNEE_MAX_NORMAL_ANGLE_DEG)
     touch = float(solve_equilibrium(ef, np.array([0.0, 0.0, -1.0]), free_translations=(False, False, True)).q[0])
     raise_by = np.eye(4)
     raise_by[2, 3] = touch + gap_mm          # first touch (q: the femur's z translation at 1 N), then the gap
@@ -214,7 +216,8 @@ def compartment_ef(comp: KneeCompartment, *, depth_mm: float | None = None, forc
     law = "linear" if exponent == 1.0 else "power"
     ef = ElasticFoundation(comp.femoral, comp.tibial,
                            layer_a=Layer(comp.femoral_thickness_mm, modulus_MPa, poisson, exponent),
-                           layer_b=Layer(comp.tibial_thickness_mm, modulus_MPa, poisson, exponent), law=law)
+                           layer_b=Layer(comp.tibial_thickness_mm, modulus_MPa, poisson, exponent), law=law,
+                           max_normal_angle_deg=KNEE_MAX_NORMAL_ANGLE_DEG)   # as the stance (geometry.knee)
     if (depth_mm is None) == (force_N is None):
         raise InputError("give exactly one of depth_mm and force_N")
     with warnings.catch_warnings():
