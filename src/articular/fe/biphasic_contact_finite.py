@@ -34,10 +34,7 @@ from scipy.sparse.linalg import splu
 
 from articular.errors import InputError
 from articular.fe.biphasic import BiphasicMaterial, _first_step_warning, check_history
-from articular.fe.biphasic_contact import (
-    BiphasicContactHistory,
-    _top_faces,
-)
+from articular.fe.biphasic_contact import MAX_SET_UPDATES, BiphasicContactHistory, _top_faces
 from articular.fe.biphasic_finite import _COMPLEX_STEP, _assemble, _geometry, _kinematics, _solid_von_mises
 from articular.fe.mesh import AxisymmetricMesh
 
@@ -55,8 +52,6 @@ DEPTH_STEP_FRACTION = 0.02
 SOFT_START = 10.0
 #: Parts in which a step's load is approached (the same step's equations) when Newton fails to take it at once.
 CONTINUATION_PARTS = (1, 2, 4, 8, 16, 32)
-#: Times a step is solved again on the drainage set its own solution gives, before that set is held.
-MAX_SET_UPDATES = 8
 
 
 def _rounded_penalty(c, eps: float, c0: float):
@@ -126,9 +121,14 @@ def solve_sphere_contact_finite(
     gl = np.polynomial.legendre.leggauss(3)
     dN_face = np.stack([gl[0] - 0.5, -2 * gl[0], gl[0] + 0.5], axis=-1)  # (3 points, 3 nodes) ∂N/∂ξ
     centre = p_index[int(sets["top"][np.argmin(mesh.nodes_mm[sets["top"], 0])])]
-    # where in the reduced vector each u DOF sits (−1: held)
+    # where in the reduced vector [u free, p, d] each u DOF sits (−1: held), and each contact point's 7 local
+    # DOFs (its face's 6 u, then d) with their pairs in the reduced matrix: fixed for the run
     red_of_u = -np.ones(n_u, dtype=np.int64)
     red_of_u[free_u] = np.arange(nf)
+    sel = np.r_[free_u, n_u + np.arange(n_p)]
+    local = np.c_[red_of_u[cols.reshape(q, 6)], np.full(q, i_d)]  # (q, 7)
+    ri, ci = np.repeat(local[:, :, None], 7, axis=2), np.repeat(local[:, None, :], 7, axis=1)
+    pair_ok = (ri >= 0) & (ci >= 0)
 
     def contact(u: np.ndarray, d: float, tangent: bool):
         """Contact residual on (u, d), and its tangent (complex step over each point's 6 u DOFs and d)."""
@@ -137,10 +137,9 @@ def solve_sphere_contact_finite(
         def terms(ul_, d_):
             xq = X + np.einsum("qa,qai->qi", faces.N, ul_)
             c, p, gr, gz = _contact(xq, d_, R, top_z, penalty[0], c0)
-            gd = gz
             fr = (faces.weight * gr)[:, None] * faces.N
             fz = (faces.weight * gz)[:, None] * faces.N
-            return c, p, np.stack([fr, fz], axis=-1), faces.weight * gd  # (q,3,2), (q,)
+            return c, p, np.stack([fr, fz], axis=-1), faces.weight * gz  # (q,3,2), (q,): ∂ψ/∂d = ∂ψ/∂x_z
 
         c, p, fu, fd = terms(ul, d)
         r = np.zeros(n_u)
@@ -186,10 +185,8 @@ def solve_sphere_contact_finite(
             cres = contact(u, d, tangent=True)
             no_contact = control == "force" and not np.any(np.real(cres["p"]) > 0)
             if no_contact and target > 0:
-                # move the sphere to first touch of the current surface
-                xq = X + np.einsum("qa,qai->qi", faces.N, u[cols])
-                gap = np.sqrt(xq[:, 0] ** 2 + (xq[:, 1] - (top_z + R - d)) ** 2) - R
-                d += float(gap.min()) + 1e-9
+                # move the sphere to first touch of the current surface (the gap is −overclosure)
+                d += float(np.min(-np.real(cres["c"]))) + 1e-9
                 continue
             if redo_set:
                 covered, redo_set = inside_sphere(u, d), False
@@ -203,21 +200,17 @@ def solve_sphere_contact_finite(
             held_d = control == "depth" or no_contact
             Rd = 0.0 if held_d else cres["r_d"] - target
             # the reduced system over [u free, p, d]: the layer's tangent, the drainage, the contact's
-            sel = np.r_[free_u, n_u + np.arange(n_p)]
             layer = Ag[sel][:, sel]
             drain = sparse.csr_matrix((np.full(drained.size, -dt * beta), (nf + drained, nf + drained)),
                                       shape=layer.shape)
             A = sparse.bmat([[layer + drain, None],
                              [None, sparse.csr_matrix(([1.0 if held_d else 0.0], ([0], [0])), shape=(1, 1))]],
                             format="csr")
-            local = np.c_[red_of_u[cols.reshape(q, 6)], np.full(q, i_d)]  # (q, 7) reduced index of each local DOF
             Kc = cres["K"].copy()
             if held_d:
                 Kc[:, 6, :] = 0.0
                 Kc[:, :, 6] = 0.0
-            ri, ci = np.repeat(local[:, :, None], 7, axis=2), np.repeat(local[:, None, :], 7, axis=1)
-            ok = (ri >= 0) & (ci >= 0)
-            A = A + sparse.csr_matrix((Kc[ok], (ri[ok], ci[ok])), shape=A.shape)
+            A = A + sparse.csr_matrix((Kc[pair_ok], (ri[pair_ok], ci[pair_ok])), shape=A.shape)
             delta = splu(A.tocsc()).solve(-np.r_[Ru[free_u], Rp, Rd])
             if not held_d and abs(delta[i_d]) > depth_cap:
                 # a trust region on the sphere's depth: near first touch the contact is soft, and one
