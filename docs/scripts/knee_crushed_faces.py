@@ -70,7 +70,8 @@ def main() -> None:
         fb = st.b
         c = fb.in_contact
         f = np.linalg.norm(fb.face_forces_N[c], axis=1)
-        ang = angle_deg(fb)[c]
+        pair_angle = angle_deg(fb)   # once per frame: every face's, read below for the crushed ones
+        ang = pair_angle[c]
         print(f"{k:5d}  " + "  ".join(f"{f[ang > a].sum() / f.sum():.3f}" for a in (30, 45, 60)))
         axes = np.array([tibia.anterior, np.cross(tibia.superior, tibia.anterior), tibia.superior])
         if tibia.side == "left":
@@ -81,7 +82,7 @@ def main() -> None:
             h_fem = model.thickness["a"][j]
             print(f"       crushed tibial face {i}: {comp[i]} {'meniscus' if men[i] else 'cartilage'} at "
                   f"(A {where[0]:.1f}, M {where[1]:.1f}, S {where[2]:.1f}) mm, ray depth {fb.depth_mm[i]:.1f} mm, "
-                  f"thickness {fb.thickness_mm[i]:.1f} + {h_fem:.1f} mm, pair angle {angle_deg(fb)[i]:.0f}°")
+                  f"thickness {fb.thickness_mm[i]:.1f} + {h_fem:.1f} mm, pair angle {pair_angle[i]:.0f}°")
         if st.a.crushed.any():
             print(f"       {int(st.a.crushed.sum())} crushed femoral faces")
 
