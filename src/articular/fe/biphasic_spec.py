@@ -313,8 +313,9 @@ def spec_from_dict(d: dict, source: str = "", base: Path | None = None) -> Bipha
     if growth < 1:
         raise InputError(f"{src} [mesh] growth = {growth}: must be ≥ 1 (the size ratio of neighbouring elements "
                          "beyond the fine zone; 1 = uniform)")
-    if sphere and min(fine_extent, s_radius_for_check(s)) / fine_size > MAX_COLUMNS:
-        raise InputError(f"{src} [mesh] fine_size = {fine_size} mm: {min(fine_extent, s_radius_for_check(s)) / fine_size:,.0f} "
+    columns = min(fine_extent, _positive_or_none(s, "radius") or float("inf")) / fine_size
+    if sphere and columns > MAX_COLUMNS:
+        raise InputError(f"{src} [mesh] fine_size = {fine_size} mm: {columns:,.0f} "
                          f"elements across the fine zone (at most {MAX_COLUMNS:,}); give a larger fine_size")
     sphere_radius = _num(f"{src} [sample] sphere_radius", s["sphere_radius"]) if sphere else None
     radius = _num(f"{src} [sample] radius", s["radius"])
@@ -383,20 +384,15 @@ def _material(m: dict, where: str) -> BiphasicMaterial:
         raise InputError(text if text.startswith(where.split(" [")[0]) else f"{where}: {text}") from None
 
 
+def _positive_or_none(sample: dict, key: str) -> float | None:
+    """``sample[key]`` when it is already a positive number (a size check runs before the key's own check)."""
+    v = sample.get(key)
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0 else None
+
+
 def height_for_check(sample: dict) -> float:
     """The cartilage a prescribed displacement can compress: the layer (both layers with a femoral one)."""
-    total = 0.0
-    for key in ("height", "femoral_cartilage"):
-        v = sample.get(key)
-        if isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0:
-            total += float(v)
-    return total or float("inf")
-
-
-def s_radius_for_check(sample: dict) -> float:
-    """The sample's radius for a size check (inf when it is not a number yet: checked later)."""
-    r = sample.get("radius")
-    return float(r) if isinstance(r, (int, float)) and not isinstance(r, bool) and r > 0 else float("inf")
+    return sum(filter(None, (_positive_or_none(sample, k) for k in ("height", "femoral_cartilage")))) or float("inf")
 
 
 def _read_history(path: Path, column: str, src: str, time_column: str = "time_s") -> tuple[np.ndarray, np.ndarray]:
