@@ -171,8 +171,8 @@ def knee_frames(
         summary["ligaments"] = _ligament_summary(mapping, bones[femur], [bones[tibia], *others], ligaments)
     registration = model_meshes = None
     if knee is not None:
-        from articular.pipelines.knee_in_model import check_against_model_meshes, knee_registration_summary
         from articular.musculoskeletal.knee_registration import register_knee
+        from articular.pipelines.knee_in_model import check_against_model_meshes, knee_registration_summary
 
         registration = register_knee(F, T, knee)
         model_meshes, checks = check_against_model_meshes(knee, registration, bones[femur], bones[tibia])
