@@ -23,9 +23,18 @@ def test_the_peak_instant_and_its_model():
     # the approach moves the head along the load, a small fraction of the cartilage
     a = np.asarray(info["approach_mm"])
     assert 0.0 < a @ inst.load_N / np.linalg.norm(inst.load_N) < 0.5
-    steps = model.steps
-    assert steps[0].nlgeom and steps[1].force_N["femoral"] == tuple(inst.load_N)
-    assert steps[1].displacement_mm["femoral"] == (None, None, None)          # translations free under the load
+    # by default the head is placed at the approach in the deck and one force step loads it (start_pose)
+    (load,) = model.steps
+    assert load.nlgeom and load.force_N["femoral"] == tuple(inst.load_N)
+    assert load.displacement_mm["femoral"] == (None, None, None)              # translations free under the load
+    assert model.start_pose["femoral"].translation_mm == pytest.approx(tuple(a), abs=0.0)
+    assert info["start"] == "placed"
+    stepped, _ = hip_model(inst, layers=3, start="approach_step")
+    assert not stepped.start_pose and [s.name for s in stepped.steps] == ["approach", "load"]
+    assert stepped.steps[0].displacement_mm["femoral"] == pytest.approx(tuple(a), abs=0.0)
+    assert stepped.steps[1] == load
+    with pytest.raises(InputError, match="hip FE: start is 'placed'.*got 'halfway'"):
+        hip_model(inst, layers=3, start="halfway")
     import tempfile
     from pathlib import Path
 

@@ -40,7 +40,15 @@ def test_model_is_built_from_the_ef_case(calibrated):
     # The approach (EF at 5 % of the load) moves P1 into MC3, along the load.
     a, load = np.asarray(info["approach_mm"]), np.asarray(info["load_N"])
     assert a @ load > 0
-    assert model.steps[1].force_N["p1"] == pytest.approx(tuple(load))
+    # placed there in the deck (the default), one force step; or a displacement step there first
+    (step,) = model.steps
+    assert step.force_N["p1"] == pytest.approx(tuple(load))
+    assert model.start_pose["p1"].translation_mm == pytest.approx(tuple(a), abs=0.0)
+    stepped, _ = fetlock_fe_model(calibrated, inst, spacing_mm=2.0, layers=2, start="approach_step")
+    assert [s.name for s in stepped.steps] == ["approach", "load"] and not stepped.start_pose
+    assert stepped.steps[0].displacement_mm["p1"] == pytest.approx(tuple(a), abs=0.0)
+    with pytest.raises(InputError, match="fetlock FE: start is"):
+        fetlock_fe_model(calibrated, inst, spacing_mm=2.0, layers=2, start="")
 
 
 def test_orthotropic_cartilage_takes_its_axes_from_the_layer(calibrated):
@@ -78,13 +86,35 @@ def test_fe_agrees_with_ef_on_the_walk(calibrated):
     1423 mm² (all-corners rule) against 1255 (12.5 %), mean pressure 9.1 %. Tolerances: the FE
     force balances the load to its solver's tolerance (1 %); peak pressure within 10 % and area
     within 25 % — the 2 mm wedges' discretisation (the area's three counting rules alone span
-    1423–1873 mm²) plus the EF's own approximation.
+    1423–1873 mm²) plus the EF's own approximation. Session 22, the springs' loads (12.0 kN), P1 placed at the
+    approach (the default): 19.93 against 19.94 MPa, 1413 against 1237 mm², 266 s (413 s with the approach step,
+    whose values it matches to 0.5 %).
     """
     from articular.pipelines.fetlock_fe import fetlock_fe_vs_ef
 
     inst = stance_instants(calibrated.gaits["walk"], calibrated.limb.body_mass_kg, [0.5])[0]
     r = fetlock_fe_vs_ef(calibrated, inst, spacing_mm=2.0, layers=2, load_increments=8, timeout_s=1500)
     assert r["converged"], r["message"]
+    assert r["fe"]["force_N"] == pytest.approx(np.linalg.norm(r["load_N"]), rel=1e-2)
+    assert r["percent_difference"]["peak_pressure_2mm2_MPa"] < 10.0
+    assert r["percent_difference"]["contact_area_mm2"] < 25.0
+
+
+@pytest.mark.slow
+def test_fe_converges_at_the_trot_when_placed(calibrated):
+    """P1–MC3 at the trot's mid-stance (26.9 kN), ≈ 4 min of CalculiX: P1 placed at the EF's approach in the deck.
+
+    Measured (session 22): placed, 43 Newton iterations, 247 s; FE peak over 2 mm² 35.35 MPa against EF 35.03
+    (0.9 %), area 1714 against 1552 mm² (9.9 %). With the approach step (``start="approach_step"``) the same
+    case stops with "too many cutbacks" at 84 % of the load after 522 s (as in sessions 14–21). Tolerances as
+    the walk's.
+    """
+    from articular.pipelines.fetlock_fe import fetlock_fe_vs_ef
+
+    inst = stance_instants(calibrated.gaits["trot"], calibrated.limb.body_mass_kg, [0.5])[0]
+    r = fetlock_fe_vs_ef(calibrated, inst, spacing_mm=2.0, layers=2, load_increments=8, timeout_s=1500)
+    assert r["converged"], r["message"]
+    assert r["start"] == "placed" and np.linalg.norm(r["load_N"]) > 2.5e4
     assert r["fe"]["force_N"] == pytest.approx(np.linalg.norm(r["load_N"]), rel=1e-2)
     assert r["percent_difference"]["peak_pressure_2mm2_MPa"] < 10.0
     assert r["percent_difference"]["contact_area_mm2"] < 25.0

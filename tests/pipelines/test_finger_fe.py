@@ -48,6 +48,13 @@ def test_bone_models_share_one_mesh_and_differ_in_their_materials(case):
     _, load = base_pose_and_load(st, "dip")
     assert i_r["load_N"] == pytest.approx(load.tolist())
     assert np.dot(i_r["approach_mm"], load) > 0
+    # a displacement step to the approach, then the force (the default); or the base placed there in the deck
+    # (elastic bone too: the whole part moves), one step
+    assert [s.name for s in m_r.steps] == ["approach", "load"] and not m_r.start_pose
+    for b in ("rigid", "cortical_cancellous"):
+        placed, _ = finger_fe_model(inp, st, "dip", bone=b, start="placed")
+        assert [s.name for s in placed.steps] == ["load"]
+        assert placed.start_pose["base"].translation_mm == pytest.approx(tuple(i_r["approach_mm"]), abs=0.0)
     # (the EF's pressure integrated on the head, the FE's slave: its faces, not the base's, so 0.5 % off the
     # base's force-controlled balance — measured — within 1 %)
     assert i_r["ef"]["force_N"] == pytest.approx(np.linalg.norm(load), rel=1e-2)
@@ -63,7 +70,7 @@ def test_bad_requests_are_refused(case, tmp_path):
 
     inp, st = case
     for kwargs, match in (({"joint": "cmc"}, "joint"), ({"bone": "titanium"}, "bone"), ({"friction": 1.5}, "friction"),
-                          ({"layers": 0}, "layers")):
+                          ({"layers": 0}, "layers"), ({"start": "approach"}, "dip FE: start is")):
         with pytest.raises(InputError, match=match):
             finger_fe_model(inp, st, **{"joint": "dip", **kwargs})
     with pytest.raises(InputError, match=r"\[bone\] table"):

@@ -411,6 +411,7 @@ def read_joint(path: str | Path, data: dict | None = None):
         or ligament naming a missing layer or bone, a ligament end off its bone, a load on no bone.
     """
     from articular.fe.solid3d.joint import APPROACH_FRACTION, Bone, Contact, Joint, Ligament, LoadInstant, Region, Stratum
+    from articular.fe.solid3d.start_pose import START_MODES
     from articular.io.toml_files import read_toml
     from articular.musculoskeletal.ligament_law import slack_length
 
@@ -632,7 +633,7 @@ def read_joint(path: str | Path, data: dict | None = None):
         raise InputError(f"{src} [joint].approach_fraction: a fraction of the load in [0.01, 1] (below, the approach "
                          f"stops at the bare touching gap, where CalculiX cannot start), got {af}")
     start = jt.get("start", "placed")
-    if start not in ("placed", "approach_step"):
+    if start not in START_MODES:
         raise InputError(f"{src} [joint].start: \"placed\" (the loaded bone put at the EF's pose, one force step) or "
                          f"\"approach_step\" (a displacement-controlled step to that pose first), got {start!r}")
     nl = jt.get("nlgeom", False)

@@ -3,8 +3,9 @@
 The same joint, cartilage and load as :mod:`articular.pipelines.fetlock`, solved by CalculiX
 (:mod:`articular.fe.solid3d`): both cartilage layers extruded into quadratic wedges (C3D15)
 from the parametric surfaces, each bone rigid and tied to a reference node (SPEC §5.2), MC3
-held, the moving bone first brought into contact by the EF's approach at 5 % of the load, then
-loaded force-controlled by the statics' joint force with its translations free (as the EF's).
+held, the moving bone placed in contact at the EF's approach at 5 % of the load (``start="placed"``;
+``"approach_step"``: a displacement step there first), then loaded force-controlled by the statics'
+joint force with its translations free (as the EF's).
 The MC3 layer is cut to the region the moving surface can reach (its arc ± ``margin_deg``), which
 keeps the mesh to a few thousand wedges.
 
@@ -99,8 +100,10 @@ def _cartilage_law(cart, law: str):
 
 def fetlock_fe_model(inputs, instant: StanceInstant, *, articulation: str = "p1", layers: int = 2,
                      spacing_mm: float = 1.5, margin_deg: float = 20.0, load_increments: int = 4,
-                     law: str = "auto", friction: float = 0.0):
+                     law: str = "auto", friction: float = 0.0, start: str = "placed"):
     """The CalculiX model of one articulation at one instant, and what it was built from.
+
+    ``start``: how the moving bone reaches the EF's approach (:func:`~articular.fe.solid3d.start_pose.force_start`).
 
     Returns
     -------
@@ -112,6 +115,7 @@ def fetlock_fe_model(inputs, instant: StanceInstant, *, articulation: str = "p1"
     from articular.fe.solid3d.deck import ContactPair, LoadStep, Part, Section, SolidModel, layer_penalty_MPa_per_mm
     from articular.fe.solid3d.layer_mesh import articular_normals, extrude_surface
     from articular.fe.solid3d.quality import quality_report
+    from articular.fe.solid3d.start_pose import force_start
     from articular.geometry.fetlock import p1_pose
     from articular.pipelines.fetlock import fetlock_geometry, sesamoid_turn_deg, solve_articulation
 
@@ -164,15 +168,18 @@ def fetlock_fe_model(inputs, instant: StanceInstant, *, articulation: str = "p1"
     parts = tuple(part(name, m) for name, m in meshes.items())
     edge = float(np.sqrt(2.0 * np.mean(moving.areas)))
     nlgeom = not oriented        # the linear orthotropic law is a small-strain law (module docstring)
-    steps = (LoadStep("approach", displacement_mm={articulation: tuple(approach), "mc3": (0.0, 0.0, 0.0)},
-                      nlgeom=nlgeom),
-             LoadStep("load", displacement_mm={articulation: (None, None, None), "mc3": (0.0, 0.0, 0.0)},
-                      force_N={articulation: tuple(load)}, nlgeom=nlgeom,
-                      increments=(1.0 / max(1, int(load_increments)), 1e-4)))
+    steps, start_pose = force_start(
+        start, part=articulation, translation_mm=approach, where="fetlock FE",
+        approach_step=LoadStep("approach", displacement_mm={articulation: tuple(approach), "mc3": (0.0, 0.0, 0.0)},
+                               nlgeom=nlgeom),
+        load_steps=(LoadStep("load", displacement_mm={articulation: (None, None, None), "mc3": (0.0, 0.0, 0.0)},
+                             force_N={articulation: tuple(load)}, nlgeom=nlgeom,
+                             increments=(1.0 / max(1, int(load_increments)), 1e-4)),))
     model = SolidModel(parts, (ContactPair(("mc3", "articular"), (articulation, "articular"),
                                            penalty_MPa_per_mm=layer_penalty_MPa_per_mm(material, edge),
                                            friction=float(friction)),), (), steps,
-                       title=f"equine fetlock {articulation}-MC3 at {e:.1f} deg of extension", volume_output=True)
+                       title=f"equine fetlock {articulation}-MC3 at {e:.1f} deg of extension", volume_output=True,
+                       start_pose=start_pose)
     m = surface_metrics(ef.state.b)  # EF on MC3, the FE's slave surface
     z = ef.state.b.centroids_mm[:, 2]
     sides = {}
@@ -181,7 +188,7 @@ def fetlock_fe_model(inputs, instant: StanceInstant, *, articulation: str = "p1"
         sides[f"mean_pressure_{side}_MPa"] = ms.mean_pressure_MPa
         sides[f"contact_area_{side}_mm2"] = ms.contact_area_mm2
     info = {"wedges": {n: len(mm.elements) for n, mm in meshes.items()}, "layers": layers, "spacing_mm": spacing_mm,
-            "load_N": load.tolist(), "approach_mm": approach.tolist(),
+            "load_N": load.tolist(), "approach_mm": approach.tolist(), "start": start,
             "material": {"law": law, **material.constants(), "G_MPa": material.initial_shear_modulus_MPa,
                          "K_MPa": material.initial_bulk_modulus_MPa, "small_strain_E_MPa": cart.E1_MPa,
                          "small_strain_E2_MPa": cart.E2_MPa, "small_strain_nu": cart.nu12,

@@ -16,8 +16,10 @@ solved by CalculiX (:mod:`articular.fe.solid3d`):
     cancellous bone, to the same depth;
 
   below ``depth_mm`` (the joints file's ``[bone]``) the bone is rigid, tied to its reference node;
-* the head held, the base brought into contact by the EF's approach at 5 % of the load, then loaded
-  force-controlled by the statics' reaction with its translations free (as the EF's); rotations held;
+* the head held, the base brought into contact by the EF's approach at 5 % of the load (a displacement
+  step, ``start="approach_step"``; ``"placed"`` puts it there in the deck, which diverged on the DIP),
+  then loaded force-controlled by the statics' reaction with its translations free (as the EF's);
+  rotations held;
 * cartilage-on-cartilage friction ``friction``, frictionless by default like the EF. SPEC §5.2's
   μ = 0.02 is accepted but did not converge on the DIP: the load step's third increment failed
   after 60 iterations with CalculiX's stick slope at the normal penalty, and after 60 + 30 at
@@ -83,7 +85,8 @@ def _sections(mesh, bone, model: str, cartilage_card: list[str]):
 
 
 def finger_fe_model(inputs, statics, joint: str, *, bone: str = "rigid", spacing_mm: float | None = None,
-                    layers: int = 2, reach_mm: float = 1.0, friction: float = 0.0, load_increments: int = 4):
+                    layers: int = 2, reach_mm: float = 1.0, friction: float = 0.0, load_increments: int = 4,
+                    start: str = "approach_step"):
     """The CalculiX model of one finger joint under the statics' reaction, and what it was built from.
 
     Parameters
@@ -103,6 +106,13 @@ def finger_fe_model(inputs, statics, joint: str, *, bone: str = "rigid", spacing
         Head faces farther than this from the posed base are left out.
     friction : float
         Coulomb coefficient of the cartilage contact (module docstring).
+    load_increments : int
+        Equal increments of the force step.
+    start : {"approach_step", "placed"}
+        How the base reaches the EF's approach (:func:`~articular.fe.solid3d.start_pose.force_start`). The
+        approach step is the default here: placed, the DIP diverged at its first iteration (residual force
+        10⁸ % with the nearly incompressible Ogden layers 0.4–0.8 mm thick), where the approach step
+        converges (305 s; session 22).
 
     Returns
     -------
@@ -116,6 +126,7 @@ def finger_fe_model(inputs, statics, joint: str, *, bone: str = "rigid", spacing
     from articular.fe.solid3d.deck import ContactPair, LoadStep, Part, SolidModel, layer_penalty_MPa_per_mm
     from articular.fe.solid3d.layer_mesh import extrude_surface
     from articular.fe.solid3d.quality import quality_report
+    from articular.fe.solid3d.start_pose import force_start
     from articular.geometry.finger import JOINT_NAMES
     from articular.pipelines.finger import base_pose_and_load, finger_joint_geometry, solve_joint
 
@@ -169,21 +180,25 @@ def finger_fe_model(inputs, statics, joint: str, *, bone: str = "rigid", spacing
     parts = tuple(Part(name, m.nodes_mm, m.elements, "C3D15", bone_set="bone", node_sets=m.node_sets,
                        face_sets=m.face_sets, sections=_sections(m, inputs.bone, bone, card))
                   for name, m in meshes.items())
-    steps = (LoadStep("approach", displacement_mm={"base": tuple(approach), "head": (0.0, 0.0, 0.0)}, nlgeom=True),
-             LoadStep("load", displacement_mm={"base": (None, None, None), "head": (0.0, 0.0, 0.0)},
-                      force_N={"base": tuple(load)}, nlgeom=True,
-                      increments=(1.0 / max(1, int(load_increments)), 1e-4)))
+    steps, start_pose = force_start(
+        start, part="base", translation_mm=approach, where=f"{joint} FE",
+        approach_step=LoadStep("approach", displacement_mm={"base": tuple(approach), "head": (0.0, 0.0, 0.0)},
+                               nlgeom=True),
+        load_steps=(LoadStep("load", displacement_mm={"base": (None, None, None), "head": (0.0, 0.0, 0.0)},
+                             force_N={"base": tuple(load)}, nlgeom=True,
+                             increments=(1.0 / max(1, int(load_increments)), 1e-4)),))
     model = SolidModel(parts, (ContactPair(("head", "articular"), ("base", "articular"),
                                            penalty_MPa_per_mm=layer_penalty_MPa_per_mm(law, edge),
                                            friction=float(friction)),), (), steps,
-                       title=f"index finger {joint.upper()}, {bone} bone", volume_output=True)
+                       title=f"index finger {joint.upper()}, {bone} bone", volume_output=True,
+                       start_pose=start_pose)
     m = surface_metrics(ef.state.b)        # EF on the head, the FE's slave surface
     info = {"joint": joint, "bone": bone, "layers": int(layers), "spacing_mm": float(spacing_mm),
             "strata_thinned_vertices": {n: mm.strata_thinned for n, mm in meshes.items()},
             "quality": {n: {k: quality_report(mm.nodes_mm, mm.elements[e], "C3D15") for k, e in mm.element_sets.items()}
                         for n, mm in meshes.items()},
             "wedges": {n: {k: len(v) for k, v in mm.element_sets.items()} for n, mm in meshes.items()},
-            "load_N": load.tolist(), "approach_mm": approach.tolist(), "friction": float(friction),
+            "load_N": load.tolist(), "approach_mm": approach.tolist(), "start": start, "friction": float(friction),
             "cartilage": {"law": "ogden", **law.constants(), "G0_MPa": law.initial_shear_modulus_MPa,
                           "K_MPa": law.initial_bulk_modulus_MPa},
             "bone_model": {"model": bone, **({} if inputs.bone is None or bone == "rigid" else

@@ -8,10 +8,11 @@ JRF"), cartilage neo-Hookean, nearly incompressible (G 13.6 MPa, K 1359 MPa). He
   hip flexion about the pelvis z axis through the head centre, as ``articular run`` does) and
   returns the surfaces and the load (pelvis frame, N, on the femur);
 * :func:`hip_model` extrudes both cartilages into C3D15 wedge layers on rigid bones tied to
-  reference nodes (:mod:`.layer_mesh`), the acetabulum held; the femur is first moved by a small
-  approach (EF's translation under 5 % of the load), then its translations are released and the
-  load applied, rotations held; finite strains (NLGEOM) with any law of
-  :mod:`articular.fe.materials` that has a CalculiX card;
+  reference nodes (:mod:`.layer_mesh`), the acetabulum held; the femur starts at a small approach
+  (EF's translation under 5 % of the load), placed there in the deck (``start="placed"``, the default:
+  2.0× faster than a displacement step there first, ``"approach_step"``, at the same results to 0.2 %;
+  docs/fe3d.md), then the load is applied with its translations free, rotations held; finite strains
+  (NLGEOM) with any law of :mod:`articular.fe.materials` that has a CalculiX card;
 * :func:`hip_ef` solves EF on the same surfaces at the same load, translations free.
 
 Read-out on the acetabular articular surface (the contact slave).
@@ -27,6 +28,7 @@ from articular.errors import InputError
 from articular.fe.solid3d.deck import ContactPair, LoadStep, Part, SolidModel, layer_penalty_MPa_per_mm
 from articular.fe.solid3d.layer_mesh import extrude_surface
 from articular.fe.solid3d.quality import quality_report
+from articular.fe.solid3d.start_pose import force_start
 
 __all__ = ["HipInstant", "hip_instant", "hip_model", "hip_ef", "instant_scaled", "HIP_FE_MATERIAL"]
 
@@ -101,10 +103,11 @@ def hip_ef(instant: HipInstant, *, modulus_MPa: float = 10.0, poisson: float = 0
 
 
 def hip_model(instant: HipInstant, *, material=None, layers: int = 3, load_increments: int = 2,
-              volume_output: bool = False) -> tuple[SolidModel, dict]:
+              volume_output: bool = False, start: str = "placed") -> tuple[SolidModel, dict]:
     """The FE model of ``instant`` (module docstring); ``material`` a :mod:`articular.fe.materials` law
-    (default :data:`HIP_FE_MATERIAL`). Returns the model and its mesh facts (wedges, thickness,
-    quality)."""
+    (default :data:`HIP_FE_MATERIAL`); ``start`` how the femur reaches the approach
+    (:func:`~articular.fe.solid3d.start_pose.force_start`). Returns the model and its mesh facts (wedges,
+    thickness, quality)."""
     from articular.fe.materials import material_from_dict
 
     if material is None:
@@ -117,20 +120,22 @@ def hip_model(instant: HipInstant, *, material=None, layers: int = 3, load_incre
                        node_sets=m.node_sets, face_sets=m.face_sets) for name, m in meshes.items())
     approach = np.asarray(hip_ef(instant_scaled(instant, 0.05))["translation_mm"], float)
     edge = float(np.sqrt(2.0 * np.mean(instant.femoral.areas)))
-    steps = (LoadStep("approach", displacement_mm={"femoral": tuple(approach), "acetabular": (0.0, 0.0, 0.0)},
-                      nlgeom=True),
-             LoadStep("load", displacement_mm={"femoral": (None, None, None), "acetabular": (0.0, 0.0, 0.0)},
-                      force_N={"femoral": tuple(instant.load_N)}, nlgeom=True,
-                      increments=(1.0 / max(1, int(load_increments)), 1e-4)))
+    steps, start_pose = force_start(
+        start, part="femoral", translation_mm=approach, where="hip FE",
+        approach_step=LoadStep("approach", displacement_mm={"femoral": tuple(approach), "acetabular": (0.0, 0.0, 0.0)},
+                               nlgeom=True),
+        load_steps=(LoadStep("load", displacement_mm={"femoral": (None, None, None), "acetabular": (0.0, 0.0, 0.0)},
+                             force_N={"femoral": tuple(instant.load_N)}, nlgeom=True,
+                             increments=(1.0 / max(1, int(load_increments)), 1e-4)),))
     model = SolidModel(parts, (ContactPair(("acetabular", "articular"), ("femoral", "articular"),
                                            penalty_MPa_per_mm=layer_penalty_MPa_per_mm(material, edge)),), (), steps,
                        title=f"parametric hip at {instant.percent_cycle:g} % of the walking cycle",
-                       volume_output=volume_output)
+                       volume_output=volume_output, start_pose=start_pose)
     info = {"wedges": {n: len(m.elements) for n, m in meshes.items()}, "layers": layers,
             "nodes": sum(len(m.nodes_mm) for m in meshes.values()), "edge_mm": edge,
             "thickness_mm": {n: [float(m.thickness_mm.min()), float(m.thickness_mm.max())] for n, m in meshes.items()},
             "quality": {n: quality_report(m.nodes_mm, m.elements, "C3D15") for n, m in meshes.items()},
-            "approach_mm": approach.tolist()}
+            "approach_mm": approach.tolist(), "start": start}
     return model, info
 
 

@@ -582,7 +582,7 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
     from articular.fe.solid3d.deck import (ContactPair, LoadPoint, LoadStep, SolidModel, Spring,
                                            layer_penalty_MPa_per_mm)
     from articular.fe.solid3d.quality import quality_report
-    from articular.fe.solid3d.start_pose import StartPose
+    from articular.fe.solid3d.start_pose import force_start
 
     n_layers = int(element_layers or joint.element_layers)
     parts, meshes, cartilage_nodes = [], {}, {}
@@ -642,18 +642,14 @@ def joint_model(joint: Joint, instant: LoadInstant, *, approach_mm=None, volume_
                           point_force_N={f"TENDON_{k}": tuple(float(v) for v in f)
                                          for k, (_, f) in enumerate(tendon_loads)},
                           nlgeom=joint.nlgeom, increments=(1.0 / max(1, joint.load_increments), 1e-4)),)
-        if joint.start == "approach_step":
-            steps = (LoadStep("approach", displacement_mm={joint.loaded: tuple(a), **held}, nlgeom=joint.nlgeom,
-                              rotation_rad=rot.get("approach", {})),) + load
-        elif joint.start == "placed":
-            steps = load
-            # translated only: a free rotation is solved from the bone's orientation as built. In linear geometry a
-            # deck turned by the EF's rotation is another linearisation: the flat plates' tendon test turned
-            # −0.0294 rad from a start of −0.0301 rad and −0.0277 from −0.0012; translated only, −0.02764 to
-            # −0.02768 from any start (the approach step: −0.02765 to −0.02788)
-            start_pose = {joint.loaded: StartPose(tuple(float(v) for v in a))}
-        else:
-            raise InputError(f"joint {joint.name!r}: start is 'placed' or 'approach_step', got {joint.start!r}")
+        # translated only: a free rotation is solved from the bone's orientation as built. In linear geometry a
+        # deck turned by the EF's rotation is another linearisation: the flat plates' tendon test turned
+        # −0.0294 rad from a start of −0.0301 rad and −0.0277 from −0.0012; translated only, −0.02764 to
+        # −0.02768 from any start (the approach step: −0.02765 to −0.02788)
+        steps, start_pose = force_start(
+            joint.start, part=joint.loaded, translation_mm=a, load_steps=load, where=f"joint {joint.name!r}",
+            approach_step=LoadStep("approach", displacement_mm={joint.loaded: tuple(a), **held}, nlgeom=joint.nlgeom,
+                                   rotation_rad=rot.get("approach", {})))
         info["start"] = joint.start
         info["approach_mm"] = a.tolist()
         if turns:

@@ -37,7 +37,10 @@ from scipy.spatial.transform import Rotation
 
 from articular.errors import InputError
 
-__all__ = ["StartPose", "placed_model", "node_offsets_mm", "rotation_composed"]
+__all__ = ["START_MODES", "StartPose", "force_start", "placed_model", "node_offsets_mm", "rotation_composed"]
+
+#: How a force-controlled run reaches contact: the bone placed at the pose in the deck, or a displacement step there.
+START_MODES = ("placed", "approach_step")
 
 
 @dataclass(frozen=True)
@@ -63,6 +66,36 @@ class StartPose:
         x = np.asarray(x_mm, float)
         c = np.asarray(centre_mm, float)
         return (x - c) @ self.matrix().T + c + np.asarray(self.translation_mm, float)
+
+
+def force_start(start: str, *, part: str, translation_mm, approach_step, load_steps, where: str):
+    """The steps and start pose of a force-controlled run whose ``part`` begins at ``translation_mm``.
+
+    Parameters
+    ----------
+    start : {"placed", "approach_step"}
+        ``"placed"``: the part translated there in the deck, then ``load_steps`` (no approach step);
+        ``"approach_step"``: ``approach_step`` (displacement-controlled, to that pose) first, as built.
+    part : str
+        The loaded part.
+    translation_mm : (3,) float
+        Of its reference point (mm), e.g. the EF's approach.
+    approach_step, load_steps : LoadStep, sequence of LoadStep
+        The displacement step to the pose, and the force steps after it.
+    where : str
+        Names the caller in the error for a bad ``start``.
+
+    Returns
+    -------
+    (tuple of LoadStep, dict of str to StartPose)
+        For :class:`~articular.fe.solid3d.deck.SolidModel`'s ``steps`` and ``start_pose``.
+    """
+    if start == "approach_step":
+        return (approach_step, *load_steps), {}
+    if start == "placed":
+        return tuple(load_steps), {part: StartPose(tuple(float(v) for v in np.asarray(translation_mm, float)))}
+    raise InputError(f"{where}: start is 'placed' (the bone put at the contact pose in the deck, one force step) or "
+                     f"'approach_step' (a displacement-controlled step to that pose first), got {start!r}")
 
 
 def reference_point_mm(part) -> np.ndarray:
