@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import json
+import shutil
 from dataclasses import replace
 
 import numpy as np
@@ -168,6 +169,36 @@ def test_example_writes_its_outputs(tmp_path):
     rows = list(csv.DictReader(open(out / "stance_walk.csv", encoding="utf-8")))
     assert len(rows) == 5 and not any(r.get("error") for r in rows)
     assert s["calibration"]["compression_mm"] == pytest.approx(0.5, abs=1e-4)
+
+
+@pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) not installed")
+def test_example_fe_runs_each_gait_and_keeps_each_run(tmp_path, monkeypatch):
+    """``fe=True`` solves both articulations at every gait's mid-stance (CalculiX stubbed here: the real runs are
+    the slow tests of test_fetlock_fe.py); ``fe_vs_ef.json`` is rewritten after each run, so a crash in the
+    third keeps the first two."""
+    import articular.pipelines.fetlock_fe as fetlock_fe
+    from articular.examples.fetlock import run_fetlock_example
+
+    calls, stop_at = [], [3]
+
+    def fake(inputs, instant, *, articulation, **kw):
+        calls.append((round(instant.extension_deg, 6), articulation))
+        if len(calls) == stop_at[0]:
+            raise RuntimeError("stopped")
+        return {"articulation": articulation, "extension_deg": instant.extension_deg, "converged": False,
+                "message": "stub", "wall_s": 0.0, "quality": {}}
+
+    monkeypatch.setattr(fetlock_fe, "fetlock_fe_vs_ef", fake)
+    with pytest.raises(RuntimeError, match="stopped"):
+        run_fetlock_example(tmp_path / "out", gaits=("walk", "trot"), n_frames=3, oat=False, figures=False, fe=True)
+    kept = json.loads((tmp_path / "out" / "fe_vs_ef.json").read_text())
+    assert list(kept) == ["walk"] and list(kept["walk"]) == ["p1", "sesamoid"]
+    assert calls[0][0] == calls[1][0] != calls[2][0]          # walk twice, then trot
+    stop_at[0] = None
+    s = run_fetlock_example(tmp_path / "out2", gaits=("walk", "trot"), n_frames=3, oat=False, figures=False, fe=True)
+    assert {g: list(v) for g, v in s["fe_vs_ef"].items()} == {"walk": ["p1", "sesamoid"], "trot": ["p1", "sesamoid"]}
+    assert s["fe_vs_ef"]["trot"]["sesamoid"]["gait"] == "trot"
+    assert sum("FE sesamoid–MC3 (trot) did not finish: stub" in w for w in s["warnings"]) == 1
 
 
 def test_example_checks_inputs_before_writing(tmp_path):

@@ -215,8 +215,9 @@ def example(
                                                    "scanned posture (degrees; default 35)."),
     mesh_thickness: Optional[float] = typer.Option(None, "--mesh-thickness", help="fetlock, finger: uniform "
                                                    "cartilage thickness (mm) of --meshes surfaces without a bone file."),
-    fe: bool = typer.Option(False, "--fe", help="fetlock: also solve P1–MC3 and sesamoid–MC3 at the first gait's "
-                            "mid-stance in the FE tier (CalculiX, ≈ 11 min) and compare with the EF (fe_vs_ef.json); finger: the bone-model "
+    fe: bool = typer.Option(False, "--fe", help="fetlock: also solve P1–MC3 and sesamoid–MC3 at each gait's "
+                            "mid-stance in the FE tier (CalculiX, ≈ 4–5 min each: pick gaits with --gait) and compare "
+                            "with the EF (fe_vs_ef.json); finger: the bone-model "
                             "study in the FE tier (every joint, rigid/homogeneous/cortical + cancellous bone, "
                             "CalculiX, bone_models.csv)."),
     oat: bool = typer.Option(True, "--oat/--no-oat", help="fetlock: run the one-at-a-time study per gait; "
@@ -417,11 +418,14 @@ def _example_fetlock(out: Path, frames: int, gaits: Optional[list[str]], forelim
                         f"pastern residual {m['pip_residual_Nm']:.0f} N·m" if summary.get("ligament_model") == "springs" else ""))
     if summary["flagged"]:
         lines.append("one-at-a-time changes above 20 %: " + "; ".join(summary["flagged"]))
-    for art, cmp in (summary.get("fe_vs_ef") or {}).items():
+    from articular.examples.fetlock import FE_ARTICULATIONS
+
+    fe_cases = [(art, cmp) for by_art in (summary.get("fe_vs_ef") or {}).values() for art, cmp in by_art.items()]
+    for art, cmp in fe_cases:
         if not cmp.get("converged"):
             continue
         d = cmp["percent_difference"]
-        label = {"p1": "P1–MC3", "sesamoid": "sesamoid–MC3"}[art]
+        label = FE_ARTICULATIONS[art]
         lines.append(f"FE {label} ({cmp['gait']}, {sum(cmp['wedges'].values())} wedges, {cmp['wall_s']:.0f} s): peak "
                      f"{cmp['fe']['peak_pressure_2mm2_MPa']:.1f} MPa against EF {cmp['ef']['peak_pressure_2mm2_MPa']:.1f} "
                      f"({d['peak_pressure_2mm2_MPa']:.1f} %), area {cmp['fe']['contact_area_mm2']:.0f} against "

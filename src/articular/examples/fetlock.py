@@ -72,9 +72,10 @@ def run_fetlock_example(
         surfaces in MC3's frame at the scan's MCP extension; thickness from ``<name>_bone`` files or
         uniform).
     fe : bool
-        Also solve P1–MC3 and sesamoid–MC3 at the first gait's mid-stance in the FE tier (CalculiX,
-        ≈ 4 + 7 min) and compare them with the EF, overall and medial/lateral (``fe_vs_ef.json``;
-        :mod:`articular.pipelines.fetlock_fe`; orthotropic cartilage runs with axes from the layer).
+        Also solve P1–MC3 and sesamoid–MC3 at every gait's mid-stance in the FE tier (CalculiX,
+        ≈ 4–5 min each) and compare them with the EF, overall and medial/lateral (``fe_vs_ef.json``,
+        per gait and articulation, written after each run; :mod:`articular.pipelines.fetlock_fe`;
+        orthotropic cartilage runs with axes from the layer).
 
     Returns
     -------
@@ -129,6 +130,12 @@ def run_fetlock_example(
         return _run(out, inputs, gaits, n_frames, oat, figures, progress, forelimb_file, fetlock_file, recorded,
                     measured, fe, mesh_keys)
 
+
+#: The articulations solved in FE with ``fe=True``, and their labels.
+FE_ARTICULATIONS = {"p1": "P1–MC3", "sesamoid": "sesamoid–MC3"}
+#: Wall-clock limit of one FE run (s): those that converge take 4–7 min; the canter's P1–MC3 was still cutting
+#: back after 13 min (docs/equine_fetlock.md), and a run stopped here is kept as a partial result with a hint.
+FE_TIMEOUT_S = 900.0
 
 #: Share of an articulation's force on its moving surface's rim faces above which the example warns
 #: (a band one face wide; below it the contact only grazes the rim).
@@ -256,18 +263,20 @@ def _run(out: Path, inputs, gaits: list[str], n_frames: int, oat: bool, figures:
         from articular.pipelines.fetlock_fe import fetlock_fe_vs_ef
 
         fe_result = {}
-        for k, (art, label) in enumerate((("p1", "P1–MC3"), ("sesamoid", "sesamoid–MC3"))):
+        runs = [(g, art, label) for g in gaits for art, label in FE_ARTICULATIONS.items()]
+        for k, (g, art, label) in enumerate(runs):
             if progress:
-                progress(f"FE {label} ({gaits[0]}, CalculiX)", k, 2)
-            r = fetlock_fe_vs_ef(inputs, _midstance(inputs, gaits[0], measured), articulation=art, spacing_mm=2.0,
-                                 layers=2, load_increments=8)
+                progress(f"FE {label} ({g}, CalculiX)", k, len(runs))
+            r = fetlock_fe_vs_ef(inputs, _midstance(inputs, g, measured), articulation=art, spacing_mm=2.0,
+                                 layers=2, load_increments=8, timeout_s=FE_TIMEOUT_S)
             r.pop("quality", None)
-            fe_result[art] = {"gait": gaits[0], **r}
+            fe_result.setdefault(g, {})[art] = {"gait": g, **r}
             if not r["converged"]:
-                notes.append(f"FE {label} ({gaits[0]}) did not finish: {r['message']}")
+                notes.append(f"FE {label} ({g}) did not finish: {r['message']}")
+            # each run kept as it ends: a later one that crashes or is stopped loses none before it
+            files["fe_vs_ef"] = write_json(out / "fe_vs_ef.json", fe_result)
         if progress:
-            progress(f"FE sesamoid–MC3 ({gaits[0]}, CalculiX)", 2, 2)
-        files["fe_vs_ef"] = write_json(out / "fe_vs_ef.json", fe_result)
+            progress(f"FE {runs[-1][2]} ({runs[-1][0]}, CalculiX)", len(runs), len(runs))
     failed_frames = {g: [round(r["stance_percent"], 1) for r in series[g] if r.get("error")] for g in gaits}
     for g, frames in failed_frames.items():
         if frames:
@@ -300,9 +309,9 @@ def _run(out: Path, inputs, gaits: list[str], n_frames: int, oat: bool, figures:
                                                     "sesamoid_turn_deg", "pip_residual_Nm")} for r in mid_rows},
         "oat": oat_summary,
         "flagged": flagged,
-        "fe_vs_ef": ({art: {k: r.get(k) for k in ("gait", "converged", "wall_s", "percent_difference", "fe", "ef",
-                                                   "wedges", "material")} for art, r in fe_result.items()}
-                     if fe_result else None),
+        "fe_vs_ef": ({g: {art: {k: r.get(k) for k in ("gait", "converged", "wall_s", "percent_difference", "fe", "ef",
+                                                       "wedges", "material")} for art, r in by_art.items()}
+                      for g, by_art in fe_result.items()} if fe_result else None),
         "warnings": notes,
         "faces": {"mc3": geo.mc3.n_faces, "p1": geo.p1.n_faces, "sesamoids": geo.sesamoids.n_faces},
         "wall_s": wall,
