@@ -85,3 +85,14 @@ def test_a_start_pose_needs_a_body_with_a_reference_node(tmp_path):
     model = SolidModel((part,), (), (), (LoadStep("s"),), start_pose={"block": StartPose((0.0, 0.0, 1.0))})
     with pytest.raises(InputError, match="'block': it has no reference node"):
         write_deck(model, tmp_path / "x.inp")
+
+
+def test_a_placed_run_that_fails_is_pointed_to_the_approach_step():
+    """The hint of a run that stops short names the start pose when there was one (the finger's DIP diverged
+    placed and converges with the approach step: docs/fe3d.md), and the timeout when that stopped it."""
+    from articular.fe.solid3d.run import failure_hint
+
+    assert 'start = "approach_step"' in failure_hint(timed_out=False, placed=True)
+    assert "approach_step" not in failure_hint(timed_out=False, placed=False)
+    assert "prescribed approach step" in failure_hint(timed_out=False, placed=False)
+    assert failure_hint(timed_out=True, placed=True) == "raise timeout_s or coarsen the mesh"

@@ -40,7 +40,7 @@ from articular.fe.calculix import ccx_executable, read_frd, run_ccx_job, von_mis
 from articular.fe.solid3d.deck import DeckNumbering, SolidModel, write_deck
 from articular.fe.solid3d.start_pose import node_offsets_mm, placed_model, rotation_composed
 
-__all__ = ["SurfaceResult", "VolumeResult", "SolidResult", "run_solid", "ccx_threads"]
+__all__ = ["SurfaceResult", "VolumeResult", "SolidResult", "run_solid", "ccx_threads", "failure_hint"]
 
 _JOB = "solid"
 _FLOAT = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[EeDd][-+]?\d+)?"
@@ -323,6 +323,18 @@ def run_solid(model: SolidModel, *, workdir: str | os.PathLike | None = None, ti
             shutil.rmtree(wd, ignore_errors=True)
 
 
+def failure_hint(*, timed_out: bool, placed: bool) -> str:
+    """What to try when a run stops short: ``timed_out`` by the wall-clock limit, else CalculiX's own failure;
+    ``placed`` when the model had a start pose (``SolidModel.start_pose``)."""
+    if timed_out:
+        return "raise timeout_s or coarsen the mesh"
+    if placed:
+        return ("smaller first increments (LoadStep.increments), a softer penalty, or an approach step instead of "
+                "the start pose (start = \"approach_step\"): the placed overlap may be too deep for its layer")
+    return ("smaller first increments (LoadStep.increments), a softer penalty, or a small prescribed approach step "
+            "before a force-controlled one")
+
+
 def _nodal_fields(by_name: dict, n_steps: int, step: int, global_ids: np.ndarray):
     """``at(block, ncomp) -> (len(global_ids), ncomp)``: a .frd block's values at the end of ``step`` (NaN where a
     node has none)."""
@@ -445,9 +457,7 @@ def _read_results(model: SolidModel, numbering: DeckNumbering, wd: Path, stdout:
                "or spring holds" if nan_step is not None else (errors[0] if errors else
                "CalculiX stopped without an error line (see solid.log)"))
         message = (f"CalculiX completed {done} of {n_steps} step(s) ({why}); the results hold those steps. Hint: "
-                   + ("raise timeout_s or coarsen the mesh" if timed_out else
-                      "smaller first increments (LoadStep.increments), a softer penalty, or a small prescribed "
-                      "approach step before a force-controlled one"))
+                   + failure_hint(timed_out=timed_out, placed=bool(model.start_pose)))
     return SolidResult(converged, done, message, ref_force, ref_disp, surfaces[:done], wall, threads,
                        extra={"ccx_errors": errors, "stdout_tail": stdout[-2000:]}, volumes=volumes[:done],
                        spring_length_mm=lengths, spring_force_N=tensions, reference_rotation_rad=rotations,
