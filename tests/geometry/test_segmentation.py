@@ -229,3 +229,25 @@ def test_real_femoral_cartilage_surface(shared_data):
     assert s.volume_mm3 == pytest.approx(11_900, rel=0.02)  # README: ≈ 11.9 cm³
     assert r.voxel_volume_mm3 == pytest.approx(127_311 * m.voxel_volume_mm3)
     assert 50 < s.extent_mm < 200  # a knee in mm, not m or voxels
+
+
+def test_decimations_on_two_threads_give_what_each_gives_alone():
+    """fast-simplification keeps its mesh in global state: two decimations at once corrupted each other (19 of 20
+    concurrent pairs before the lock; the MRI femur once lost 29 % of its volume). Run concurrently, each
+    surface must come back exactly as decimated alone."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from articular.geometry.primitives import icosphere
+    from articular.geometry.segmentation import decimate_closed
+
+    spheres = [icosphere(r, 6) for r in (20.0, 35.0)]
+
+    def run(s):
+        return decimate_closed(s.vertices, s.faces, 5000)
+
+    alone = [run(s) for s in spheres]
+    with ThreadPoolExecutor(2) as pool:
+        for _ in range(10):
+            for (v, f), (v0, f0) in zip(pool.map(run, spheres), alone):
+                np.testing.assert_array_equal(f, f0)
+                np.testing.assert_array_equal(v, v0)

@@ -31,6 +31,7 @@ to 30,000 faces; the tibial cartilage labels lose 0.27 %, the bones < 0.01 %.
 from __future__ import annotations
 
 import logging
+import threading
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
@@ -46,6 +47,12 @@ if TYPE_CHECKING:  # the container lives with its reader; numerics only use its 
     from articular.io.labelmap import LabelMap
 
 log = logging.getLogger(__name__)
+
+#: fast-simplification keeps its mesh in the C++ library's global state and releases the GIL: two decimations
+#: on two threads (``in_background``, ``ARTICULAR_THREADS``) corrupt each other — measured, 19 of 20 concurrent
+#: pairs of spheres came back with other volumes, and the MRI femur once lost 29 % of its volume in CI. One
+#: decimation at a time, whichever thread asks.
+_DECIMATION_LOCK = threading.Lock()
 
 Keep = Literal["largest", "all"]
 
@@ -400,11 +407,12 @@ def decimate_closed(
         count = int(round(target_faces * factor))
         if count >= len(faces):
             return vertices, faces
-        v, f = fast_simplification.simplify(     # writable copies: it refuses a read-only (Surface's) array
-            np.array(vertices, dtype=np.float64, order="C"),
-            np.array(faces, dtype=np.int32, order="C"),
-            target_count=count,
-        )
+        with _DECIMATION_LOCK:                   # not thread-safe (_DECIMATION_LOCK)
+            v, f = fast_simplification.simplify(     # writable copies: it refuses a read-only (Surface's) array
+                np.array(vertices, dtype=np.float64, order="C"),
+                np.array(faces, dtype=np.int32, order="C"),
+                target_count=count,
+            )
         v, f = clean_closed_mesh(np.asarray(v, float), np.asarray(f, np.int64))
         if len(f) and _is_closed_manifold(f):
             return v, f
