@@ -19,6 +19,7 @@ from scipy.spatial.transform import Rotation
 
 from articular.errors import InputError
 from articular.geometry.cartilage import (
+    closest_point_on_triangles,
     fill_missing_thickness,
     nearest_on_surface,
     offset_surface,
@@ -277,6 +278,21 @@ def test_transplant_checks_sizes():
 
 
 # --- geometry helpers -------------------------------------------------------------------------
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_closest_point_on_triangle_beats_dense_sampling(seed):
+    rng = np.random.default_rng(seed)
+    tri = rng.normal(size=(1, 3, 3))
+    p = rng.normal(size=(1, 3)) * 2
+    q = closest_point_on_triangles(p, tri)[0]
+    w = rng.dirichlet(np.ones(3), size=4000)
+    samples = w @ tri[0]
+    d_samples = np.linalg.norm(samples - p, axis=1).min()
+    bary = np.linalg.lstsq(np.vstack([tri[0].T, np.ones(3)]), np.r_[q, 1], rcond=None)[0]
+    assert np.all(bary > -1e-9)  # q lies on the triangle
+    assert np.linalg.norm(q - p[0]) <= d_samples + 1e-12
+
+
 def test_nearest_on_surface_of_a_sphere():
     s = icosphere(10.0, 4)
     pts = np.array([[0, 0, 12.0], [0, 13.0, 0], [-9.0, 0, 0]])

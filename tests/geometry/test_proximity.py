@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from articular.geometry.primitives import spherical_cap
-from articular.geometry.proximity import closest_point_on_triangle, distance_to_surface, point_triangle_distance
+from articular.geometry.proximity import distance_to_surface, point_triangle_distance
 
 
 def test_point_triangle_distance_against_dense_sampling() -> None:
@@ -41,18 +39,3 @@ def test_distance_to_surface_equals_brute_force() -> None:
     brute = np.array([point_triangle_distance(np.repeat(p[None], len(tri), 0), tri[:, 0], tri[:, 1], tri[:, 2]).min()
                       for p in pts])
     np.testing.assert_allclose(fast, brute, rtol=0, atol=1e-12)
-
-
-@settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1))
-def test_closest_point_on_triangle_beats_dense_sampling(seed):
-    rng = np.random.default_rng(seed)
-    tri = rng.normal(size=(1, 3, 3))
-    p = rng.normal(size=(1, 3)) * 2
-    q = closest_point_on_triangle(p, tri[:, 0], tri[:, 1], tri[:, 2])[0]
-    w = rng.dirichlet(np.ones(3), size=4000)
-    samples = w @ tri[0]
-    d_samples = np.linalg.norm(samples - p, axis=1).min()
-    bary = np.linalg.lstsq(np.vstack([tri[0].T, np.ones(3)]), np.r_[q, 1], rcond=None)[0]
-    assert np.all(bary > -1e-9)  # q lies on the triangle
-    assert np.linalg.norm(q - p[0]) <= d_samples + 1e-12

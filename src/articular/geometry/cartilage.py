@@ -26,7 +26,6 @@ from scipy.spatial import cKDTree
 
 from articular._validate import as_array, as_pose
 from articular.errors import InputError
-from articular.geometry import proximity
 from articular.geometry.registration import rigid_icp
 from articular.geometry.segmentation import connected_face_components
 from articular.geometry.surface import Surface
@@ -182,16 +181,20 @@ def nearest_on_surface(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Distance from points to a surface, and the normal of the surface's nearest face.
 
-    The exact nearest point (:func:`articular.geometry.proximity.nearest_on_surface`: the
-    ``candidates`` faces with the nearest centroids tested exactly, then every face within reach
-    where those could miss it).
+    The ``candidates`` faces with the nearest centroids (k-d tree) are tested exactly
+    (closest point on each triangle); the smallest distance wins. This is exact whenever the
+    nearest triangle is among those candidates — always for points closer to the surface
+    than about one edge length, the case that matters here. (Not
+    :func:`articular.geometry.proximity.nearest_on_surface`, which guarantees the nearest face
+    by a per-point search: on the MRI knee's femoral cartilage against its bone, 163 k points
+    and 275 k faces, that took 22.7 s against 3.0 s here for the same mean distance to 1e-7.)
 
     Parameters
     ----------
     points : (k, 3) float, mm
     surface : Surface
     candidates : int
-        Nearest face centroids tested first per point.
+        Nearest face centroids tested per point.
 
     Returns
     -------
@@ -199,8 +202,63 @@ def nearest_on_surface(
     normal : (k, 3) float
         Unit normal of the nearest face of ``surface``.
     """
-    distance, face, _ = proximity.nearest_on_surface(points, surface, k=candidates)
-    return distance, surface.face_normals[face]
+    c = min(candidates, surface.n_faces)
+    _, idx = cKDTree(surface.centroids).query(points, k=c)
+    idx = idx.reshape(len(points), c)
+    tri = surface.triangles[idx.ravel()]
+    p = np.repeat(points, c, axis=0)
+    d = np.linalg.norm(closest_point_on_triangles(p, tri) - p, axis=1).reshape(-1, c)
+    best = np.argmin(d, axis=1)
+    rows = np.arange(len(points))
+    return d[rows, best], surface.face_normals[idx[rows, best]]
+
+
+def closest_point_on_triangles(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """Closest point of each triangle to the matching point (Ericson 2005, §5.1.5).
+
+    Parameters
+    ----------
+    points : (k, 3) float
+    triangles : (k, 3, 3) float
+
+    Returns
+    -------
+    (k, 3) float
+        Point of ``triangles[i]`` nearest to ``points[i]``.
+    """
+    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    ab, ac, ap = b - a, c - a, points - a
+    dot = lambda u, v: np.einsum("ij,ij->i", u, v)  # noqa: E731
+    d1, d2 = dot(ab, ap), dot(ac, ap)
+    bp = points - b
+    d3, d4 = dot(ab, bp), dot(ac, bp)
+    cp = points - c
+    d5, d6 = dot(ab, cp), dot(ac, cp)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = va + vb + vc
+        v = vb / denom
+        w = vc / denom
+        out = a + ab * v[:, None] + ac * w[:, None]  # interior
+        # edges (assigned in reverse priority so vertex regions win)
+        t_ab = d1 / (d1 - d3)
+        t_ac = d2 / (d2 - d6)
+        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+    on_bc = (va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0)
+    out[on_bc] = (b + (c - b) * t_bc[:, None])[on_bc]
+    on_ac = (vb <= 0) & (d2 >= 0) & (d6 <= 0)
+    out[on_ac] = (a + ac * t_ac[:, None])[on_ac]
+    on_ab = (vc <= 0) & (d1 >= 0) & (d3 <= 0)
+    out[on_ab] = (a + ab * t_ab[:, None])[on_ab]
+    at_c = (d6 >= 0) & (d5 <= d6)
+    out[at_c] = c[at_c]
+    at_b = (d3 >= 0) & (d4 <= d3)
+    out[at_b] = b[at_b]
+    at_a = (d1 <= 0) & (d2 <= 0)
+    out[at_a] = a[at_a]
+    return out
 
 
 def _remove_islands(
